@@ -1,0 +1,1 @@
+"""Sub-commands of the ``pillarflow`` CLI, one module each (see :mod:`pillarflow.cli`)."""

@@ -1,0 +1,99 @@
+"""``pillarflow predict``: the steady model at a point or over a table of points."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..steady import predict
+from ._common import add_json_flag, check_writable, parse_values, print_json
+
+#: flag name -> (help text); these are the overrides of pillarflow.predict
+OVERRIDE_FLAGS: dict[str, str] = {
+    "beta": "quasi-static drag coefficient β (paper 1.5)",
+    "cd": "inertial drag coefficient C_d (paper 3)",
+    "i0": "μ(I) parameter I0 (paper 0.35)",
+    "theta1_deg": "friction angle θ1 of the bare incline [deg] (paper 22.2)",
+    "theta2_deg": "friction angle θ2 [deg] (paper 36.6)",
+    "grain_diameter_m": "grain diameter d [m] (paper 450e-6)",
+    "pillar_diameter_m": "pillar diameter D [m] (paper 2e-3)",
+    "phi": "packing fraction φ (paper 0.60)",
+    "rho_grain_kg_m3": "grain density ρ_g [kg/m³] (paper 2520)",
+    "width_m": "flow width W [m] (paper 0.37)",
+    "g_m_s2": "gravity g [m/s²] (9.81)",
+}
+
+
+def add_override_flags(parser: argparse.ArgumentParser) -> None:
+    """Add one ``--name`` float flag per model parameter override."""
+    group = parser.add_argument_group("model parameters (default: the paper's lab)")
+    for name, text in OVERRIDE_FLAGS.items():
+        group.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float,
+                           default=None, help=text)
+
+
+def overrides_from(args: argparse.Namespace) -> dict[str, float]:
+    return {k: getattr(args, k) for k in OVERRIDE_FLAGS if getattr(args, k) is not None}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "predict",
+        help="steady flow rate, velocity, Froude number through a forest",
+        description="Steady uniform flow of the depth-averaged μ(I) model with forest drag. "
+        "Each of --theta-deg, --h-over-d, --chi-per-cm2 takes a number, a list 'a,b,c' "
+        "or a range 'start:stop:num'; several values give a table over all combinations.",
+    )
+    p.add_argument("--theta-deg", required=True, help="slope θ [deg], 0 < θ < 90")
+    p.add_argument("--h-over-d", required=True, help="layer thickness h/d, > 0")
+    p.add_argument("--chi-per-cm2", default="0", help="pillar density χ [cm⁻²] (default 0)")
+    add_override_flags(p)
+    p.add_argument("--out", type=Path, help="write the table as CSV to this file")
+    p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+COLUMNS = ("theta_deg", "h_over_d", "chi_per_cm2", "state", "Q_tilde", "U_m_s", "Q_kg_s",
+           "Fr", "I_b")
+
+
+def run(args: argparse.Namespace) -> int:
+    theta = parse_values("theta_deg", args.theta_deg)
+    hd = parse_values("h_over_d", args.h_over_d)
+    chi = parse_values("chi_per_cm2", args.chi_per_cm2)
+    grid = np.meshgrid(theta, hd, chi, indexing="ij")
+    single = grid[0].size == 1
+    inputs = [g.ravel() for g in grid]
+    pred = predict(*inputs, **overrides_from(args))
+    table = pred.to_dict()
+    if args.out is not None:
+        path = check_writable(args.out, args.force)
+        path.write_text(_csv(table))
+    if args.json:
+        doc = {k: (v[0] if single else v) for k, v in table.items()}
+        doc["units"] = {"theta_deg": "degree", "h_over_d": "grain diameters",
+                        "chi_per_cm2": "cm^-2", "U_m_s": "m/s", "Q_kg_s": "kg/s",
+                        "Q_tilde": "Q/(rho W g^1/2 d^3/2)", "Fr": "1", "I_b": "1"}
+        doc["params"] = pred.params.to_dict()
+        if args.out is not None:
+            doc["out"] = str(args.out)
+        print_json(doc)
+    elif args.out is None:
+        sys.stdout.write(_csv(table))
+    return 0
+
+
+def _csv(table: dict) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(COLUMNS)
+    for row in zip(*(table[c] for c in COLUMNS), strict=True):
+        writer.writerow(["inf" if v is None else (f"{v:.10g}" if isinstance(v, float) else v)
+                         for v in row])
+    return buf.getvalue()

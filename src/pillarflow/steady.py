@@ -1,0 +1,345 @@
+"""Steady, uniform, depth-averaged flow through a forest (arXiv:2303.01617, Sec. III).
+
+The balance per unit bed area, divided by ρ g h cos θ (paper Eq. 8):
+
+.. math::
+    \\tan\\theta - \\mu_b(I_b) - \\beta\\chi h D - C_d\\frac{\\chi D U^2}{g\\cos\\theta} = 0,
+    \\qquad I_b = \\frac{5Ud}{2\\sqrt{\\phi g h^3\\cos\\theta}} .
+
+With C_d = 0 it has the paper's closed form (Eq. 7); with C_d > 0 it is a cubic in U with
+one positive root (solved exactly in :mod:`pillarflow._cubic`). Each point carries a
+state: ``steady``, ``arrested`` (no positive root: the layer stops) or ``accelerating``
+(no steady state: the driving exceeds the largest friction, possible only with C_d = 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import _cubic
+from ._validate import check_range
+from .errors import ParameterError
+from .params import PAPER, PER_CM2, ModelParams, apply_overrides
+from .physics import bagnold_inertial_number, froude_number, mu_of_i
+
+STATE_NAMES = np.array(["steady", "arrested", "accelerating"])
+"""State names indexed by the integer state codes of the kernel."""
+
+
+@dataclass(frozen=True, slots=True)
+class SteadySolution:
+    """Steady states on a broadcast grid of points (arrays of one shape, SI units).
+
+    Attributes
+    ----------
+    theta_rad, h_m, chi_m2 : ndarray
+        The points (broadcast).
+    U_m_s : ndarray
+        Depth-averaged velocity U (0 when arrested, inf when accelerating).
+    Q_tilde : ndarray
+        Normalised flow rate Q̃ = U h / (g^{1/2} d^{3/2}).
+    Q_kg_s : ndarray
+        Mass flux ρ W h U for the width W of the parameters.
+    Fr : ndarray
+        Froude number U/√(g h cos θ).
+    I_b : ndarray
+        Basal inertial number.
+    state_code : ndarray of int8
+        0 steady, 1 arrested, 2 accelerating (see :data:`STATE_NAMES`).
+    params : ModelParams
+        The parameters used.
+    """
+
+    theta_rad: np.ndarray
+    h_m: np.ndarray
+    chi_m2: np.ndarray
+    U_m_s: np.ndarray
+    Q_tilde: np.ndarray
+    Q_kg_s: np.ndarray
+    Fr: np.ndarray
+    I_b: np.ndarray
+    state_code: np.ndarray
+    params: ModelParams
+
+    @property
+    def state(self) -> np.ndarray:
+        """State names (``steady``, ``arrested``, ``accelerating``) per point."""
+        return STATE_NAMES[self.state_code]
+
+    def residual(self) -> np.ndarray:
+        """Balance residual of Eq. 8 at every steady point (NaN elsewhere)."""
+        return balance_residual(self.U_m_s, self.h_m, theta_rad=self.theta_rad,
+                                chi_m2=self.chi_m2, params=self.params,
+                                where=self.state_code == _cubic.STEADY)
+
+
+def balance_residual(
+    velocity_m_s: ArrayLike,
+    thickness_m: ArrayLike,
+    *,
+    theta_rad: ArrayLike,
+    chi_m2: ArrayLike,
+    params: ModelParams = PAPER,
+    where: ArrayLike | None = None,
+) -> np.ndarray:
+    """Left-hand side of the dimensionless balance (paper Eq. 8), zero at steady state.
+
+    .. math:: r = \\tan\\theta - \\mu_b(I_b) - \\beta\\chi h D
+              - C_d\\chi D U^2/(g\\cos\\theta)
+    """
+    p = params
+    g = p.setup.g_m_s2
+    theta = np.asarray(theta_rad, dtype=float)
+    u = np.asarray(velocity_m_s, dtype=float)
+    h = np.asarray(thickness_m, dtype=float)
+    chi = np.asarray(chi_m2, dtype=float)
+    i_b = bagnold_inertial_number(u, h, theta_rad=theta, grain_diameter_m=p.grains.diameter_m,
+                                  phi=p.grains.phi, g_m_s2=g)
+    mu_b = mu_of_i(i_b, mu1=p.friction.mu1, mu2=p.friction.mu2, i0=p.friction.i0)
+    big_d = p.drag.pillar_diameter_m
+    with np.errstate(invalid="ignore"):
+        r = (np.tan(theta) - mu_b - p.drag.beta * chi * h * big_d
+             - p.drag.cd * chi * big_d * u**2 / (g * np.cos(theta)))
+    if where is not None:
+        r = np.where(where, r, np.nan)
+    return r
+
+
+def solve_steady(
+    theta_rad: ArrayLike,
+    h_m: ArrayLike,
+    chi_m2: ArrayLike = 0.0,
+    *,
+    params: ModelParams = PAPER,
+) -> SteadySolution:
+    """Steady uniform solution at every (θ, h, χ), broadcast together, in SI units.
+
+    Parameters
+    ----------
+    theta_rad : array_like
+        Slope θ [rad], 0 < θ < π/2.
+    h_m : array_like
+        Layer thickness h [m], > 0.
+    chi_m2 : array_like
+        Pillar density χ [m⁻²], 0 ≤ χ < 1/D².
+    params : ModelParams
+        Grains, friction, drag and setup (default: the paper's lab, :data:`PAPER`).
+
+    Returns
+    -------
+    SteadySolution
+
+    Examples
+    --------
+    >>> import math
+    >>> sol = solve_steady(math.radians(29.5), 10 * 450e-6, 0.0)
+    >>> round(float(sol.Q_tilde), 3), str(sol.state)
+    (11.745, 'steady')
+    """
+    theta = check_range("theta_rad", theta_rad, 0.0, np.pi / 2)
+    h = check_range("h_m", h_m, 0.0)
+    big_d = params.drag.pillar_diameter_m
+    chi = check_range("chi_m2", chi_m2, 0.0, 1.0 / big_d**2, low_inclusive=True)
+    theta_b, h_b, chi_b = np.broadcast_arrays(theta, h, chi)
+    shape = theta_b.shape
+    flat = [np.ascontiguousarray(a, dtype=float).ravel() for a in (theta_b, h_b, chi_b)]
+    u = np.empty(flat[0].size)
+    code = np.empty(flat[0].size, dtype=np.int8)
+    g = params.setup.g_m_s2
+    fr = params.friction
+    gr = params.grains
+    _cubic.solve_steady_kernel(
+        np.tan(flat[0]), np.cos(flat[0]), flat[1], flat[2],
+        fr.mu1, fr.mu2 - fr.mu1, fr.i0, params.drag.beta, params.drag.cd, big_d,
+        gr.diameter_m, gr.phi, g, u, code,
+    )
+    u = u.reshape(shape)
+    code = code.reshape(shape)
+    q_tilde = u * h_b / (np.sqrt(g) * gr.diameter_m**1.5)
+    q_kg_s = gr.rho_bulk_kg_m3 * params.setup.width_m * h_b * u
+    fr_num = froude_number(u, h_b, theta_rad=theta_b, g_m_s2=g)
+    i_b = bagnold_inertial_number(u, h_b, theta_rad=theta_b, grain_diameter_m=gr.diameter_m,
+                                  phi=gr.phi, g_m_s2=g)
+    return SteadySolution(theta_b, h_b, chi_b, u, q_tilde, q_kg_s, fr_num, i_b, code, params)
+
+
+def closed_form_q_tilde(
+    theta_rad: ArrayLike, h_m: ArrayLike, chi_m2: ArrayLike = 0.0, *,
+    params: ModelParams = PAPER,
+) -> np.ndarray:
+    """The paper's closed form for C_d = 0 (Eq. 7; Eq. 5 at χ = 0), for reference.
+
+    .. math:: \\tilde Q = \\frac{2I_0}{5}\\,
+        \\frac{\\tan\\theta-\\tan\\theta_1-\\beta\\chi hD}{\\tan\\theta_2+\\beta\\chi hD-\\tan\\theta}
+        \\sqrt{\\phi\\cos\\theta}\\,(h/d)^{5/2}
+
+    Valid where 0 < tan θ − tan θ1 − βχhD < tan θ2 − tan θ1; elsewhere returns NaN.
+    """
+    theta = np.asarray(theta_rad, dtype=float)
+    h = np.asarray(h_m, dtype=float)
+    chi = np.asarray(chi_m2, dtype=float)
+    p = params
+    s = p.drag.beta * chi * h * p.drag.pillar_diameter_m
+    num = np.tan(theta) - p.friction.mu1 - s
+    den = p.friction.mu2 + s - np.tan(theta)
+    q = (2 * p.friction.i0 / 5 * num / den * np.sqrt(p.grains.phi * np.cos(theta))
+         * (h / p.grains.diameter_m) ** 2.5)
+    return np.where((num > 0) & (den > 0), q, np.nan)
+
+
+def arrest_thickness(
+    theta_rad: ArrayLike, chi_m2: ArrayLike, *, params: ModelParams = PAPER
+) -> np.ndarray:
+    """Thickness above which the averaged model stops the flow [m].
+
+    The balance has no positive root when tan θ − μ1 − βχhD ≤ 0, i.e. for
+
+    .. math:: h \\ge h_{arrest} = \\frac{\\tan\\theta - \\tan\\theta_1}{\\beta\\chi D}
+
+    (inf without pillars or with β = 0; 0 when θ ≤ θ1). The paper notes this arrest of
+    thick layers in its densest forest (h/d ≳ 12.5 at 29.5°) as a failure of averaging.
+    """
+    theta = np.asarray(theta_rad, dtype=float)
+    chi = np.asarray(chi_m2, dtype=float)
+    excess = np.maximum(np.tan(theta) - params.friction.mu1, 0.0)
+    denom = params.drag.beta * chi * params.drag.pillar_diameter_m
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(denom > 0, excess / np.where(denom > 0, denom, 1.0), np.inf)
+
+
+def flux_ratio(
+    theta_rad: ArrayLike, h_m: ArrayLike, chi_m2: ArrayLike, *, params: ModelParams = PAPER
+) -> np.ndarray:
+    """Flux through the forest relative to the bare incline, Q(χ)/Q(0), same θ and h."""
+    with_forest = solve_steady(theta_rad, h_m, chi_m2, params=params).Q_tilde
+    bare = solve_steady(theta_rad, h_m, 0.0, params=params).Q_tilde
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return with_forest / bare
+
+
+# ----------------------------------------------------------------------------------------
+# The public, unit-suffixed entry point
+
+
+@dataclass(frozen=True, slots=True)
+class Prediction:
+    """Result of :func:`predict`: arrays (or scalars for scalar input) by name.
+
+    Fields are reachable as attributes or by key (``pred.Q_tilde``, ``pred["Q_tilde"]``).
+    """
+
+    theta_deg: Any
+    h_over_d: Any
+    chi_per_cm2: Any
+    Q_tilde: Any
+    U_m_s: Any
+    Q_kg_s: Any
+    Fr: Any
+    I_b: Any
+    state: Any
+    params: ModelParams
+
+    FIELDS = ("theta_deg", "h_over_d", "chi_per_cm2", "Q_tilde", "U_m_s", "Q_kg_s",
+              "Fr", "I_b", "state")
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in self.FIELDS:
+            raise KeyError(f"{key!r}; fields: {', '.join(self.FIELDS)}")
+        return getattr(self, key)
+
+    def keys(self) -> tuple[str, ...]:
+        return self.FIELDS
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-Python dictionary (lists for arrays, ``None`` for infinities)."""
+        return {k: _plain(getattr(self, k)) for k in self.FIELDS}
+
+
+def _plain(value: Any) -> Any:
+    arr = np.asarray(value)
+    if arr.dtype.kind in "US":
+        return arr.tolist()
+    out = arr.astype(float)
+    if arr.ndim == 0:
+        v = float(out)
+        return v if np.isfinite(v) else None
+    return [v if np.isfinite(v) else None for v in out.ravel().tolist()]
+
+
+def _out(arr: np.ndarray, scalar_input: bool) -> Any:
+    if scalar_input:
+        item = arr.reshape(()).item() if arr.size == 1 else arr
+        return np.float64(item) if isinstance(item, float) else item
+    return arr
+
+
+def predict(
+    theta_deg: ArrayLike,
+    h_over_d: ArrayLike,
+    chi_per_cm2: ArrayLike = 0.0,
+    *,
+    params: ModelParams | None = None,
+    **overrides: float,
+) -> Prediction:
+    """Steady flow through a forest, in the units of the lab, broadcasting over arrays.
+
+    Parameters
+    ----------
+    theta_deg : array_like
+        Slope θ [degrees], 0 < θ < 90.
+    h_over_d : array_like
+        Layer thickness in grain diameters h/d, > 0.
+    chi_per_cm2 : array_like
+        Pillar density χ [cm⁻²], 0 ≤ χ D² < 1.
+    params : ModelParams, optional
+        Base parameters (default :data:`~pillarflow.params.PAPER`); a fit result's
+        ``.params`` can be passed here.
+    **overrides
+        Any of ``beta``, ``cd``, ``i0``, ``theta1_deg``, ``theta2_deg``,
+        ``grain_diameter_m``, ``pillar_diameter_m``, ``phi``, ``rho_grain_kg_m3``,
+        ``width_m``, ``g_m_s2`` (see :data:`~pillarflow.params.OVERRIDE_KEYS`).
+
+    Returns
+    -------
+    Prediction
+        ``Q_tilde``, ``U_m_s``, ``Q_kg_s``, ``Fr``, ``I_b`` and ``state`` (``steady``,
+        ``arrested`` or ``accelerating``), with the inputs echoed.
+
+    Examples
+    --------
+    >>> p = predict(29.5, 10.0, 0.51)
+    >>> str(p.state), round(float(p.Q_tilde), 2)
+    ('steady', 5.49)
+    """
+    base = PAPER if params is None else params
+    p = apply_overrides(base, overrides)
+    theta = check_range("theta_deg", theta_deg, 0.0, 90.0)
+    hd = check_range("h_over_d", h_over_d, 0.0)
+    chi_cm2 = check_range("chi_per_cm2", chi_per_cm2, 0.0, low_inclusive=True)
+    big_d = p.drag.pillar_diameter_m
+    overlap = chi_cm2 * PER_CM2 * big_d**2 >= 1.0
+    if np.any(overlap):
+        bad = float(np.asarray(chi_cm2)[overlap].ravel()[0]) if chi_cm2.ndim else float(chi_cm2)
+        raise ParameterError(
+            f"chi_per_cm2 = {bad!r} makes pillars of diameter {big_d:g} m overlap; "
+            f"valid range: 0 <= chi_per_cm2 < {1.0 / (big_d**2 * PER_CM2):g}"
+        )
+    sol = solve_steady(np.radians(theta), hd * p.grains.diameter_m, chi_cm2 * PER_CM2, params=p)
+    scalar_input = theta.ndim == 0 and hd.ndim == 0 and chi_cm2.ndim == 0
+    shape = sol.U_m_s.shape
+    return Prediction(
+        theta_deg=_out(np.broadcast_to(theta, shape), scalar_input),
+        h_over_d=_out(np.broadcast_to(hd, shape), scalar_input),
+        chi_per_cm2=_out(np.broadcast_to(chi_cm2, shape), scalar_input),
+        Q_tilde=_out(sol.Q_tilde, scalar_input),
+        U_m_s=_out(sol.U_m_s, scalar_input),
+        Q_kg_s=_out(sol.Q_kg_s, scalar_input),
+        Fr=_out(sol.Fr, scalar_input),
+        I_b=_out(sol.I_b, scalar_input),
+        state=_out(sol.state, scalar_input),
+        params=p,
+    )
