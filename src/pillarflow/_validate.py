@@ -50,7 +50,7 @@ def check_range(
     ok = finite & lo_ok & hi_ok
     if not np.all(ok):
         bad = arr[~ok] if arr.ndim else arr
-        first = np.asarray(bad).ravel()[0]
+        first = float(np.asarray(bad).ravel()[0])
         lo_sym = "<=" if low_inclusive else "<"
         hi_sym = "<=" if high_inclusive else "<"
         parts = []

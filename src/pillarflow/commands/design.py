@@ -1,0 +1,70 @@
+"""``pillarflow design``: the forest needed to cut a flow, or the cut a forest gives."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ..design import critical_density, flux_ratio_point
+from ..errors import ParameterError
+from ..params import PAPER, PER_CM2, apply_overrides
+from ._common import add_json_flag, print_json
+from .predict import add_override_flags, overrides_from
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "design",
+        help="critical forest density for a target flux reduction (or the reduction of a forest)",
+        description="Mitigation questions of the paper's discussion. Give --target-ratio R "
+        "for the density χ_c at which the steady flux falls to R times the bare-incline flux, "
+        "or --chi-per-cm2 C for the ratio a forest gives. The thickness is held fixed. For "
+        "trees set --pillar-diameter-m to the trunk diameter and --h-m to the flow depth.",
+    )
+    p.add_argument("--theta-deg", type=float, required=True, help="slope θ [deg]")
+    size = p.add_mutually_exclusive_group(required=True)
+    size.add_argument("--h-m", type=float, help="flow thickness h [m]")
+    size.add_argument("--h-over-d", type=float, help="flow thickness h/d")
+    what = p.add_mutually_exclusive_group(required=True)
+    what.add_argument("--target-ratio", type=float, help="wanted Q(χ)/Q(0), 0 < R < 1")
+    what.add_argument("--chi-per-cm2", type=float, help="forest density χ [cm⁻²]")
+    p.add_argument("--no-inertial", dest="inertial", action="store_false",
+                   help="neglect the inertial drag (C_d = 0, the paper's closed form)")
+    add_override_flags(p)
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    params = apply_overrides(PAPER, overrides_from(args))
+    if not 0 < args.theta_deg < 90:
+        raise ParameterError(f"theta_deg = {args.theta_deg!r} is out of range; "
+                             "valid range: 0 < theta_deg < 90")
+    theta = math.radians(args.theta_deg)
+    h_m = args.h_m if args.h_m is not None else args.h_over_d * params.grains.diameter_m
+    if not params.drag.cd or args.inertial:
+        use = params
+    else:
+        use = params.replace(cd=0.0)
+    if args.target_ratio is not None:
+        res = critical_density(theta, h_m, args.target_ratio, params=use,
+                               inertial=args.inertial)
+        doc = res.to_dict()
+        text = (f"chi_c = {res.chi_m2:.4g} m^-2 = {res.chi_per_cm2:.4g} cm^-2 "
+                f"(spacing {res.spacing_m:.4g} m, forest term beta*chi*h*D = "
+                f"{res.forest_term:.4g})")
+    else:
+        chi = args.chi_per_cm2 * PER_CM2
+        if chi < 0 or chi * use.drag.pillar_diameter_m**2 >= 1:
+            raise ParameterError(f"chi_per_cm2 = {args.chi_per_cm2!r} is out of range; valid "
+                                 f"range: 0 <= chi_per_cm2 < "
+                                 f"{1 / (use.drag.pillar_diameter_m**2 * PER_CM2):g}")
+        ratio = flux_ratio_point(theta, h_m, chi, params=use)
+        doc = {"flux_ratio": ratio, "theta_deg": args.theta_deg, "h_m": h_m,
+               "chi_per_cm2": args.chi_per_cm2, "inertial": bool(use.drag.cd > 0)}
+        text = f"Q(chi)/Q(0) = {ratio:.4g}"
+    if args.json:
+        print_json(doc)
+    else:
+        print(text)
+    return 0
