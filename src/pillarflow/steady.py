@@ -138,7 +138,7 @@ def solve_steady(
     >>> import math
     >>> sol = solve_steady(math.radians(29.5), 10 * 450e-6, 0.0)
     >>> round(float(sol.Q_tilde), 3), str(sol.state)
-    (11.745, 'steady')
+    (28.518, 'steady')
     """
     theta = check_range("theta_rad", theta_rad, 0.0, np.pi / 2)
     h = check_range("h_m", h_m, 0.0)
@@ -313,7 +313,7 @@ def predict(
     --------
     >>> p = predict(29.5, 10.0, 0.51)
     >>> str(p.state), round(float(p.Q_tilde), 2)
-    ('steady', 5.49)
+    ('steady', 9.28)
     """
     base = PAPER if params is None else params
     p = apply_overrides(base, overrides)

@@ -27,7 +27,7 @@ def mu_of_i(inertial_number: ArrayLike, *, mu1: float, mu2: float, i0: float) ->
 
     Examples
     --------
-    >>> float(mu_of_i(0.35, mu1=0.4, mu2=0.8, i0=0.35))
+    >>> round(float(mu_of_i(0.35, mu1=0.4, mu2=0.8, i0=0.35)), 12)
     0.6
     """
     i = np.asarray(inertial_number, dtype=float)
