@@ -24,7 +24,7 @@ from . import _cubic
 from ._validate import check_range
 from .errors import ParameterError
 from .params import PAPER, PER_CM2, ModelParams, apply_overrides
-from .physics import bagnold_inertial_number, froude_number, mu_of_i
+from .physics import bagnold_inertial_number, mu_of_i
 
 STATE_NAMES = np.array(["steady", "arrested", "accelerating"])
 """State names indexed by the integer state codes of the kernel."""
@@ -146,24 +146,21 @@ def solve_steady(
     chi = check_range("chi_m2", chi_m2, 0.0, 1.0 / big_d**2, low_inclusive=True)
     theta_b, h_b, chi_b = np.broadcast_arrays(theta, h, chi)
     shape = theta_b.shape
-    flat = [np.ascontiguousarray(a, dtype=float).ravel() for a in (theta_b, h_b, chi_b)]
-    u = np.empty(flat[0].size)
-    code = np.empty(flat[0].size, dtype=np.int8)
-    g = params.setup.g_m_s2
+    flat = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (theta_b, h_b, chi_b)]
+    n = flat[0].size
+    u, q_tilde, q_kg_s, fr_num, i_b = (np.empty(n) for _ in range(5))
+    code = np.empty(n, dtype=np.int8)
     fr = params.friction
     gr = params.grains
     _cubic.solve_steady_kernel(
-        np.tan(flat[0]), np.cos(flat[0]), flat[1], flat[2],
+        flat[0], flat[1], flat[2],
         fr.mu1, fr.mu2 - fr.mu1, fr.i0, params.drag.beta, params.drag.cd, big_d,
-        gr.diameter_m, gr.phi, g, u, code,
+        gr.diameter_m, gr.phi, params.setup.g_m_s2,
+        gr.rho_bulk_kg_m3 * params.setup.width_m,
+        u, q_tilde, q_kg_s, fr_num, i_b, code,
     )
-    u = u.reshape(shape)
+    u, q_tilde, q_kg_s, fr_num, i_b = (a.reshape(shape) for a in (u, q_tilde, q_kg_s, fr_num, i_b))
     code = code.reshape(shape)
-    q_tilde = u * h_b / (np.sqrt(g) * gr.diameter_m**1.5)
-    q_kg_s = gr.rho_bulk_kg_m3 * params.setup.width_m * h_b * u
-    fr_num = froude_number(u, h_b, theta_rad=theta_b, g_m_s2=g)
-    i_b = bagnold_inertial_number(u, h_b, theta_rad=theta_b, grain_diameter_m=gr.diameter_m,
-                                  phi=gr.phi, g_m_s2=g)
     return SteadySolution(theta_b, h_b, chi_b, u, q_tilde, q_kg_s, fr_num, i_b, code, params)
 
 
