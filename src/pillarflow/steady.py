@@ -171,7 +171,8 @@ def closed_form_q_tilde(
     """The paper's closed form for C_d = 0 (Eq. 7; Eq. 5 at χ = 0), for reference.
 
     .. math:: \\tilde Q = \\frac{2I_0}{5}\\,
-        \\frac{\\tan\\theta-\\tan\\theta_1-\\beta\\chi hD}{\\tan\\theta_2+\\beta\\chi hD-\\tan\\theta}
+        \\frac{\\tan\\theta-\\tan\\theta_1-\\beta\\chi hD}
+        {\\tan\\theta_2+\\beta\\chi hD-\\tan\\theta}
         \\sqrt{\\phi\\cos\\theta}\\,(h/d)^{5/2}
 
     Valid where 0 < tan θ − tan θ1 − βχhD < tan θ2 − tan θ1; elsewhere returns NaN.
