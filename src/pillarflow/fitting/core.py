@@ -1,0 +1,159 @@
+"""Bounded least squares, covariance and bootstrap shared by every fit.
+
+A fit is a residual function r(x) of the free parameters x (already divided by the data's
+standard deviations when they are given), with box bounds. The optimum comes from
+:func:`scipy.optimize.least_squares` (trust-region reflective, ``x_scale`` for parameters
+of different magnitudes). Standard errors come from the Gauss–Newton covariance
+
+.. math:: C = (J^T J)^{-1}\\,s^2, \\qquad s^2 = \\begin{cases}\\chi^2/(n-p) & \\text{unweighted}
+          \\\\ 1 & \\text{weighted by } 1/\\sigma\\end{cases}
+
+(pseudo-inverse through the SVD of J, so an unidentifiable direction gives NaN errors and a
+warning rather than a huge number). Confidence intervals come from a seeded, stratified
+case bootstrap (:func:`bootstrap`): rows are resampled with replacement within each stratum
+(pillar density), every resample is refitted from the full-data optimum, and the 2.5 and
+97.5 percentiles of the refitted parameters give the 95 % interval.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..errors import ConvergenceError, ParameterError
+
+ResidualFn = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class LsqOutcome:
+    """Optimum of one least-squares problem (internal)."""
+
+    x: np.ndarray
+    residuals: np.ndarray
+    jac: np.ndarray
+    chi2: float
+    at_bound: np.ndarray
+    nfev: int
+
+
+def solve(fun: ResidualFn, x0: Sequence[float], lower: Sequence[float],
+          upper: Sequence[float], x_scale: Sequence[float], *, what: str = "fit",
+          fast: bool = False) -> LsqOutcome:
+    """Minimise ½‖r(x)‖² within bounds with ``scipy.optimize.least_squares``.
+
+    ``fast=True`` (bootstrap refits from a nearby optimum) first tries the unbounded
+    Levenberg–Marquardt method (MINPACK, about twice faster) and keeps its answer only if
+    it lies strictly inside the bounds; otherwise the bounded trust-region method runs.
+    """
+    lo = np.asarray(lower, dtype=float)
+    hi = np.asarray(upper, dtype=float)
+    x0 = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    # start strictly inside the box (trf needs it)
+    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    x0 = np.clip(x0, lo + 1e-9 * span, hi - 1e-9 * span)
+    r0 = fun(x0)
+    if not np.all(np.isfinite(r0)):
+        raise ConvergenceError(f"{what}: residuals are not finite at the start {x0.tolist()}")
+    scale = np.asarray(x_scale, dtype=float)
+    if fast:
+        with np.errstate(all="ignore"):
+            res = least_squares(fun, x0, x_scale=scale, method="lm")
+        if (res.status > 0 and np.all(np.isfinite(res.fun)) and np.all(res.x > lo)
+                and np.all(res.x < hi)):
+            return LsqOutcome(res.x, res.fun, res.jac, float(res.fun @ res.fun),
+                              np.zeros(res.x.size, dtype=bool), res.nfev)
+    res = least_squares(fun, x0, bounds=(lo, hi), x_scale=scale, method="trf")
+    if res.status <= 0:
+        raise ConvergenceError(f"{what}: least_squares failed: {res.message}")
+    tol = 1e-6 * np.asarray(x_scale, dtype=float)
+    at_bound = (np.abs(res.x - lo) <= tol) | (np.abs(hi - res.x) <= tol) | (res.active_mask != 0)
+    return LsqOutcome(res.x, res.fun, res.jac, float(res.fun @ res.fun), at_bound, res.nfev)
+
+
+def covariance(jac: np.ndarray, chi2: float, n: int, weighted: bool
+               ) -> tuple[np.ndarray, float, bool]:
+    """Covariance of the parameters, the reduced χ² and whether J has full rank.
+
+    ``redchi2 = χ²/(n − p)`` (NaN when n ≤ p). Unweighted fits scale the covariance by it.
+    """
+    p = jac.shape[1]
+    dof = n - p
+    redchi2 = chi2 / dof if dof > 0 else float("nan")
+    u, s, vt = np.linalg.svd(jac, full_matrices=False)
+    full_rank = bool(s.size == p and s[-1] > 1e-10 * s[0]) if s.size else False
+    with np.errstate(divide="ignore"):
+        inv_s2 = np.where(s > 1e-10 * (s[0] if s.size else 1.0), 1.0 / s**2, np.nan)
+    cov = (vt.T * inv_s2) @ vt
+    if not full_rank:
+        cov = np.full((p, p), np.nan)
+    if not weighted:
+        cov = cov * redchi2
+    return cov, redchi2, full_rank
+
+
+def correlation(cov: np.ndarray) -> np.ndarray:
+    """Correlation matrix of a covariance matrix (NaN where a variance is 0 or NaN)."""
+    sd = np.sqrt(np.diag(cov))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return cov / np.outer(sd, sd)
+
+
+def resample_rows(strata: np.ndarray, n_boot: int, rng: np.random.Generator) -> np.ndarray:
+    """Row indices of ``n_boot`` stratified case resamples, shape (n_boot, n).
+
+    Each stratum (e.g. one pillar density) keeps its number of rows; rows are drawn with
+    replacement inside it.
+    """
+    strata = np.asarray(strata)
+    n = strata.size
+    out = np.empty((n_boot, n), dtype=np.intp)
+    start = 0
+    for label in np.unique(strata):
+        idx = np.flatnonzero(strata == label)
+        pick = rng.integers(0, idx.size, size=(n_boot, idx.size))
+        out[:, start:start + idx.size] = idx[pick]
+        start += idx.size
+    return out
+
+
+def check_n_boot(n_boot: int) -> int:
+    """0 (no bootstrap) or at least 20 resamples."""
+    if not isinstance(n_boot, (int, np.integer)) or (n_boot != 0 and n_boot < 20):
+        raise ParameterError(f"n_boot = {n_boot!r} must be 0 (no bootstrap) or an integer >= 20")
+    return int(n_boot)
+
+
+def bootstrap(make_fun: Callable[[np.ndarray], ResidualFn], strata: np.ndarray,
+              x_opt: np.ndarray, lower: Sequence[float], upper: Sequence[float],
+              x_scale: Sequence[float], n_boot: int, seed: int | None) -> np.ndarray:
+    """Refit ``n_boot`` stratified case resamples; returns samples (n_boot, p), NaN rows
+    for resamples whose fit failed."""
+    rng = np.random.default_rng(seed)
+    rows = resample_rows(strata, n_boot, rng)
+    samples = np.full((n_boot, x_opt.size), np.nan)
+    for b in range(n_boot):
+        try:
+            samples[b] = solve(make_fun(rows[b]), x_opt, lower, upper, x_scale, fast=True).x
+        except (ConvergenceError, ParameterError, ValueError, np.linalg.LinAlgError):
+            continue
+    return samples
+
+
+def percentile_ci(samples: np.ndarray, level: float = 0.95) -> np.ndarray:
+    """Percentile intervals (p, 2) of bootstrap samples (NaN rows ignored)."""
+    q = 50 * (1 - level)
+    ok = np.all(np.isfinite(samples), axis=1)
+    if ok.sum() < 2:
+        return np.full((samples.shape[1], 2), np.nan)
+    return np.percentile(samples[ok], [q, 100 - q], axis=0).T
+
+
+def failed_fraction(samples: np.ndarray) -> float:
+    """Fraction of bootstrap resamples whose refit failed."""
+    if samples.shape[0] == 0:
+        return 0.0
+    return float(np.mean(~np.all(np.isfinite(samples), axis=1)))

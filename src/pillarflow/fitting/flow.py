@@ -1,0 +1,419 @@
+"""Fits of the steady flow rates Q̃(θ, h, χ) (arXiv:2303.01617, Sec. III, Fig. 6).
+
+The model is :func:`pillarflow.steady.solve_steady` with a
+:class:`~pillarflow.params.ModelParams` built by ``params.replace(...)`` from the free
+parameters: C_d = 0 gives the paper's closed form (Eq. 7, Eq. 5 at χ = 0), C_d > 0 the
+inertial model (Eq. 8). Any of ``theta1_deg``, ``theta2_deg``, ``i0``, ``beta``, ``cd`` can
+be free (:func:`fit_flow`); :func:`fit_flow_sequence` does what the paper does:
+
+1. I0 from the points without pillars (χ = 0), θ1 and θ2 fixed;
+2. β (C_d = 0), or β and C_d together (inertial), from the points with pillars, with θ1,
+   θ2 and the I0 of step 1 fixed.
+
+The uncertainty of I0 is carried into step 2: the standard errors of β and C_d add the
+delta-method term (∂(β, C_d)/∂I0)² σ²(I0), and every bootstrap resample refits I0 on its
+χ = 0 rows before refitting β and C_d on its χ > 0 rows.
+
+Residuals (:class:`Residuals`): ``log`` (default) — ln Q̃_model − ln Q̃, divided by
+σ(Q̃)/Q̃ when ``Q_tilde_std`` is given; the scatter of repeated runs is relative (a few
+per cent) over two decades of Q̃, so log residuals weight all points alike. ``relative``:
+(Q̃_model − Q̃)/σ (σ = Q_tilde_std, else Q̃). ``absolute``: (Q̃_model − Q̃)/σ (σ = 1 when no
+std is given). Points the fitted model predicts arrested (no steady state) or
+accelerating are excluded and listed in the result's warnings (``excluded``).
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConvergenceError, DataFormatError, ParameterError
+from ..params import PAPER, PER_CM2, ModelParams
+from ..steady import solve_steady
+from . import core
+from ._build import estimates
+from .io import FlowData
+from .results import Estimate, FitResult
+
+
+class Residuals(enum.Enum):
+    """How the flow-rate residuals are measured (see the module docstring)."""
+
+    LOG = "log"
+    RELATIVE = "relative"
+    ABSOLUTE = "absolute"
+
+    @classmethod
+    def parse(cls, value: Residuals | str) -> Residuals:
+        if isinstance(value, cls):
+            return value
+        try:
+            return cls(str(value).lower())
+        except ValueError:
+            raise ParameterError(
+                f"residuals = {value!r} is not valid; choose one of "
+                f"{', '.join(m.value for m in cls)}") from None
+
+
+#: free-parameter name -> (JSON/display name, lower, upper, x_scale, unit)
+FLOW_PARAMETERS: dict[str, tuple[str, float, float, float, str]] = {
+    "theta1_deg": ("theta1_deg", 0.5, 89.0, 1.0, "deg"),
+    "theta2_deg": ("theta2_deg", 0.5, 89.5, 1.0, "deg"),
+    "i0": ("I0", 1e-4, 50.0, 0.1, ""),
+    "beta": ("beta", 0.0, 100.0, 0.1, ""),
+    "cd": ("cd", 0.0, 1000.0, 1.0, ""),
+}
+_CLIP = 5.0  # model Q̃ clipped to [Q̃ e^-5, Q̃ e^5] so non-steady points stay finite
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """The data of one flow fit in SI arrays, with the residual definition."""
+
+    rows: np.ndarray          # indices in the caller's table
+    theta_rad: np.ndarray
+    h_m: np.ndarray
+    chi_m2: np.ndarray
+    q: np.ndarray
+    sigma: np.ndarray | None
+    kind: Residuals
+
+    @classmethod
+    def of(cls, data: FlowData, rows: np.ndarray, params: ModelParams, kind: Residuals
+           ) -> _Problem:
+        d = params.grains.diameter_m
+        std = None if data.Q_tilde_std is None else data.Q_tilde_std[rows]
+        return cls(rows, np.radians(data.theta_deg[rows]), data.h_over_d[rows] * d,
+                   data.chi_per_cm2[rows] * PER_CM2, data.Q_tilde[rows], std, kind)
+
+    def take(self, idx: np.ndarray) -> _Problem:
+        s = None if self.sigma is None else self.sigma[idx]
+        return _Problem(self.rows[idx], self.theta_rad[idx], self.h_m[idx], self.chi_m2[idx],
+                        self.q[idx], s, self.kind)
+
+    @property
+    def weighted(self) -> bool:
+        return self.sigma is not None
+
+    def solve(self, p: ModelParams):
+        return solve_steady(self.theta_rad, self.h_m, self.chi_m2, params=p)
+
+    def residual(self, q_model: np.ndarray) -> np.ndarray:
+        q = self.q
+        qm = np.clip(np.nan_to_num(q_model, nan=0.0, posinf=np.inf), q * np.exp(-_CLIP),
+                     q * np.exp(_CLIP))
+        if self.kind is Residuals.LOG:
+            r = np.log(qm / q)
+            return r if self.sigma is None else r * (q / self.sigma)
+        scale = self.sigma if self.sigma is not None else (
+            q if self.kind is Residuals.RELATIVE else 1.0)
+        return (qm - q) / scale
+
+
+def _make_params(base: ModelParams, keys: Sequence[str]) -> Callable[[np.ndarray], ModelParams]:
+    def build(x: np.ndarray) -> ModelParams:
+        return base.replace(**{k: float(v) for k, v in zip(keys, x, strict=True)})
+    return build
+
+
+def _residual_fn(prob: _Problem, build: Callable[[np.ndarray], ModelParams]):
+    def fun(x: np.ndarray) -> np.ndarray:
+        return prob.residual(prob.solve(build(x)).Q_tilde)
+    return fun
+
+
+def _bounds(keys: Sequence[str], prob: _Problem, base: ModelParams
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    lo = np.array([FLOW_PARAMETERS[k][1] for k in keys])
+    hi = np.array([FLOW_PARAMETERS[k][2] for k in keys])
+    sc = np.array([FLOW_PARAMETERS[k][3] for k in keys])
+    theta_min = float(np.degrees(prob.theta_rad.min()))
+    if "theta1_deg" in keys:
+        # a steady flow needs θ > θ1 (with or without pillars)
+        i = list(keys).index("theta1_deg")
+        hi[i] = min(hi[i], theta_min - 1e-6,
+                    base.friction.theta2_deg - 1e-3 if "theta2_deg" not in keys else np.inf)
+    if "theta2_deg" in keys:
+        i = list(keys).index("theta2_deg")
+        lo[i] = max(lo[i], (theta_min if "theta1_deg" in keys
+                            else base.friction.theta1_deg) + 1e-3)
+    return lo, hi, sc
+
+
+def _check_free(free: Sequence[str]) -> tuple[str, ...]:
+    keys = tuple(free)
+    bad = [k for k in keys if k not in FLOW_PARAMETERS]
+    if bad or not keys or len(set(keys)) != len(keys):
+        raise ParameterError(
+            f"free = {list(keys)!r} is not valid; choose one or more distinct names among "
+            f"{', '.join(FLOW_PARAMETERS)}")
+    return keys
+
+
+@dataclass(frozen=True)
+class _Stage:
+    """Optimum of one flow fit on a problem, after excluding non-steady points."""
+
+    keys: tuple[str, ...]
+    prob: _Problem
+    out: core.LsqOutcome
+    lower: np.ndarray
+    upper: np.ndarray
+    scale: np.ndarray
+    base: ModelParams
+    excluded: tuple[int, ...]
+    warnings: tuple[str, ...]
+
+    def fun_on(self, prob: _Problem, base: ModelParams | None = None):
+        return _residual_fn(prob, _make_params(self.base if base is None else base,
+                                               self.keys))
+
+    @property
+    def params(self) -> ModelParams:
+        return _make_params(self.base, self.keys)(self.out.x)
+
+
+def _fit_stage(prob: _Problem, keys: tuple[str, ...], base: ModelParams, what: str) -> _Stage:
+    if prob.q.size <= len(keys):
+        raise DataFormatError(
+            f"{what}: {prob.q.size} flow point(s) for {len(keys)} free parameter(s) "
+            f"({', '.join(keys)}); need at least {len(keys) + 1}")
+    lo, hi, sc = _bounds(keys, prob, base)
+    x0 = np.array([getattr_flat(base, k) for k in keys])
+    x0 = np.clip(x0, lo + 1e-6 * sc, hi - 1e-6 * sc)
+    build = _make_params(base, keys)
+    if np.all(prob.solve(build(x0)).state_code != 0):
+        raise ConvergenceError(
+            f"{what}: all {prob.q.size} points are predicted arrested or accelerating "
+            f"with {', '.join(f'{k}={v:.4g}' for k, v in zip(keys, x0, strict=True))}; "
+            "check theta1_deg/theta2_deg and the data")
+    excluded: list[int] = []
+    warns: list[str] = []
+    x = x0
+    for _ in range(4):
+        out = core.solve(_residual_fn(prob, build), x, lo, hi, sc, what=what)
+        state = prob.solve(build(out.x)).state_code
+        bad = np.flatnonzero(state != 0)
+        if bad.size == 0:
+            break
+        if bad.size >= prob.q.size - len(keys):
+            raise ConvergenceError(
+                f"{what}: {bad.size} of {prob.q.size} points are predicted arrested or "
+                "accelerating at the optimum; too few steady points left to fit")
+        names = np.array(["steady", "arrested", "accelerating"])[state[bad]]
+        warns.append(
+            f"excluded {bad.size} point(s) the model predicts not steady at the optimum "
+            f"(rows {prob.rows[bad].tolist()}: {', '.join(sorted(set(names)))})")
+        excluded += prob.rows[bad].tolist()
+        prob = prob.take(np.flatnonzero(state == 0))
+        x = out.x
+    else:  # pragma: no cover - exclusions did not settle
+        warns.append("the set of steady points did not settle after 4 refits")
+    return _Stage(keys, prob, out, lo, hi, sc, base, tuple(excluded), tuple(warns))
+
+
+def getattr_flat(params: ModelParams, key: str) -> float:
+    """Value of a flat override key of :meth:`ModelParams.replace` (``beta``, ``i0``...)."""
+    return float(params.to_dict()[key])
+
+
+def _strata(prob: _Problem) -> np.ndarray:
+    return np.unique(prob.chi_m2, return_inverse=True)[1]
+
+
+def fit_flow(data: FlowData, *, free: Sequence[str] = ("beta", "cd"),
+             params: ModelParams = PAPER, residuals: Residuals | str = Residuals.LOG,
+             n_boot: int = 1000, seed: int | None = 0, rows: np.ndarray | None = None
+             ) -> FitResult:
+    """Fit any of θ1, θ2, I0, β, C_d to flow rates, the others fixed at ``params``.
+
+    Parameters
+    ----------
+    data : FlowData
+        Flow points.
+    free : sequence of str
+        Free parameters among ``theta1_deg``, ``theta2_deg``, ``i0``, ``beta``, ``cd``
+        (start values from ``params``).
+    params : ModelParams
+        Fixed values and start values (``params.replace(cd=0)`` for the C_d = 0 model).
+    residuals : Residuals or str
+        ``log`` (default), ``relative`` or ``absolute``.
+    n_boot, seed : int
+        Stratified (per density) case bootstrap for the 95 % intervals (0: none).
+    rows : array of int, optional
+        Use only these rows of ``data``.
+
+    Returns
+    -------
+    FitResult
+        Estimates named ``I0``, ``beta``, ``cd``, ``theta1_deg``, ``theta2_deg``.
+    """
+    keys = _check_free(free)
+    n_boot = core.check_n_boot(n_boot)
+    kind = Residuals.parse(residuals)
+    rows = np.arange(len(data)) if rows is None else np.asarray(rows, dtype=np.intp)
+    prob = _Problem.of(data, rows, params, kind)
+    st = _fit_stage(prob, keys, params, "fit_flow")
+    cov, redchi2, _ = core.covariance(st.out.jac, st.out.chi2, st.prob.q.size, prob.weighted)
+    samples = None
+    if n_boot:
+        samples = core.bootstrap(lambda r: st.fun_on(st.prob.take(r)), _strata(st.prob),
+                                 st.out.x, st.lower, st.upper, st.scale, n_boot, seed)
+    names = [FLOW_PARAMETERS[k][0] for k in keys]
+    ests, warns = estimates(names, st.out.x, cov, st.out.at_bound, samples,
+                            [FLOW_PARAMETERS[k][4] for k in keys])
+    fixed = tuple(Estimate(FLOW_PARAMETERS[k][0], getattr_flat(params, k), free=False)
+                  for k in FLOW_PARAMETERS if k not in keys)
+    extra = _flow_extra(st.params, names, cov)
+    return FitResult("flow", ests + fixed, st.params, st.prob.q.size, st.out.chi2, redchi2,
+                     prob.weighted, st.out.residuals, kind.value, st.excluded,
+                     st.warnings + tuple(warns), core.correlation(cov), n_boot, seed,
+                     samples, extra)
+
+
+def _flow_extra(p: ModelParams, names: Sequence[str], cov: np.ndarray) -> dict:
+    extra: dict = {"theta1_deg": p.friction.theta1_deg, "theta2_deg": p.friction.theta2_deg,
+                   "inertial": p.drag.cd > 0 or "cd" in names}
+    if "beta" in names and "cd" in names:
+        i, j = list(names).index("beta"), list(names).index("cd")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            extra["corr_beta_cd"] = float(cov[i, j] / np.sqrt(cov[i, i] * cov[j, j]))
+    return extra
+
+
+def fit_flow_sequence(data: FlowData, *, inertial: bool = True, params: ModelParams = PAPER,
+                      fit_i0: bool = True, residuals: Residuals | str = Residuals.LOG,
+                      n_boot: int = 1000, seed: int | None = 0) -> FitResult:
+    """The paper's flow fits: I0 on χ = 0, then β (and C_d if ``inertial``) on χ > 0.
+
+    θ1 and θ2 are fixed at ``params`` (e.g. a stopping fit's ``.params``). Without χ = 0
+    points, or with ``fit_i0=False``, I0 is held at ``params.friction.i0``. With
+    ``inertial=False`` C_d is fixed at 0 (the paper's Eq. 7). See the module docstring for
+    how the I0 uncertainty is carried into β and C_d.
+
+    Returns
+    -------
+    FitResult
+        Estimates ``I0``, ``beta``, ``cd`` (free or fixed), ``redchi2`` and ``n_points``
+        over both stages; ``extra`` has ``corr_beta_cd`` (inertial), per-stage χ².
+    """
+    n_boot = core.check_n_boot(n_boot)
+    kind = Residuals.parse(residuals)
+    base = params if inertial else params.replace(cd=0.0)
+    rows0 = np.flatnonzero(data.chi_per_cm2 == 0)
+    rows1 = np.flatnonzero(data.chi_per_cm2 > 0)
+    warns: list[str] = []
+    stage1 = stage2 = None
+    if fit_i0 and rows0.size:
+        stage1 = _fit_stage(_Problem.of(data, rows0, base, kind), ("i0",), base,
+                            "fit_flow_sequence (I0, chi = 0)")
+        base = stage1.params
+    elif fit_i0:
+        warns.append(f"no chi = 0 points: I0 held at {base.friction.i0:g}")
+    keys2: tuple[str, ...] = ("beta", "cd") if inertial else ("beta",)
+    if rows1.size:
+        stage2 = _fit_stage(_Problem.of(data, rows1, base, kind), keys2, base,
+                            "fit_flow_sequence (beta" + (", cd" if inertial else "") + ")")
+    else:
+        warns.append("no chi > 0 points: beta and cd are not fitted")
+    if stage1 is None and stage2 is None:
+        raise DataFormatError("fit_flow_sequence: nothing to fit (no chi = 0 point for I0 "
+                              "and no chi > 0 point for beta)")
+    stages = [s for s in (stage1, stage2) if s is not None]
+    keys = tuple(k for s in stages for k in s.keys)
+    x = np.concatenate([s.out.x for s in stages])
+    at_bound = np.concatenate([s.out.at_bound for s in stages])
+    cov = np.zeros((len(keys), len(keys)))
+    redchis = {}
+    for s in stages:
+        idx = [keys.index(k) for k in s.keys]
+        c, r, _ = core.covariance(s.out.jac, s.out.chi2, s.prob.q.size, s.prob.weighted)
+        cov[np.ix_(idx, idx)] = c
+        redchis["i0" if s is stage1 else "drag"] = r
+    if stage1 is not None and stage2 is not None:
+        cov = _propagate_i0(stage2, cov, keys)
+    samples = None
+    if n_boot:
+        samples = _sequence_bootstrap(stage1, stage2, x, n_boot, seed)
+    names = [FLOW_PARAMETERS[k][0] for k in keys]
+    ests, more = estimates(names, x, cov, at_bound, samples)
+    warns += more
+    final = stages[-1].params
+    fixed = tuple(Estimate(FLOW_PARAMETERS[k][0], getattr_flat(final, k), free=False)
+                  for k in ("i0", "beta", "cd") if k not in keys)
+    order = {"I0": 0, "beta": 1, "cd": 2}
+    all_est = tuple(sorted(ests + fixed, key=lambda e: order.get(e.name, 9)))
+    n = sum(s.prob.q.size for s in stages)
+    chi2 = sum(s.out.chi2 for s in stages)
+    dof = n - len(keys)
+    weighted = stages[0].prob.weighted
+    excluded = tuple(i for s in stages for i in s.excluded)
+    warns = [w for s in stages for w in s.warnings] + warns
+    extra = _flow_extra(final, names, cov)
+    extra.update({"stages": {"i0": None if stage1 is None else
+                             {"n_points": int(stage1.prob.q.size),
+                              "redchi2": _finite(redchis.get("i0"))},
+                             "drag": None if stage2 is None else
+                             {"n_points": int(stage2.prob.q.size),
+                              "redchi2": _finite(redchis.get("drag")),
+                              "free": list(keys2)}},
+                  "sequence": "I0 on chi = 0 points, then beta" +
+                  (" and cd" if inertial else " (cd = 0)") + " on chi > 0 points"})
+    resid = np.concatenate([s.out.residuals for s in stages])
+    return FitResult("flow", all_est, final, n, chi2, chi2 / dof if dof > 0 else np.nan,
+                     weighted, resid, kind.value, excluded, tuple(warns),
+                     core.correlation(cov), n_boot, seed, samples, extra)
+
+
+def _finite(v: float | None) -> float | None:
+    return None if v is None or not np.isfinite(v) else float(v)
+
+
+def _propagate_i0(stage2: _Stage, cov: np.ndarray, keys: tuple[str, ...]) -> np.ndarray:
+    """Add the I0 uncertainty to (β, C_d) by the delta method through the stage-2 optimum.
+
+    dx/dI0 = −(J^T J)^{-1} J^T ∂r/∂I0 (implicit function theorem at the optimum).
+    """
+    i0 = stage2.base.friction.i0
+    h = 1e-5 * i0
+    fp = stage2.fun_on(stage2.prob, stage2.base.replace(i0=i0 + h))(stage2.out.x)
+    fm = stage2.fun_on(stage2.prob, stage2.base.replace(i0=i0 - h))(stage2.out.x)
+    dr = (fp - fm) / (2 * h)
+    jac = stage2.out.jac
+    sens = -np.linalg.lstsq(jac, dr, rcond=None)[0]
+    k0 = keys.index("i0")
+    idx = [keys.index(k) for k in stage2.keys]
+    var_i0 = cov[k0, k0]
+    out = cov.copy()
+    out[np.ix_(idx, idx)] += np.outer(sens, sens) * var_i0
+    out[idx, k0] = out[k0, idx] = sens * var_i0
+    return out
+
+
+def _sequence_bootstrap(stage1: _Stage | None, stage2: _Stage | None, x: np.ndarray,
+                        n_boot: int, seed: int | None) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    r1 = None if stage1 is None else core.resample_rows(_strata(stage1.prob), n_boot, rng)
+    r2 = None if stage2 is None else core.resample_rows(_strata(stage2.prob), n_boot, rng)
+    out = np.full((n_boot, x.size), np.nan)
+    for b in range(n_boot):
+        try:
+            vals = []
+            base2 = None if stage2 is None else stage2.base
+            if stage1 is not None:
+                o1 = core.solve(stage1.fun_on(stage1.prob.take(r1[b])), stage1.out.x,
+                                stage1.lower, stage1.upper, stage1.scale, fast=True)
+                vals.append(o1.x)
+                if stage2 is not None:
+                    base2 = stage2.base.replace(i0=float(o1.x[0]))
+            if stage2 is not None:
+                o2 = core.solve(stage2.fun_on(stage2.prob.take(r2[b]), base2), stage2.out.x,
+                                stage2.lower, stage2.upper, stage2.scale, fast=True)
+                vals.append(o2.x)
+            out[b] = np.concatenate(vals)
+        except (ConvergenceError, ParameterError, ValueError, np.linalg.LinAlgError):
+            continue
+    return out
