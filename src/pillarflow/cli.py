@@ -19,6 +19,7 @@ from .errors import PillarflowError
 COMMAND_MODULES: tuple[str, ...] = (
     "predict",
     "design",
+    "fit",
     # further sub-commands (process, fit, simulate, reproduce, dem) are added here
 )
 """Sub-command modules under :mod:`pillarflow.commands`, in help order."""

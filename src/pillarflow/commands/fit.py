@@ -1,0 +1,152 @@
+"""``pillarflow fit``: the paper's fits from CSV tables, with uncertainties.
+
+``pillarflow fit hstop FILE.csv`` — stopping curves (θ1 per density, θ2, λ; the linear law
+tan θ1(χ); the global α fit). ``pillarflow fit flow FILE.csv`` — I0 on χ = 0, then β
+(and C_d, ``--inertial``, the default) on χ > 0. ``pillarflow fit scaling FILE.csv`` —
+slope b of Pouliquen's scaling. ``--json`` prints one JSON document; ``--plot OUT.png``
+draws the data with the fitted curves (never overwriting a file without ``--force``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..params import PAPER
+from ._common import add_json_flag, check_writable, print_json
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", type=Path, help="CSV table")
+    p.add_argument("--n-boot", type=int, default=1000,
+                   help="bootstrap resamples for the 95%% intervals (default 1000; 0: none)")
+    p.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
+    p.add_argument("--plot", type=Path, default=None, help="write a figure (PNG/SVG/PDF)")
+    p.add_argument("--force", action="store_true", help="overwrite --plot if it exists")
+    add_json_flag(p)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("fit", help="fit h_stop, I0, beta, C_d, Pouliquen's b to data",
+                       description=__doc__)
+    fsub = p.add_subparsers(dest="fit_kind", metavar="KIND")
+    fsub.required = True
+
+    h = fsub.add_parser("hstop", help="stopping curves h_stop(theta, chi) (paper Fig. 2)",
+                        description="Columns chi_per_cm2, theta_deg, hstop_over_d "
+                        "[, hstop_std_over_d]. theta2 and lambda shared, theta1 per density; "
+                        "then tan theta1 = tan theta1(0) + alpha chi D d.")
+    _common(h)
+    h.add_argument("--no-global-alpha", action="store_true",
+                   help="skip the global fit with alpha directly")
+    h.set_defaults(func=run_hstop)
+
+    f = fsub.add_parser("flow", help="I0, beta, C_d from steady flow rates (paper Fig. 6)",
+                        description="Columns chi_per_cm2, theta_deg, h_over_d, Q_tilde "
+                        "[, Q_tilde_std]. If chi = 0 rows exist and --i0 is not given, I0 is "
+                        "fitted on them first; then beta (and cd with --inertial) on chi > 0 "
+                        "rows with theta1, theta2 and I0 fixed, as in the paper.")
+    _common(f)
+    f.add_argument("--inertial", action=argparse.BooleanOptionalAction, default=True,
+                   help="fit C_d with the inertial model (default); --no-inertial: C_d = 0")
+    f.add_argument("--theta1-deg", type=float, default=None,
+                   help=f"theta1 of the bare incline [deg] (default {PAPER.friction.theta1_deg:g})")
+    f.add_argument("--theta2-deg", type=float, default=None,
+                   help=f"theta2 [deg] (default {PAPER.friction.theta2_deg:g})")
+    f.add_argument("--i0", type=float, default=None, help="fix I0 at this value (no I0 fit)")
+    f.add_argument("--residuals", default="log", help="log (default), relative or absolute")
+    f.set_defaults(func=run_flow)
+
+    s = fsub.add_parser("scaling", help="slope b of Pouliquen's Q = b (h/d)^1.5 h/h_stop",
+                        description="Columns as for 'fit flow'. Uses the h_stop law given by "
+                        "--theta1-deg --theta2-deg --lambda --alpha (default: the paper's).")
+    _common(s)
+    s.add_argument("--theta1-deg", type=float, default=None)
+    s.add_argument("--theta2-deg", type=float, default=None)
+    s.add_argument("--lambda", dest="lambda_", type=float, default=None)
+    s.add_argument("--alpha", type=float, default=None)
+    s.add_argument("--residuals", default="log", help="log (default), relative or absolute")
+    s.set_defaults(func=run_scaling)
+
+
+def _plot_target(args: argparse.Namespace) -> Path | None:
+    return None if args.plot is None else check_writable(args.plot, args.force, "--plot")
+
+
+def _emit(args: argparse.Namespace, doc: dict, text: str) -> None:
+    if args.json:
+        print_json(doc)
+    else:
+        print(text)
+
+
+def _save(fig, path: Path) -> None:
+    fig.savefig(path, dpi=150)
+    print(f"wrote {path}", file=sys.stderr)
+
+
+def run_hstop(args: argparse.Namespace) -> int:
+    from ..fitting import fit_hstop, read_stopping_csv
+    plot = _plot_target(args)
+    data = read_stopping_csv(args.file)
+    res = fit_hstop(data, n_boot=args.n_boot, seed=args.seed,
+                    global_alpha=not args.no_global_alpha)
+    doc = res.to_dict()
+    if plot is not None:
+        from ..viz.fit_plots import plot_hstop_fit
+        _save(plot_hstop_fit(data, res), plot)
+        doc["plot"] = str(plot)
+    _emit(args, doc, str(res))
+    return 0
+
+
+def run_flow(args: argparse.Namespace) -> int:
+    from ..fitting import fit_flow_sequence, read_flow_csv
+    plot = _plot_target(args)
+    data = read_flow_csv(args.file)
+    params = PAPER.replace(theta1_deg=args.theta1_deg, theta2_deg=args.theta2_deg,
+                           i0=args.i0)
+    res = fit_flow_sequence(data, inertial=args.inertial, params=params,
+                            fit_i0=args.i0 is None, residuals=args.residuals,
+                            n_boot=args.n_boot, seed=args.seed)
+    doc = res.to_dict()
+    if plot is not None:
+        from ..viz.fit_plots import plot_flow_fit
+        other = None
+        if args.inertial:  # the C_d = 0 fit for the dashed lines of Fig. 6
+            other = fit_flow_sequence(data, inertial=False, params=params,
+                                      fit_i0=args.i0 is None, residuals=args.residuals,
+                                      n_boot=0)
+        _save(plot_flow_fit(data, inertial=res if args.inertial else None,
+                            noninertial=other if args.inertial else res), plot)
+        doc["plot"] = str(plot)
+    _emit(args, doc, str(res))
+    return 0
+
+
+def run_scaling(args: argparse.Namespace) -> int:
+    from ..fitting import fit_scaling, read_flow_csv
+    plot = _plot_target(args)
+    data = read_flow_csv(args.file)
+    params = PAPER.replace(theta1_deg=args.theta1_deg, theta2_deg=args.theta2_deg,
+                           lambda_=args.lambda_, alpha=args.alpha)
+    chis = sorted({float(c) for c in data.chi_per_cm2})
+    main = fit_scaling(data, params=params, densities=[0.0] if 0.0 in chis else None,
+                       residuals=args.residuals, n_boot=args.n_boot, seed=args.seed)
+    per = [fit_scaling(data, params=params, densities=[c], residuals=args.residuals,
+                       n_boot=args.n_boot, seed=args.seed) for c in chis]
+    doc = main.to_dict()
+    doc["per_density"] = [{"chi_per_cm2": c, "b": r.value("b"), "b_std": r["b"].std,
+                           "b_ci95": None if r["b"].ci95 is None else list(r["b"].ci95),
+                           "n_points": r.n_points, "redchi2": r.redchi2}
+                          for c, r in zip(chis, per, strict=True)]
+    if plot is not None:
+        from ..viz.fit_plots import plot_scaling_fit
+        _save(plot_scaling_fit(data, main, per, params=params), plot)
+        doc["plot"] = str(plot)
+    text = str(main) + "\n" + "\n".join(
+        f"  chi_per_cm2 = {c:g}: b = {r.value('b'):.4g} ± {r['b'].std:.2g}"
+        for c, r in zip(chis, per, strict=True))
+    _emit(args, doc, text)
+    return 0

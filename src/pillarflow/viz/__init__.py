@@ -1,0 +1,1 @@
+"""Plots: functions take data and return a matplotlib Figure (Agg backend)."""
