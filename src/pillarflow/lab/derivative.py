@@ -1,0 +1,137 @@
+"""The instantaneous flow rate Q(t) = dM/dt of a scale record.
+
+The record is resampled on a uniform grid (linear interpolation; a log's sampling is rarely
+regular) and differentiated with a Savitzky–Golay filter (:func:`scipy.signal.savgol_filter`,
+``deriv=1``): a local least-squares polynomial of order ``polyorder`` over a sliding window of
+``smooth_s`` seconds, whose derivative at the centre is Q. Spikes (grains hitting the pan, a
+reading of zero) are removed beforehand by :func:`despike`, a running-median test.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import median_filter
+from scipy.signal import savgol_filter
+
+from ..errors import ParameterError
+
+#: robust standard deviation of a Gaussian sample from its median absolute deviation
+MAD_TO_SIGMA = 1.482602218505602
+
+
+def robust_sigma(x: np.ndarray) -> float:
+    """Standard deviation estimated from the median absolute deviation (σ ≈ 1.4826 MAD)."""
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return float("nan")
+    return float(MAD_TO_SIGMA * np.median(np.abs(x - np.median(x))))
+
+
+def median_step(time_s: np.ndarray) -> float:
+    """Median sampling step [s] of increasing time stamps."""
+    return float(np.median(np.diff(time_s)))
+
+
+def _odd(n: float, minimum: int) -> int:
+    k = max(int(round(n)), minimum)
+    return k if k % 2 else k + 1
+
+
+def despike(time_s: np.ndarray, mass_kg: np.ndarray, *, width_s: float = 0.3,
+            threshold: float = 8.0) -> tuple[np.ndarray, float]:
+    """Flag isolated outliers of M(t) against a running median.
+
+    A sample is a spike when it departs from the running median (over about ``width_s``,
+    at least 7 samples) by more than ``threshold`` robust standard deviations of the
+    departures. A running median follows a straight line and a start-up ramp exactly, so
+    only short excursions are flagged.
+
+    Returns
+    -------
+    keep : ndarray of bool
+        False for the spikes.
+    sigma_kg : float
+        Robust standard deviation of the departures (the scale noise, ≈ σ_M).
+    """
+    m = np.asarray(mass_kg, dtype=float)
+    k = _odd(width_s / median_step(time_s), 7)
+    k = min(k, m.size if m.size % 2 else m.size - 1)
+    if k < 3:
+        return np.ones(m.size, dtype=bool), float("nan")
+    resid = m - median_filter(m, size=k, mode="nearest")
+    sigma = robust_sigma(resid)
+    if not np.isfinite(sigma) or sigma == 0:
+        scale = float(np.max(np.abs(m))) if m.size else 0.0
+        sigma = max(sigma if np.isfinite(sigma) else 0.0, 1e-12 * max(scale, 1.0))
+    keep = np.abs(resid - np.median(resid)) <= threshold * sigma
+    return keep, sigma
+
+
+@dataclass(frozen=True, eq=False)
+class FlowRateSeries:
+    """Q(t) on a uniform grid.
+
+    Attributes
+    ----------
+    time_s : ndarray
+        Uniform time grid [s].
+    mass_kg : ndarray
+        M resampled on the grid and smoothed by the same filter [kg].
+    q_kg_s : ndarray
+        Q = dM/dt [kg/s].
+    dt_s : float
+        Grid step [s].
+    window : int
+        Savitzky–Golay window in samples.
+    """
+
+    time_s: np.ndarray
+    mass_kg: np.ndarray
+    q_kg_s: np.ndarray
+    dt_s: float
+    window: int
+
+
+def flow_rate(time_s: np.ndarray, mass_kg: np.ndarray, *, smooth_s: float = 1.0,
+              polyorder: int = 2, dt_s: float | None = None,
+              max_points: int = 2_000_000) -> FlowRateSeries:
+    """Q(t) = dM/dt by a Savitzky–Golay derivative of the resampled record.
+
+    Parameters
+    ----------
+    time_s, mass_kg : ndarray
+        Strictly increasing times [s] and masses [kg] (spikes already removed).
+    smooth_s : float
+        Length of the Savitzky–Golay window [s] (> 0). Longer windows give a smoother
+        Q(t) and blur the transients over about ``smooth_s``.
+    polyorder : int
+        Order of the local polynomial (≥ 1, below the window length in samples).
+    dt_s : float, optional
+        Grid step [s]; default the median sampling step of the record.
+    max_points : int
+        Upper bound on the number of grid points (the step grows to respect it).
+    """
+    t = np.asarray(time_s, dtype=float)
+    m = np.asarray(mass_kg, dtype=float)
+    if not smooth_s > 0:
+        raise ParameterError(f"smooth_s = {smooth_s!r} is out of range; valid range: 0 < smooth_s")
+    if polyorder < 1:
+        raise ParameterError(f"polyorder = {polyorder!r} is out of range; valid range: >= 1")
+    span = float(t[-1] - t[0])
+    step = median_step(t) if dt_s is None else float(dt_s)
+    step = max(step, span / max_points)
+    grid = t[0] + step * np.arange(int(np.floor(span / step)) + 1)
+    m_u = np.interp(grid, t, m)
+    window = _odd(smooth_s / step, polyorder + 2)
+    if window > grid.size:
+        window = grid.size if grid.size % 2 else grid.size - 1
+    if window <= polyorder:
+        raise ParameterError(
+            f"record of {grid.size} samples is too short for a Savitzky-Golay window of "
+            f"order {polyorder}"
+        )
+    q = savgol_filter(m_u, window, polyorder, deriv=1, delta=step, mode="interp")
+    m_s = savgol_filter(m_u, window, polyorder, deriv=0, mode="interp")
+    return FlowRateSeries(time_s=grid, mass_kg=m_s, q_kg_s=q, dt_s=step, window=window)
