@@ -1,0 +1,454 @@
+"""Drive one DEM cell on LAMMPS: fill, flow until steady, sample, checkpoint, resume.
+
+The run advances in chunks of ``chunk_steps`` steps (one ``run`` command each, no set-up
+between chunks). After each chunk the driver reads the chunk averages of ``fix avg``
+(Σ m vₓ, kinetic energy, forces on the base and on every pillar) and the packing and
+velocity profiles of ``fix prof``. The flow is declared steady when, over the last
+``window_chunks`` chunks, both the flux (Σ m vₓ) and the kinetic energy pass the windowed
+slope test of :func:`~pillarflow.dem.analysis.windowed_slope_test` (or the layer has
+arrested); the driver then samples ``sample_chunks`` more chunks and averages over them.
+Checkpoints are LAMMPS restart files (``write_restart``) plus a small JSON of the driver's
+history, written at chunk boundaries; ``resume`` continues from the latest one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError, PillarflowError
+from ._lammps_loader import new_lammps
+from .analysis import bagnold_fit, momentum_budget, thickness_from_profile, windowed_slope_test
+from .inputs import (
+    BIN_WIDTH,
+    DemConfig,
+    SystemData,
+    averaged_quantities,
+    build_system,
+    data_text,
+    deck_text,
+    tilt_commands,
+)
+from .units import RHO_GRAIN_REDUCED, ReducedUnits
+
+LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, LMP_TYPE_ARRAY = 0, 1, 2
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunControl:
+    """How long to run and when to call the flow steady (steps are LAMMPS steps).
+
+    Parameters
+    ----------
+    settle_steps : int
+        Steps of preparation under normal gravity with viscous damping before the tilt
+        (not part of the flow record; 0 with ``gravity = 0``).
+    chunk_steps : int
+        Steps per chunk (the averaging and decision interval; multiple of 10).
+    window_chunks : int
+        Length of the steadiness window in chunks.
+    rel_tol : float
+        Relative drift tolerated over the window (flux and kinetic energy), and largest
+        mean momentum rate |dP/dt| over the window relative to the weight M g sin θ.
+    min_chunks : int
+        No steadiness is declared before this many chunks (the initial collapse).
+    sample_chunks : int
+        Chunks averaged once the flow is steady.
+    max_steps : int
+        Hard limit; a run that reaches it is reported with ``steady = False``, averaged
+        over its last window.
+    checkpoint_every : int
+        Steps between restart files (0: only at the end).
+    u_arrest : float
+        Mean velocity [√(gd)] below which the layer counts as arrested (steady).
+    """
+
+    settle_steps: int = 60_000
+    chunk_steps: int = 1000
+    window_chunks: int = 50
+    rel_tol: float = 0.03
+    min_chunks: int = 100
+    sample_chunks: int = 100
+    max_steps: int = 3_000_000
+    checkpoint_every: int = 100_000
+    u_arrest: float = 1e-3
+    progress_every: int = 10
+
+    def __post_init__(self) -> None:
+        for name in ("settle_steps", "chunk_steps", "window_chunks", "min_chunks", "sample_chunks",
+                     "max_steps", "checkpoint_every", "progress_every"):
+            v = getattr(self, name)
+            if int(v) != v or v < 0:
+                raise ParameterError(f"{name} = {v!r} must be an integer >= 0")
+        if self.chunk_steps < 10 or self.chunk_steps % 10:
+            raise ParameterError(f"chunk_steps = {self.chunk_steps} must be a multiple of 10")
+        if self.window_chunks < 3:
+            raise ParameterError(f"window_chunks = {self.window_chunks} must be >= 3")
+        if self.settle_steps % self.chunk_steps:
+            raise ParameterError(f"settle_steps = {self.settle_steps} must be a multiple of "
+                                 f"chunk_steps = {self.chunk_steps}")
+        if self.checkpoint_every % self.chunk_steps:
+            raise ParameterError(f"checkpoint_every = {self.checkpoint_every} must be a "
+                                 f"multiple of chunk_steps = {self.chunk_steps}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in self.__slots__}
+
+
+@dataclass
+class History:
+    """Per-chunk record kept by the driver (saved with every checkpoint)."""
+
+    step: list[int] = field(default_factory=list)
+    avg: list[list[float]] = field(default_factory=list)       # fix avg, per chunk
+    p_end: list[float] = field(default_factory=list)            # Σ m vx at chunk end
+    rho: list[list[float]] = field(default_factory=list)        # density/mass per bin
+    vx: list[list[float]] = field(default_factory=list)         # vx per bin
+    p_start: float = 0.0
+    step_start: int = 0
+    steady_at: int | None = None                                # chunk index
+    tilted: bool = False
+    lammps_s: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+    @classmethod
+    def from_dict(cls, doc: dict[str, Any]) -> History:
+        return cls(**doc)
+
+
+def _stderr(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+class DemRun:
+    """One DEM cell on one LAMMPS instance (which may span several MPI ranks).
+
+    Parameters
+    ----------
+    config : DemConfig
+    control : RunControl
+    out_dir : path
+        Run directory: ``config.json``, ``cell.data``, ``in.lmp``, restart files,
+        ``result.json``.
+    progress : callable or None
+        Receives one line of progress text (default: stderr on rank 0; None: silent).
+    """
+
+    def __init__(self, config: DemConfig, control: RunControl, out_dir: str | Path, *,
+                 progress: Callable[[str], None] | None = _stderr,
+                 units: ReducedUnits | None = None) -> None:
+        self.config = config
+        self.units = units or ReducedUnits()
+        self.control = control
+        self.out_dir = Path(out_dir)
+        self.system: SystemData = build_system(config)
+        self.names = averaged_quantities(self.system)
+        self.history = History()
+        self.lmp: Any = None
+        self._progress = progress
+        self.rank = 0
+        self.nprocs = 1
+        self._n_bins = 0
+
+    # ---------------------------------------------------------------- set-up
+    def _open(self) -> None:
+        self.lmp = new_lammps()
+        self.rank = int(self.lmp.extract_setting("world_rank"))
+        self.nprocs = int(self.lmp.extract_setting("world_size"))
+        if self.rank != 0:
+            self._progress = None
+
+    def _commands(self, text: str) -> None:
+        for line in text.splitlines():
+            if line and not line.startswith("#"):
+                self.lmp.command(line)
+
+    def start(self) -> None:
+        """Write the run directory and create the system from the data file."""
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        data = self.out_dir / "cell.data"
+        deck = deck_text(self.config, self.system, str(data),
+                         chunk_steps=self.control.chunk_steps)
+        self._open()
+        if self.rank == 0:
+            data.write_text(data_text(self.system))
+            (self.out_dir / "in.lmp").write_text(deck)
+            (self.out_dir / "config.json").write_text(json.dumps(
+                {"config": self.config.to_dict(), "control": self.control.to_dict()}, indent=1))
+        # LAMMPS reads data files on rank 0 only, which has just written it
+        self._commands(deck)
+        self._after_setup()
+
+    def resume(self) -> None:
+        """Re-open the latest checkpoint of ``out_dir`` (configuration must match)."""
+        restart = latest_restart(self.out_dir)
+        if restart is None:
+            raise PillarflowError(f"--resume: no restart file in {str(self.out_dir)!r}")
+        stored = json.loads((self.out_dir / "config.json").read_text())
+        if stored["config"] != json.loads(json.dumps(self.config.to_dict())):
+            raise ParameterError(
+                f"--resume: the run in {str(self.out_dir)!r} has a different configuration; "
+                "use the same flags as the original run, or another --out")
+        state = json.loads(restart.with_suffix(".json").read_text())
+        self.history = History.from_dict(state)
+        deck = deck_text(self.config, self.system, str(self.out_dir / "cell.data"),
+                         chunk_steps=self.control.chunk_steps, restart_file=str(restart),
+                         tilted=self.history.tilted)
+        self._open()
+        self._commands(deck)
+        self._after_setup()
+        self._say(f"resumed from {restart.name} at step {self.steps}")
+
+    def _after_setup(self) -> None:
+        self.lmp.command("run 0 post no")  # set-up; fills the chunk count
+        self._n_bins = int(self.lmp.extract_compute("bins", LMP_STYLE_GLOBAL, 0) or 0)
+
+    def settle(self) -> None:
+        """Let the layer settle under normal gravity, then tilt (no-op once tilted)."""
+        if self.history.tilted:
+            return
+        c = self.control
+        t0 = time.perf_counter()
+        if c.settle_steps and self.config.gravity > 0:
+            while self.steps < c.settle_steps:
+                self.lmp.command(f"run {c.chunk_steps} pre no post no")
+                if self.control.checkpoint_every and \
+                        self.steps % self.control.checkpoint_every == 0:
+                    self.checkpoint()
+            self._say(f"step {self.steps}: settled; tilting to {self.config.theta_deg:g} deg")
+        self._commands("\n".join(tilt_commands(self.config)))
+        self.lmp.command("run 0 post no")
+        self.history.lammps_s += time.perf_counter() - t0
+        self.history.tilted = True
+        self.history.step_start = self.steps
+        self.history.p_start = self._thermo("c_mvx")
+
+    def _thermo(self, key: str) -> float:
+        return float(self.lmp.last_thermo()[key])
+
+    # ---------------------------------------------------------------- loop
+    @property
+    def steps(self) -> int:
+        return int(self.lmp.extract_global("ntimestep")) if self.lmp is not None else 0
+
+    def _say(self, msg: str) -> None:
+        if self._progress is not None:
+            self._progress(msg)
+
+    def run_chunk(self) -> None:
+        """Advance one chunk and record its averages."""
+        n = self.control.chunk_steps
+        t0 = time.perf_counter()
+        self.lmp.command(f"run {n} pre no post no")
+        self.history.lammps_s += time.perf_counter() - t0
+        lmp = self.lmp
+        h = self.history
+        h.step.append(self.steps)
+        h.avg.append([lmp.extract_fix("avg", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, i)
+                      for i in range(len(self.names))])
+        h.p_end.append(self._thermo("c_mvx"))
+        nb = self._n_bins
+        h.rho.append([lmp.extract_fix("prof", LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, i, 2)
+                      for i in range(nb)])
+        h.vx.append([lmp.extract_fix("prof", LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, i, 3)
+                     for i in range(nb)])
+
+    def _chunks(self) -> int:
+        return len(self.history.step)
+
+    def check_steady(self) -> bool:
+        """Windowed slope test on flux and kinetic energy over the last window."""
+        c = self.control
+        if self._chunks() < max(c.min_chunks, c.window_chunks):
+            return False
+        w = c.window_chunks
+        t = np.asarray(self.history.step[-w:], dtype=float) * self.config.dt
+        avg = np.asarray(self.history.avg[-w:])
+        mass = self.system.free_mass
+        u = avg[:, 0] / mass
+        ke = avg[:, 1]
+        if abs(float(u.mean())) < c.u_arrest:
+            return True
+        floor_ke = 0.5 * mass * c.u_arrest**2
+        # flux plateau as a force: |dP/dt| over the window small against M g sin θ
+        p = self.history.p_end
+        p0 = p[-w - 1] if len(p) > w else self.history.p_start
+        rate = (p[-1] - p0) / (t[-1] - t[0] + self.control.chunk_steps * self.config.dt)
+        drive = mass * self.config.gravity * math.sin(self.config.theta_rad)
+        if drive > 0 and abs(rate) > c.rel_tol * drive:
+            return False
+        return (windowed_slope_test(t, u, rel_tol=c.rel_tol, abs_floor=c.u_arrest).steady
+                and windowed_slope_test(t, ke, rel_tol=c.rel_tol, abs_floor=floor_ke).steady)
+
+    def checkpoint(self) -> Path:
+        """Write ``restart.<step>`` and its driver state ``restart.<step>.json``."""
+        path = self.out_dir / f"restart.{self.steps:010d}"
+        self.lmp.command(f"write_restart {path}")
+        if self.rank == 0:
+            path.with_suffix(".json").write_text(json.dumps(self.history.to_dict()))
+        return path
+
+    def run(self) -> DemResult:
+        """Run chunks until steady + sampled, or ``max_steps``; return the result."""
+        c = self.control
+        wall0 = time.perf_counter()
+        lammps0 = self.history.lammps_s
+        self.settle()
+        done = False
+        while not done and self.steps + c.chunk_steps <= c.max_steps:
+            self.run_chunk()
+            k = self._chunks()
+            if self.history.steady_at is None and self.check_steady():
+                self.history.steady_at = k
+                self._say(f"step {self.steps}: steady; sampling {c.sample_chunks} chunks")
+            if self.history.steady_at is not None and k - self.history.steady_at >= \
+                    c.sample_chunks:
+                done = True
+            if c.progress_every and k % c.progress_every == 0:
+                u = self.history.avg[-1][0] / self.system.free_mass
+                self._say(f"step {self.steps}: U = {u:.4g} sqrt(gd), "
+                          f"KE = {self.history.avg[-1][1]:.4g} mgd, "
+                          f"{'sampling' if self.history.steady_at else 'flowing'}")
+            if c.checkpoint_every and self.steps % c.checkpoint_every == 0 and not done:
+                self.checkpoint()
+        if self.control.checkpoint_every:
+            self.checkpoint()
+        wall = time.perf_counter() - wall0
+        result = self.result(wall_s=wall, lammps_s=self.history.lammps_s - lammps0)
+        if self.rank == 0:
+            (self.out_dir / "result.json").write_text(json.dumps(result.to_dict(), indent=1))
+        return result
+
+    def close(self) -> None:
+        if self.lmp is not None:
+            self.lmp.close()
+            self.lmp = None
+
+    # ---------------------------------------------------------------- results
+    def sample_window(self) -> slice:
+        """Chunks averaged for the result: after steadiness, else the last window."""
+        k = self._chunks()
+        if self.history.steady_at is not None and self.history.steady_at < k:
+            return slice(self.history.steady_at, k)
+        return slice(max(0, k - self.control.window_chunks), k)
+
+    def result(self, *, wall_s: float, lammps_s: float,
+               units: ReducedUnits | None = None) -> DemResult:
+        return measure(self, wall_s=wall_s, lammps_s=lammps_s, units=units or self.units)
+
+    def positions(self) -> np.ndarray:
+        """Positions of all atoms sorted by atom id (rank 0 of a 1-rank run)."""
+        x = np.array(self.lmp.numpy.extract_atom("x"))[: self.lmp.extract_global("nlocal")]
+        ids = np.array(self.lmp.numpy.extract_atom("id"))[: x.shape[0]]
+        return x[np.argsort(ids)].copy()
+
+
+def latest_restart(out_dir: Path) -> Path | None:
+    """The restart file with the highest step that has its driver state next to it."""
+    files = sorted(p for p in Path(out_dir).glob("restart.*")
+                   if p.suffix != ".json" and p.with_suffix(".json").exists())
+    return files[-1] if files else None
+
+
+@dataclass(frozen=True)
+class DemResult:
+    """Steady measurements of one DEM run, in SI and reduced units (see :meth:`to_dict`)."""
+
+    values: dict[str, Any]
+
+    def __getitem__(self, key: str) -> Any:
+        return self.values[key]
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.values)
+
+
+def measure(run: DemRun, *, wall_s: float, lammps_s: float, units: ReducedUnits) -> DemResult:
+    """Average the sample window of ``run`` into a :class:`DemResult`."""
+    cfg, sysd, h = run.config, run.system, run.history
+    lay = cfg.layout
+    win = run.sample_window()
+    avg = np.asarray(h.avg[win])
+    mean = dict(zip(run.names, avg.mean(axis=0), strict=True))
+    mass = sysd.free_mass
+    area = lay.lx * lay.ly
+    u = mean["mvx"] / mass
+    # packing profile: density/mass of a bin uses the whole cell area; pillars take a part
+    zlo = cfg.base_roughness if cfg.rough_base else 0.0
+    nb = len(h.rho[-1]) if h.rho else 0
+    width = BIN_WIDTH
+    z = zlo + (np.arange(nb) + 0.5) * width
+    rho = np.asarray(h.rho[win]).mean(axis=0) if nb else np.zeros(0)
+    vx = np.asarray(h.vx[win]).mean(axis=0) if nb else np.zeros(0)
+    phi_z = rho / RHO_GRAIN_REDUCED * area / lay.free_area
+    z_bed = (cfg.base_roughness / 2 + cfg.base_diameter / 2) if cfg.rough_base else 0.0
+    thick, phi_bulk = thickness_from_profile(z, phi_z, volume_per_area=sysd.free_volume
+                                             / lay.free_area, z_bed=z_bed)
+    theta = cfg.theta_rad
+    g = cfg.gravity if cfg.gravity > 0 else 1.0
+    fr = u / math.sqrt(g * thick * math.cos(theta))
+    q_tilde = u * thick / math.sqrt(g)
+    n_p = len(sysd.pillar_ids)
+    f_each = [float(mean[f"p{k}_fx"]) for k in range(n_p)]
+    pillar_sum = float(np.sum(f_each)) if n_p else 0.0
+    steps_win = (h.step[win.stop - 1] - (h.step[win.start - 1] if win.start > 0
+                                         else h.step_start))
+    p0 = h.p_end[win.start - 1] if win.start > 0 else h.p_start
+    rate = (h.p_end[win.stop - 1] - p0) / (steps_win * cfg.dt) if steps_win else 0.0
+    budget = momentum_budget(mass=mass, theta_rad=theta, gravity=cfg.gravity, area=area,
+                             base_fx=float(mean["base_fx"]), pillar_fx=pillar_sum,
+                             momentum_rate=rate)
+    u_s, bag_rms = bagnold_fit(z - z_bed, vx, h=thick)
+    # reduced → SI (d, m = ρ_g π d³/6, g of ``units``)
+    rho_bulk = phi_bulk * units.rho_grain_kg_m3
+    f_pillar_si = pillar_sum / n_p * units.force_n if n_p else math.nan
+    h_si = thick * units.length_m
+    u_si = u * units.velocity_m_s
+    d_p_si = lay.diameter * units.length_m
+    f_norm = (pillar_sum / n_p / (phi_bulk * RHO_GRAIN_REDUCED * g * thick**2 * lay.diameter
+                                  * math.cos(theta)) if n_p else math.nan)
+    n_atoms_free = sysd.n_free
+    steps_run = h.step[-1] if h.step else 0  # settling included, as in lammps_s
+    values = {
+        "Q_tilde": q_tilde, "U_m_s": u_si, "h_over_d": thick, "Fr": fr, "phi": phi_bulk,
+        "F_pillar_N": f_pillar_si,
+        "momentum_balance_rel_error": budget["rel_error"],
+        "steady": h.steady_at is not None, "steps": int(h.step[-1]) if h.step else 0,
+        "wall_s": wall_s,
+        "theta_deg": cfg.theta_deg, "chi_per_cm2": lay.chi / units.length_m**2 / 1e4,
+        "n_pillars": n_p, "n_grains": n_atoms_free, "cell_x_over_d": lay.lx,
+        "cell_y_over_d": lay.ly, "pillar_diameter_m": d_p_si, "seed": cfg.seed,
+        "arrested": bool(abs(u) < run.control.u_arrest),
+        "F_pillar_each_N": [f * units.force_n for f in f_each],
+        "F_pillar_normalised": f_norm,
+        "drag_fh_equivalent_N": rho_bulk * units.g_m_s2 * h_si**2 * d_p_si * math.cos(theta),
+        "basal_shear_stress_Pa": budget["basal_stress"] * units.stress_pa,
+        "driving_stress_Pa": budget["driving_stress"] * units.stress_pa,
+        "forest_stress_Pa": budget["forest_stress"] * units.stress_pa,
+        "momentum_balance_rel_error_with_inertia": budget["rel_error_with_inertia"],
+        "sample_chunks": win.stop - win.start, "sample_steps": steps_win,
+        "U_reduced": u, "u_surface_over_U": (u_s / u if u else math.nan),
+        "bagnold_u_surface_over_U_expected": 5.0 / 3.0, "bagnold_rms_rel": bag_rms,
+        "profile_z_over_d": (z - z_bed).tolist(), "profile_phi": phi_z.tolist(),
+        "profile_vx_over_sqrt_gd": vx.tolist(),
+        "lammps_s": lammps_s, "driver_share": (1 - lammps_s / wall_s) if wall_s > 0 else None,
+        "atom_steps_per_s": (n_atoms_free * steps_run / h.lammps_s if h.lammps_s else None),
+        "nprocs": run.nprocs,
+    }
+    return DemResult({k: _plain(v) for k, v in values.items()})
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, (np.floating, np.integer, np.bool_)):
+        return v.item()
+    return v
