@@ -12,9 +12,13 @@ layer is arrested). With k = 0 the root is the paper's closed form x = A/(Δμ �
 
 The root is bracketed in closed form: each of the three positive terms of f is at most
 A, so x* ≤ min(√(A/k), ∛(A/k), A/(Δμ−A)) when Δμ ≥ A (and x* ≤ min(s, ∛((A+(A−Δμ)s)/k)),
-s = √(A/k), otherwise), and the largest term is at least A/3, so the bound is within a
-factor 3 of the root. f is convex on x > 0, so Halley's iteration started from this
-upper bound converges in two to four steps; a final Newton step polishes the last bit.
+s = √(A/k), otherwise); when Δμ ≥ A the largest term is at least A/3, so the bound is
+within a factor 3 of the root. f is convex on x > 0, so Halley's iteration started from
+this upper bound converges in a few steps (one to four for most points, at most about
+ten); a final Newton step polishes the last bit. (A ≤ 0 has no positive root because Δμ > 0, which
+:class:`pillarflow.params.MuI` enforces.) The kernel also evaluates I_b = I0 x, Q̃ and Fr
+inline rather than through :mod:`pillarflow.physics`, for speed; the tests check them
+against the physics functions.
 The result agrees with a bracketed scalar root finder to ~1e-15 (tests/verification).
 """
 
@@ -112,6 +116,10 @@ def solve_steady_kernel(
         if st == STEADY:
             u = i0 * x / a_coef
             ib = i0 * x
+            if not u < math.inf:  # overflow at absurd sizes: no finite steady state
+                st = ACCELERATING
+                u = math.inf
+                ib = math.inf
         elif st == ARRESTED:
             u = 0.0
             ib = 0.0

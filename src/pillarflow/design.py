@@ -21,15 +21,16 @@ root search on the exact steady solution.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
-import numpy as np
 from scipy.optimize import brentq
 
 from ._validate import check_range, scalar
-from .errors import ParameterError
-from .params import PAPER, ModelParams
-from .steady import solve_steady
+from .errors import ParameterError, PillarflowWarning
+from .params import PAPER, PER_CM2, ModelParams
+from .physics import spacing_from_chi
+from .steady import flux_ratio, solve_steady
 
 
 def forest_term(chi_m2: float, h_m: float, *, params: ModelParams = PAPER) -> float:
@@ -59,16 +60,16 @@ class CriticalDensity:
 
     @property
     def chi_per_cm2(self) -> float:
-        return self.chi_m2 / 1e4
+        return self.chi_m2 / PER_CM2
 
     @property
     def spacing_m(self) -> float:
         """Spacing Δ = χ^{-1/2} of the square lattice with this density."""
-        return math.inf if self.chi_m2 == 0 else self.chi_m2**-0.5
+        return float(spacing_from_chi(self.chi_m2))
 
     @property
     def trees_per_hectare(self) -> float:
-        return self.chi_m2 * 1e4
+        return self.chi_m2 * 1e4  # 1 ha = 1e4 m^2
 
     def to_dict(self) -> dict[str, float | bool]:
         return {
@@ -147,8 +148,20 @@ def critical_density(
                            params.drag.cd > 0), forest_term(chi, h, params=params))
 
 
+FROUDE_WARN = 5.0
+"""Bare-incline Froude number above which the inertial estimate gets a warning."""
+
+
 def _inertial_critical_density(theta: float, h: float, r: float, params: ModelParams) -> float:
-    bare = float(solve_steady(theta, h, 0.0, params=params).Q_tilde)
+    bare_sol = solve_steady(theta, h, 0.0, params=params)
+    bare = float(bare_sol.Q_tilde)
+    if float(bare_sol.Fr) > FROUDE_WARN:
+        warnings.warn(
+            f"the bare-incline flow has Fr = {float(bare_sol.Fr):.3g} with these grains "
+            f"(d = {params.grains.diameter_m:g} m) at h = {h:g} m, far outside the dense regime "
+            "the paper fitted; the inertial critical density depends on it strongly. Use "
+            "inertial=False (the paper's transposition) or grain parameters of the field "
+            "material.", PillarflowWarning, stacklevel=3)
     big_d = params.drag.pillar_diameter_m
     chi_max = (1.0 - 1e-12) / big_d**2
     if params.drag.beta > 0:
@@ -169,6 +182,4 @@ def _inertial_critical_density(theta: float, h: float, r: float, params: ModelPa
 def flux_ratio_point(theta_rad: float, h_m: float, chi_m2: float, *,
                      params: ModelParams = PAPER) -> float:
     """Q(χ)/Q(0) at one point (convenience over :func:`pillarflow.steady.flux_ratio`)."""
-    sol = solve_steady(np.array([theta_rad, theta_rad]), h_m, np.array([chi_m2, 0.0]),
-                       params=params)
-    return float(sol.Q_tilde[0] / sol.Q_tilde[1])
+    return float(flux_ratio(theta_rad, h_m, chi_m2, params=params))

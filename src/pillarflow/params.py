@@ -177,7 +177,9 @@ class PillarDrag:
     @property
     def critical_froude(self) -> float:
         """Fr_c = √(β/C_d), where inertial and quasi-static drag are equal (inf if C_d = 0)."""
-        return math.inf if self.cd == 0 else math.sqrt(self.beta / self.cd)
+        from .physics.forest import critical_froude
+
+        return critical_froude(beta=self.beta, cd=self.cd)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

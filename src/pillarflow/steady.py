@@ -9,7 +9,7 @@ The balance per unit bed area, divided by ρ g h cos θ (paper Eq. 8):
 With C_d = 0 it has the paper's closed form (Eq. 7); with C_d > 0 it is a cubic in U with
 one positive root (solved exactly in :mod:`pillarflow._cubic`). Each point carries a
 state: ``steady``, ``arrested`` (no positive root: the layer stops) or ``accelerating``
-(no steady state: the driving exceeds the largest friction, possible only with C_d = 0).
+(no steady state: the driving exceeds the largest friction, possible only when C_d χ = 0).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from . import _cubic
 from ._validate import check_range
 from .errors import ParameterError
 from .params import PAPER, PER_CM2, ModelParams, apply_overrides
-from .physics import bagnold_inertial_number, mu_of_i
+from .physics import bagnold_inertial_number, forest_drag_per_area, mu_of_i
 
 STATE_NAMES = np.array(["steady", "arrested", "accelerating"])
 """State names indexed by the integer state codes of the kernel."""
@@ -100,10 +100,11 @@ def balance_residual(
     i_b = bagnold_inertial_number(u, h, theta_rad=theta, grain_diameter_m=p.grains.diameter_m,
                                   phi=p.grains.phi, g_m_s2=g)
     mu_b = mu_of_i(i_b, mu1=p.friction.mu1, mu2=p.friction.mu2, i0=p.friction.i0)
-    big_d = p.drag.pillar_diameter_m
+    drag = forest_drag_per_area(h, u, chi_m2=chi, theta_rad=theta, beta=p.drag.beta,
+                                cd=p.drag.cd, rho_kg_m3=p.grains.rho_bulk_kg_m3,
+                                pillar_diameter_m=p.drag.pillar_diameter_m, g_m_s2=g)
     with np.errstate(invalid="ignore"):
-        r = (np.tan(theta) - mu_b - p.drag.beta * chi * h * big_d
-             - p.drag.cd * chi * big_d * u**2 / (g * np.cos(theta)))
+        r = np.tan(theta) - mu_b - drag / (p.grains.rho_bulk_kg_m3 * g * h * np.cos(theta))
     if where is not None:
         r = np.where(where, r, np.nan)
     return r
@@ -175,7 +176,8 @@ def closed_form_q_tilde(
         {\\tan\\theta_2+\\beta\\chi hD-\\tan\\theta}
         \\sqrt{\\phi\\cos\\theta}\\,(h/d)^{5/2}
 
-    Valid where 0 < tan θ − tan θ1 − βχhD < tan θ2 − tan θ1; elsewhere returns NaN.
+    Valid where 0 < tan θ − tan θ1 − βχhD < tan θ2 − tan θ1; returns 0 where the layer is
+    arrested (numerator ≤ 0) and inf where it accelerates (denominator ≤ 0).
     """
     theta = np.asarray(theta_rad, dtype=float)
     h = np.asarray(h_m, dtype=float)
@@ -186,7 +188,7 @@ def closed_form_q_tilde(
     den = p.friction.mu2 + s - np.tan(theta)
     q = (2 * p.friction.i0 / 5 * num / den * np.sqrt(p.grains.phi * np.cos(theta))
          * (h / p.grains.diameter_m) ** 2.5)
-    return np.where((num > 0) & (den > 0), q, np.nan)
+    return np.where(num <= 0, 0.0, np.where(den <= 0, np.inf, q))
 
 
 def arrest_thickness(
@@ -201,8 +203,8 @@ def arrest_thickness(
     (inf without pillars or with β = 0; 0 when θ ≤ θ1). The paper notes this arrest of
     thick layers in its densest forest (h/d ≳ 12.5 at 29.5°) as a failure of averaging.
     """
-    theta = np.asarray(theta_rad, dtype=float)
-    chi = np.asarray(chi_m2, dtype=float)
+    theta = check_range("theta_rad", theta_rad, 0.0, np.pi / 2)
+    chi = check_range("chi_m2", chi_m2, 0.0, low_inclusive=True)
     excess = np.maximum(np.tan(theta) - params.friction.mu1, 0.0)
     denom = params.drag.beta * chi * params.drag.pillar_diameter_m
     with np.errstate(divide="ignore", invalid="ignore"):

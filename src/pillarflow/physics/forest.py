@@ -80,8 +80,10 @@ def froude_number(
 def drag_regime_ratio(froude: ArrayLike, *, beta: float, cd: float) -> np.ndarray:
     """Ratio of inertial to quasi-static drag, f_i/f_h = (C_d/β) Fr²."""
     fr = np.asarray(froude, dtype=float)
+    if cd == 0:
+        return np.zeros_like(fr)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(cd == 0, 0.0, cd / beta * fr**2)
+        return np.divide(cd, beta) * fr**2 if beta > 0 else np.full_like(fr, np.inf)
 
 
 def critical_froude(*, beta: float, cd: float) -> float:
