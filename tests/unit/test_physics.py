@@ -76,3 +76,8 @@ def test_flow_rule_scaling():
     u = ph.flow_rule_velocity(h, hs, b=0.14)
     q_tilde = u * h / (9.81**0.5 * d**1.5)
     assert float(q_tilde) == pytest.approx(0.14 * 10**1.5 * 10 / 4)
+
+
+def test_regime_ratio_without_quasi_static_drag():
+    assert np.all(np.isinf(ph.drag_regime_ratio([0.5, 1.0], beta=0.0, cd=3.0)))
+    assert np.all(ph.drag_regime_ratio([0.5, 1.0], beta=1.5, cd=0.0) == 0.0)

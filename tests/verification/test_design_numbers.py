@@ -74,3 +74,10 @@ def test_design_rejects_bad_inputs():
 def test_flux_ratio_vectorised():
     r = pf.flux_ratio(math.radians(29.5), np.array([2e-3, 4e-3]), 5100.0)
     assert np.all((r > 0) & (r < 1))
+
+
+def test_inertial_transposition_with_lab_grains_warns():
+    # Lab grains (450 µm) in a 1 m deep flow give Fr >> 1 under μ(I): the inertial
+    # estimate is then outside the model's range and must say so.
+    with pytest.warns(pf.PillarflowWarning, match="Fr"):
+        critical_density(THETA_MID, 1.0, 2 / 3, params=PAPER.replace(pillar_diameter_m=0.2))

@@ -183,3 +183,15 @@ def test_solution_residual_method_and_broadcasting():
     steady = sol.state == "steady"
     assert np.all(np.abs(r[steady]) < 1e-12)
     assert PAPER.drag.cd == 3.0
+
+
+def test_extreme_sizes_never_give_nan():
+    p = pf.predict(30.0, [1e-12, 1e300], 1.0, beta=0.0)
+    assert not np.any(np.isnan(p.U_m_s))
+    assert p.state[1] == "accelerating"
+
+
+def test_closed_form_reference_states():
+    th = np.radians([20.0, 30.0, 40.0])
+    q = pf.closed_form_q_tilde(th, 10 * D_GRAIN, 0.0)
+    assert q[0] == 0.0 and np.isfinite(q[1]) and np.isinf(q[2])

@@ -1,0 +1,117 @@
+"""The virtual campaign: which runs the virtual lab does, following the paper's protocol.
+
+The paper (arXiv:2303.01617, Sec. II) measures stopping curves h_stop(θ) for χ = 0, 0.25,
+0.51, 1.00 cm⁻²; then 60 flow runs at θ = 29.5° with h/d between 5 and 22, and 45 runs
+with θ from 24.5° to 32.5° by 0.5° at h ≈ 10 d, each repeated at least three times. The
+full plan follows that protocol; the quick plan keeps its structure with fewer points.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..params import PAPER, PER_CM2, ModelParams
+from ..physics import hstop, tan_theta1_of_chi
+from ..steady import solve_steady
+
+PAPER_DENSITIES_PER_CM2: tuple[float, ...] = (0.0, 0.25, 0.51, 1.00)
+"""Pillar densities of the paper's forests (Sec. II.A)."""
+
+
+@dataclass(frozen=True, slots=True)
+class FlowRun:
+    """One steady-flow run of the virtual lab (one repeat of one condition)."""
+
+    run_id: str
+    theta_deg: float
+    chi_per_cm2: float
+    target_h_over_d: float
+    repeat: int
+    seed: int
+    series: str  # "thickness" (θ = 29.5°) or "slope" (h ≈ 10 d)
+
+
+@dataclass(frozen=True, slots=True)
+class StopRun:
+    """One stopping-thickness measurement: the deposit left once the supply stops."""
+
+    run_id: str
+    theta_deg: float
+    chi_per_cm2: float
+    seed: int
+
+
+@dataclass(frozen=True, slots=True)
+class Plan:
+    """The whole virtual campaign and the truth of the virtual lab."""
+
+    flow_runs: tuple[FlowRun, ...]
+    stop_runs: tuple[StopRun, ...]
+    truth: ModelParams = field(default=PAPER)
+    quick: bool = False
+    seed: int = 2023
+
+
+def tan_theta1_truth(chi_per_cm2: float, truth: ModelParams) -> float:
+    """tan θ1(χ) of the virtual lab's stopping law (paper Fig. 2 inset)."""
+    return float(tan_theta1_of_chi(
+        chi_per_cm2 * PER_CM2, tan_theta1_0=truth.friction.mu1, alpha=truth.stopping.alpha,
+        pillar_diameter_m=truth.drag.pillar_diameter_m, grain_diameter_m=truth.grains.diameter_m))
+
+
+def _stop_angles(chi: float, truth: ModelParams, n: int) -> np.ndarray:
+    """Slopes where h_stop lies between ~1.5 d and ~15 d (the range of the paper's Fig. 2)."""
+    t1 = tan_theta1_truth(chi, truth)
+    t2 = truth.friction.mu2
+    lam = truth.stopping.lambda_
+    # h/d = lam (t2 - t)/(t - t1)  ->  t = (x t1 + lam t2)/(x + lam)
+    lo = math.degrees(math.atan((15 * t1 + lam * t2) / (15 + lam)))
+    hi = math.degrees(math.atan((1.5 * t1 + lam * t2) / (1.5 + lam)))
+    return np.round(np.linspace(lo, hi, n) * 2) / 2  # the paper's half-degree steps
+
+
+def _flows(theta_deg: float, h_over_d: float, chi: float, truth: ModelParams) -> bool:
+    sol = solve_steady(math.radians(theta_deg), h_over_d * truth.grains.diameter_m,
+                       chi * PER_CM2, params=truth)
+    return bool(sol.state == "steady")
+
+
+def paper_plan(*, quick: bool = False, truth: ModelParams = PAPER, seed: int = 2023) -> Plan:
+    """The paper's protocol (``quick=False``) or a reduced version of it.
+
+    Full: 15 thicknesses h/d ∈ [5, 22] per density at 29.5° (60 conditions), the slopes
+    24.5°–32.5° by 0.5° at h = 10 d where the truth model flows (≈ 45 conditions), three
+    repeats each; stopping curves with 9 slopes per density. Quick: 5 thicknesses and 5
+    slopes per density, two repeats, 5 stopping slopes per density.
+    """
+    n_h, n_rep, n_stop = (5, 2, 5) if quick else (15, 3, 9)
+    rng = np.random.default_rng(seed)
+    flow: list[FlowRun] = []
+    for chi in PAPER_DENSITIES_PER_CM2:
+        conditions = [(29.5, float(h), "thickness") for h in np.linspace(5, 22, n_h)]
+        slopes = [t for t in np.arange(24.5, 32.51, 0.5) if _flows(t, 10.0, chi, truth)]
+        if quick:
+            idx = np.unique(np.linspace(0, len(slopes) - 1, 5).round().astype(int))
+            slopes = [slopes[i] for i in idx]
+        conditions += [(float(t), 10.0, "slope") for t in slopes]
+        for theta, h, series in conditions:
+            for rep in range(n_rep):
+                run_id = f"flow_chi{chi:.2f}_th{theta:.1f}_h{h:.2f}_r{rep}"
+                flow.append(FlowRun(run_id, theta, chi, h, rep,
+                                    int(rng.integers(2**31)), series))
+    stop: list[StopRun] = []
+    for chi in PAPER_DENSITIES_PER_CM2:
+        for theta in _stop_angles(chi, truth, n_stop):
+            stop.append(StopRun(f"stop_chi{chi:.2f}_th{theta:.1f}", float(theta), chi,
+                                int(rng.integers(2**31))))
+    return Plan(tuple(flow), tuple(stop), truth, quick, seed)
+
+
+def truth_hstop_over_d(theta_deg: float, chi_per_cm2: float, truth: ModelParams) -> float:
+    """h_stop/d of the virtual lab's truth at one point (for reference lines)."""
+    return float(hstop(math.radians(theta_deg), tan_theta1=tan_theta1_truth(chi_per_cm2, truth),
+                       tan_theta2=truth.friction.mu2, lambda_=truth.stopping.lambda_,
+                       grain_diameter_m=1.0))
