@@ -20,6 +20,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "predict",
     "design",
     "fit",
+    "process",
+    "dem",
     # further sub-commands (process, fit, simulate, reproduce, dem) are added here
 )
 """Sub-command modules under :mod:`pillarflow.commands`, in help order."""

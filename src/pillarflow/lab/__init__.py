@@ -3,6 +3,14 @@
 See ``docs/lab.md`` for the file formats and the method.
 """
 
+from .campaign import (
+    REQUIRED_COLUMNS,
+    TIDY_COLUMNS,
+    Campaign,
+    CampaignTable,
+    GroupResult,
+    read_campaign_table,
+)
 from .derivative import FlowRateSeries, despike, flow_rate
 from .derived import mean_velocity, normalised_flow_rate, q_tilde_scale_kg_s
 from .plateau import (
@@ -19,6 +27,12 @@ from .synthetic import SyntheticTruth, synthetic_record
 from .warnings import DataRepairWarning, LabWarning, MetadataWarning, NoPlateauWarning
 
 __all__ = [
+    "REQUIRED_COLUMNS",
+    "TIDY_COLUMNS",
+    "Campaign",
+    "CampaignTable",
+    "GroupResult",
+    "read_campaign_table",
     "DataRepairWarning",
     "FlowRateSeries",
     "LabWarning",

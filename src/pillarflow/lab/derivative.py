@@ -29,6 +29,23 @@ def robust_sigma(x: np.ndarray) -> float:
     return float(MAD_TO_SIGMA * np.median(np.abs(x - np.median(x))))
 
 
+def noise_sigma(time_s: np.ndarray, mass_kg: np.ndarray) -> float:
+    """Robust standard deviation σ_M of white scale noise, from second differences.
+
+    Each sample minus the linear interpolation of its two neighbours removes any locally
+    linear trend; for white noise of variance σ² that difference has variance
+    σ²(1 + w² + (1 − w)²) (w the interpolation weight, 1/2 for regular sampling).
+    """
+    t = np.asarray(time_s, dtype=float)
+    m = np.asarray(mass_kg, dtype=float)
+    if m.size < 3:
+        return float("nan")
+    w = (t[1:-1] - t[:-2]) / (t[2:] - t[:-2])
+    d = m[1:-1] - (m[:-2] + w * (m[2:] - m[:-2]))
+    factor = np.sqrt(1 + w**2 + (1 - w) ** 2)
+    return robust_sigma(d / factor)
+
+
 def median_step(time_s: np.ndarray) -> float:
     """Median sampling step [s] of increasing time stamps."""
     return float(np.median(np.diff(time_s)))
@@ -45,15 +62,16 @@ def despike(time_s: np.ndarray, mass_kg: np.ndarray, *, width_s: float = 0.3,
 
     A sample is a spike when it departs from the running median (over about ``width_s``,
     at least 7 samples) by more than ``threshold`` robust standard deviations of the
-    departures. A running median follows a straight line and a start-up ramp exactly, so
-    only short excursions are flagged.
+    scale noise (:func:`noise_sigma`), and departs by as much from a straight line through
+    its neighbours (the other candidates left out). A running median follows a straight line and a
+    start-up ramp exactly, so only short excursions are flagged.
 
     Returns
     -------
     keep : ndarray of bool
         False for the spikes.
     sigma_kg : float
-        Robust standard deviation of the departures (the scale noise, ≈ σ_M).
+        The scale noise σ_M of :func:`noise_sigma`.
     """
     m = np.asarray(mass_kg, dtype=float)
     k = _odd(width_s / median_step(time_s), 7)
@@ -61,11 +79,29 @@ def despike(time_s: np.ndarray, mass_kg: np.ndarray, *, width_s: float = 0.3,
     if k < 3:
         return np.ones(m.size, dtype=bool), float("nan")
     resid = m - median_filter(m, size=k, mode="nearest")
-    sigma = robust_sigma(resid)
+    sigma = noise_sigma(time_s, m)
     if not np.isfinite(sigma) or sigma == 0:
         scale = float(np.max(np.abs(m))) if m.size else 0.0
         sigma = max(sigma if np.isfinite(sigma) else 0.0, 1e-12 * max(scale, 1.0))
-    keep = np.abs(resid - np.median(resid)) <= threshold * sigma
+    cand = np.flatnonzero(np.abs(resid - np.median(resid)) > threshold * sigma)
+    keep = np.ones(m.size, dtype=bool)
+    if cand.size == 0:
+        return keep, sigma
+    # a spike shifts the running median of its neighbours by one rank on a steep M(t):
+    # confirm each candidate against a line through its window without the candidates
+    t = np.asarray(time_s, dtype=float)
+    clean = np.ones(m.size, dtype=bool)
+    clean[cand] = False
+    half = k // 2
+    for i in cand:
+        lo, hi = max(0, i - half), min(m.size, i + half + 1)
+        idx = np.arange(lo, hi)
+        idx = idx[clean[lo:hi]]
+        if idx.size < 3:
+            keep[i] = False
+            continue
+        coef = np.polyfit(t[idx] - t[i], m[idx], 1)
+        keep[i] = abs(m[i] - coef[1]) <= threshold * sigma
     return keep, sigma
 
 
