@@ -22,6 +22,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "fit",
     "process",
     "dem",
+    "simulate",
     # further sub-commands (process, fit, simulate, reproduce, dem) are added here
 )
 """Sub-command modules under :mod:`pillarflow.commands`, in help order."""

@@ -1,0 +1,207 @@
+"""``pillarflow dem``: grain-scale DEM of a forest cell on LAMMPS (extra ``pillarflow[dem]``).
+
+``dem run`` runs one cell to steady state and prints its measurements; ``dem calibrate``
+fits β and C_d over finished runs (``--runs``) or runs the default campaign
+(``--execute``); ``--plan`` only prints the campaign and its estimated cost.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from ..errors import ParameterError, PillarflowError
+from ._common import add_json_flag, print_json
+
+RUN_KEYS = ("Q_tilde", "U_m_s", "h_over_d", "Fr", "phi", "F_pillar_N",
+            "momentum_balance_rel_error", "steady", "steps", "wall_s")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("dem", help="grain-scale DEM of a forest cell (LAMMPS)",
+                       description=__doc__)
+    dsub = p.add_subparsers(dest="dem_command", metavar="DEM_COMMAND")
+    dsub.required = True
+    r = dsub.add_parser("run", help="run one cell to steady state and sample it")
+    _add_cell_flags(r)
+    r.add_argument("--out", type=Path, default=None,
+                   help="run directory (default dem_runs/<point>)")
+    r.add_argument("--resume", action="store_true", help="continue from the latest restart")
+    r.add_argument("--force", action="store_true", help="reuse an existing run directory")
+    add_json_flag(r)
+    r.set_defaults(func=run)
+    c = dsub.add_parser("calibrate", help="beta and C_d from several runs")
+    c.add_argument("--runs", nargs="*", type=Path, default=[],
+                   help="run directories (or result.json files) to fit")
+    c.add_argument("--execute", action="store_true",
+                   help="run the default campaign first (long: see --plan)")
+    c.add_argument("--plan", action="store_true",
+                   help="print the default campaign and its estimated cost, run nothing")
+    c.add_argument("--campaign-dir", type=Path, default=Path("dem_campaign"))
+    c.add_argument("--np", type=int, default=1, help="MPI ranks per run")
+    c.add_argument("--max-steps", type=int, default=3_000_000)
+    c.add_argument("--speed", type=float, default=2.5e7,
+                   help="atom-steps/s assumed by --plan (measured: 1.5e7 on 1 rank, "
+                        "2.3-3e7 on 2)")
+    add_json_flag(c)
+    c.set_defaults(func=run_calibrate)
+
+
+def _add_cell_flags(r: argparse.ArgumentParser) -> None:
+    r.add_argument("--theta-deg", type=float, required=True, help="slope θ [deg]")
+    r.add_argument("--h-over-d", type=float, required=True, help="target thickness h/d")
+    r.add_argument("--chi-per-cm2", type=float, required=True, help="pillar density χ [cm⁻²]")
+    r.add_argument("--cells", type=int, default=1, help="lattice cells per side (default 1)")
+    r.add_argument("--np", type=int, default=1, help="MPI ranks (default 1)")
+    r.add_argument("--max-steps", type=int, default=3_000_000)
+    r.add_argument("--seed", type=int, default=1)
+    r.add_argument("--orientation-deg", type=float, default=0.0,
+                   help="lattice axes vs slope [deg]: 0 (aligned), 45 (centred square), ...")
+    r.add_argument("--arrangement", default="lattice", help="lattice | random")
+    r.add_argument("--random-pillars", type=int, default=4,
+                   help="pillars of a random arrangement (same χ)")
+    r.add_argument("--grain-diameter-m", type=float, default=450e-6)
+    r.add_argument("--pillar-diameter-m", type=float, default=2e-3)
+    r.add_argument("--bare-cell-d", type=float, default=20.0,
+                   help="cell side for χ = 0 [grain diameters]")
+    r.add_argument("--friction", type=float, default=0.5, help="grain friction μ_p")
+    r.add_argument("--rolling-friction", type=float, default=0.0, help="rolling μ_r")
+    r.add_argument("--restitution", type=float, default=0.9)
+
+
+def _point(args: argparse.Namespace):
+    from ..dem.inputs import ContactModel
+    from ..dem.runner import RunControl
+    from ..dem.setup import cell_config
+
+    contact = ContactModel(friction=args.friction, rolling_friction=args.rolling_friction,
+                           restitution=args.restitution)
+    cfg, units = cell_config(
+        theta_deg=args.theta_deg, h_over_d=args.h_over_d, chi_per_cm2=args.chi_per_cm2,
+        cells=args.cells, orientation_deg=args.orientation_deg, arrangement=args.arrangement,
+        n_random_pillars=args.random_pillars, grain_diameter_m=args.grain_diameter_m,
+        pillar_diameter_m=args.pillar_diameter_m, bare_cell_d=args.bare_cell_d,
+        seed=args.seed, contact=contact)
+    control = RunControl(max_steps=args.max_steps,
+                         settle_steps=min(RunControl().settle_steps,
+                                          args.max_steps // 2 // 1000 * 1000))
+    return cfg, control, units
+
+
+def execute(cfg, control, units, out: Path, *, nprocs: int, resume: bool) -> dict:
+    """Run one cell in-process (1 rank) or under ``mpiexec`` (several); return its result."""
+    from ..dem._lammps_loader import lammps_module
+
+    lammps_module()  # clear error if the extra is missing
+    if nprocs < 1:
+        raise ParameterError(f"--np = {nprocs} must be >= 1")
+    if nprocs == 1:
+        from ..dem.runner import DemRun
+
+        dem = DemRun(cfg, control, out, units=units)
+        try:
+            dem.resume() if resume else dem.start()
+            return dem.run().to_dict()
+        finally:
+            dem.close()
+    from ..dem.worker import write_request
+
+    write_request(out, cfg, control, units, resume=resume)
+    mpiexec = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or \
+        shutil.which("mpiexec")
+    if mpiexec is None:
+        raise PillarflowError("--np > 1 needs mpiexec (pip install pillarflow[dem])")
+    cmd = [mpiexec, "-np", str(nprocs), sys.executable, "-m", "pillarflow.dem.worker",
+           str(out)]
+    proc = subprocess.run(cmd, stdout=sys.stderr, env=dict(os.environ))
+    if proc.returncode != 0:
+        raise PillarflowError(f"the MPI run failed (exit {proc.returncode}): {' '.join(cmd)}")
+    return json.loads((out / "result.json").read_text())
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg, control, units = _point(args)
+    out = args.out or Path("dem_runs") / (
+        f"theta{args.theta_deg:g}_h{args.h_over_d:g}_chi{args.chi_per_cm2:g}_"
+        f"{args.arrangement}_seed{args.seed}")
+    if out.exists() and any(out.iterdir()) and not (args.resume or args.force):
+        raise ParameterError(f"--out = {str(out)!r} exists; pass --resume to continue it "
+                             "or --force to start it again")
+    if args.force and not args.resume and out.exists():
+        for f in out.glob("restart.*"):
+            f.unlink()
+    result = execute(cfg, control, units, out, nprocs=args.np, resume=args.resume)
+    if args.json:
+        doc = {k: result[k] for k in RUN_KEYS}
+        doc.update({k: v for k, v in result.items() if k not in RUN_KEYS})
+        doc["out"] = str(out)
+        print_json(doc)
+    else:
+        for k in RUN_KEYS:
+            print(f"{k} = {result[k]}")
+        print(f"out = {out}")
+    return 0
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    from ..dem.calibrate import DEFAULT_CAMPAIGN, compare_bare, fit_drag, load_results
+    from ..dem.setup import cell_config
+
+    if args.plan:
+        rows = []
+        for theta, hd, chi in DEFAULT_CAMPAIGN:
+            cfg, _ = cell_config(theta_deg=theta, h_over_d=hd, chi_per_cm2=chi)
+            from ..dem.inputs import build_system
+
+            n = build_system(cfg).n_free
+            rows.append({"theta_deg": theta, "h_over_d": hd, "chi_per_cm2": chi,
+                         "n_grains": n, "steps": args.max_steps,
+                         "estimated_wall_s": n * args.max_steps / args.speed,
+                         "command": f"pillarflow dem run --theta-deg {theta:g} --h-over-d "
+                                    f"{hd:g} --chi-per-cm2 {chi:g} --np {args.np} --out "
+                                    f"{args.campaign_dir}/theta{theta:g}_chi{chi:g} --json"})
+        total = sum(r["estimated_wall_s"] for r in rows)
+        if args.json:
+            print_json({"runs": rows, "estimated_total_wall_s": total})
+        else:
+            for r in rows:
+                minutes = r["estimated_wall_s"] / 60
+                print(f"{r['command']}    # {r['n_grains']} grains, ~{minutes:.0f} min")
+            print(f"total ~ {total / 3600:.1f} h at {args.speed:.3g} atom-steps/s")
+        return 0
+    dirs = list(args.runs)
+    if args.execute:
+        ns = argparse.Namespace
+        for theta, hd, chi in DEFAULT_CAMPAIGN:
+            out = args.campaign_dir / f"theta{theta:g}_chi{chi:g}"
+            a = ns(theta_deg=theta, h_over_d=hd, chi_per_cm2=chi, cells=1, np=args.np,
+                   max_steps=args.max_steps, seed=1, orientation_deg=0.0,
+                   arrangement="lattice", random_pillars=4, grain_diameter_m=450e-6,
+                   pillar_diameter_m=2e-3, bare_cell_d=20.0, friction=0.5,
+                   rolling_friction=0.0, restitution=0.9)
+            cfg, control, units = _point(a)
+            if not (out / "result.json").exists():
+                resume = out.exists() and any(out.glob("restart.*"))
+                execute(cfg, control, units, out, nprocs=args.np, resume=resume)
+            dirs.append(out)
+    if not dirs:
+        raise ParameterError("dem calibrate needs --runs DIR ... or --execute (see --plan)")
+    results = load_results(dirs)
+    fit = fit_drag(results)
+    doc = {"drag": fit.to_dict(), "bare_vs_mu_of_I": compare_bare(results),
+           "runs": [str(d) for d in dirs]}
+    if args.json:
+        print_json(doc)
+    else:
+        d = doc["drag"]
+        print(f"beta = {d['beta']:.3g} ± {d['beta_err']:.2g}  (paper 1.5 ± 0.1)")
+        print(f"C_d  = {d['cd']:.3g} ± {d['cd_err']:.2g}  (paper 3 ± 1)")
+        for b in doc["bare_vs_mu_of_I"]:
+            print(f"bare θ = {b['theta_deg']:g}°: I_b = {b['I_b']:.3g}, tanθ = "
+                  f"{b['mu_dem']:.3f}, paper μ(I_b) = {b['mu_paper']:.3f}")
+    return 0

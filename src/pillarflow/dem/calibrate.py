@@ -1,0 +1,149 @@
+"""From several DEM runs: β and C_d of the pillar drag, and the bare-incline μ(I) check.
+
+Drag law (arXiv:2303.01617 Sec. III): f = β ρ g h² D cos θ + C_d ρ h D U², so
+
+.. math:: \\frac{f}{\\rho g h^2 D\\cos\\theta} = \\beta + C_d\\,\\mathrm{Fr}^2,
+
+a straight line in Fr² whose intercept is β and slope C_d (paper: β = 1.5 ± 0.1,
+C_d = 3 ± 1 for D/d = 4.4). The fit uses :mod:`pillarflow.fitting.core` (bounded least
+squares and Gauss–Newton covariance) when it is importable, else scipy directly.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import DataFormatError, ParameterError
+from ..params import PAPER, ModelParams
+from ..physics.rheology import bagnold_inertial_number, mu_of_i
+
+PAPER_BETA = (1.5, 0.1)
+PAPER_CD = (3.0, 1.0)
+
+
+@dataclass(frozen=True)
+class DragFit:
+    """β and C_d from F/(ρ g h² D cos θ) = β + C_d Fr², with 1σ errors."""
+
+    beta: float
+    beta_err: float
+    cd: float
+    cd_err: float
+    n_runs: int
+    redchi2: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"beta": self.beta, "beta_err": self.beta_err, "cd": self.cd,
+                "cd_err": self.cd_err, "n_runs": self.n_runs, "redchi2": self.redchi2,
+                "paper_beta": PAPER_BETA[0], "paper_beta_err": PAPER_BETA[1],
+                "paper_cd": PAPER_CD[0], "paper_cd_err": PAPER_CD[1],
+                "beta_sigma_from_paper": _sigma(self.beta, self.beta_err, *PAPER_BETA),
+                "cd_sigma_from_paper": _sigma(self.cd, self.cd_err, *PAPER_CD)}
+
+
+def _sigma(v: float, e: float, ref: float, ref_e: float) -> float:
+    tot = math.hypot(e, ref_e) if math.isfinite(e) else ref_e
+    return (v - ref) / tot
+
+
+def load_results(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
+    """Read ``result.json`` of run directories (or the JSON files themselves)."""
+    out = []
+    for p in paths:
+        path = Path(p)
+        if path.is_dir():
+            path = path / "result.json"
+        try:
+            out.append(json.loads(path.read_text()))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise DataFormatError(f"cannot read a DEM result from {str(path)!r}: {exc}") \
+                from None
+    return out
+
+
+def drag_points(results: Iterable[Mapping[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
+    """(Fr², F/(ρ g h² D cos θ)) of the runs with pillars."""
+    x, y = [], []
+    for r in results:
+        if r.get("n_pillars", 0) and r.get("F_pillar_normalised") is not None:
+            x.append(float(r["Fr"]) ** 2)
+            y.append(float(r["F_pillar_normalised"]))
+    return np.asarray(x), np.asarray(y)
+
+
+def fit_drag(results: Iterable[Mapping[str, Any]]) -> DragFit:
+    """Straight-line fit of F/(ρ g h² D cos θ) against Fr² (needs >= 2 runs with pillars)."""
+    x, y = drag_points(results)
+    if x.size < 2 or np.ptp(x) == 0:
+        raise ParameterError(f"fit_drag needs >= 2 runs with pillars at different Fr; got "
+                             f"{x.size}")
+
+    def resid(p: np.ndarray) -> np.ndarray:
+        return p[0] + p[1] * x - y
+
+    try:
+        from ..fitting.core import covariance, solve
+    except ImportError:  # pragma: no cover - the fitting module is part of pillarflow
+        from scipy.optimize import least_squares
+
+        res = least_squares(resid, [1.0, 1.0])
+        jac, chi2, popt = res.jac, float(res.fun @ res.fun), res.x
+        dof = x.size - 2
+        redchi2 = chi2 / dof if dof > 0 else math.nan
+        cov = np.linalg.pinv(jac.T @ jac) * redchi2
+    else:
+        out = solve(resid, [1.0, 1.0], [-np.inf, -np.inf], [np.inf, np.inf], [1.0, 1.0],
+                    what="DEM drag fit")
+        popt = out.x
+        cov, redchi2, _ = covariance(out.jac, out.chi2, x.size, weighted=False)
+    err = np.sqrt(np.diag(cov)) if np.all(np.isfinite(cov)) else np.full(2, math.nan)
+    return DragFit(float(popt[0]), float(err[0]), float(popt[1]), float(err[1]), int(x.size),
+                   float(redchi2))
+
+
+def compare_bare(results: Iterable[Mapping[str, Any]], params: ModelParams = PAPER
+                 ) -> list[dict[str, float]]:
+    """Bare-incline runs against μ(I): tan θ of the run vs μ(I_b) of the paper's beads.
+
+    For each run, I_b is the Bagnold basal inertial number of its measured U and h
+    (:func:`~pillarflow.physics.rheology.bagnold_inertial_number`, d = its grain size);
+    at steady state the DEM's own μ_b = tan θ (the weight carried by the base), to compare
+    with the paper's μ(I_b) (θ1 = 22.2°, θ2 = 36.6°, I0 = 0.35).
+    """
+    out = []
+    fr = params.friction
+    for r in results:
+        if r.get("n_pillars", 0):
+            continue
+        theta = math.radians(float(r["theta_deg"]))
+        d = float(r.get("grain_diameter_m", params.grains.diameter_m))
+        h = float(r["h_over_d"]) * d
+        i_b = float(bagnold_inertial_number(float(r["U_m_s"]), h, theta_rad=theta,
+                                            grain_diameter_m=d, phi=float(r["phi"]),
+                                            g_m_s2=params.setup.g_m_s2))
+        mu_paper = float(mu_of_i(i_b, mu1=fr.mu1, mu2=fr.mu2, i0=fr.i0))
+        out.append({"theta_deg": float(r["theta_deg"]), "h_over_d": float(r["h_over_d"]),
+                    "I_b": i_b, "mu_dem": math.tan(theta), "mu_paper": mu_paper,
+                    "basal_mu_measured": (float(r["basal_shear_stress_Pa"])
+                                          / float(r["driving_stress_Pa"]) * math.tan(theta)),
+                    "steady": bool(r["steady"])})
+    return out
+
+
+#: the default campaign: (θ [deg], h/d, χ [cm⁻²]) — Fr spread for the β, C_d regression
+DEFAULT_CAMPAIGN: tuple[tuple[float, float, float], ...] = (
+    (24.0, 10.0, 1.0), (27.0, 10.0, 1.0), (30.0, 10.0, 1.0), (33.0, 10.0, 1.0),
+    (24.0, 10.0, 0.0), (27.0, 10.0, 0.0), (30.0, 10.0, 0.0),
+)
+
+
+def campaign_cost(*, n_grains: int, steps: int, atom_steps_per_s: float) -> float:
+    """Wall time [s] of one run: grains × steps / speed."""
+    return n_grains * steps / atom_steps_per_s

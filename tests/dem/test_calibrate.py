@@ -1,0 +1,36 @@
+"""β, C_d regression and the μ(I) comparison on synthetic runs (no LAMMPS)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pillarflow.dem.calibrate import compare_bare, fit_drag
+from pillarflow.params import PAPER
+from pillarflow.physics.rheology import bagnold_inertial_number
+
+
+def test_fit_drag_recovers_a_known_law():
+    rng = np.random.default_rng(0)
+    fr = np.linspace(0.1, 1.0, 8)
+    y = 1.5 + 3.0 * fr**2 + rng.normal(0, 0.02, fr.size)  # the paper's law + noise
+    runs = [{"n_pillars": 1, "Fr": f, "F_pillar_normalised": v} for f, v in zip(fr, y, strict=True)]
+    fit = fit_drag(runs + [{"n_pillars": 0, "Fr": 0.3}])  # bare runs are ignored
+    assert fit.n_runs == 8
+    assert fit.beta == pytest.approx(1.5, abs=4 * fit.beta_err)
+    assert fit.cd == pytest.approx(3.0, abs=4 * fit.cd_err)
+    assert 0 < fit.beta_err < 0.1
+
+
+def test_compare_bare_uses_bagnold_inertial_number():
+    d, h, u, th = 450e-6, 10 * 450e-6, 0.2, math.radians(25)
+    run = {"n_pillars": 0, "theta_deg": 25.0, "h_over_d": 10.0, "U_m_s": u, "phi": 0.6,
+           "basal_shear_stress_Pa": 1.0, "driving_stress_Pa": 1.0, "steady": True}
+    (row,) = compare_bare([run])
+    # I_b = 5 U d / (2 sqrt(φ g h³ cos θ)) (paper Sec. III)
+    assert row["I_b"] == pytest.approx(5 * u * d / (2 * math.sqrt(0.6 * 9.81 * h**3
+                                                                  * math.cos(th))))
+    assert row["I_b"] == pytest.approx(float(bagnold_inertial_number(
+        u, h, theta_rad=th, grain_diameter_m=d, phi=0.6, g_m_s2=9.81)))
+    fr = PAPER.friction
+    assert fr.mu1 < row["mu_paper"] < fr.mu2
