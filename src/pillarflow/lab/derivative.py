@@ -158,7 +158,9 @@ def flow_rate(time_s: np.ndarray, mass_kg: np.ndarray, *, smooth_s: float = 1.0,
     span = float(t[-1] - t[0])
     step = median_step(t) if dt_s is None else float(dt_s)
     step = max(step, span / max_points)
-    grid = t[0] + step * np.arange(int(np.floor(span / step)) + 1)
+    n = max(int(round(span / step)), 1) + 1
+    step = span / (n - 1)  # the grid spans the record exactly
+    grid = np.linspace(t[0], t[-1], n)
     m_u = np.interp(grid, t, m)
     window = _odd(smooth_s / step, polyorder + 2)
     if window > grid.size:

@@ -19,7 +19,7 @@ def q_tilde_scale_kg_s(params: ModelParams = PAPER) -> float:
     """The flux unit ρ W g^½ d^{3/2} [kg/s] with ρ = φ ρ_g (paper: Q̃ = ⟨Q⟩ / this).
 
     >>> round(q_tilde_scale_kg_s(), 6)  # 1512 * 0.37 * 9.81**0.5 * (450e-6)**1.5
-    0.016611
+    0.016727
     """
     g = params.grains
     return (g.rho_bulk_kg_m3 * params.setup.width_m * math.sqrt(params.setup.g_m_s2)

@@ -384,7 +384,8 @@ def fit_steady_flow_rate(time_s: np.ndarray, mass_kg: np.ndarray, t_start_s: flo
     """
     t = np.asarray(time_s, dtype=float)
     m = np.asarray(mass_kg, dtype=float)
-    sel = (t >= t_start_s) & (t <= t_end_s)
+    eps = 1e-9 * max(abs(t_end_s - t_start_s), 1.0)  # window ends are sample times
+    sel = (t >= t_start_s - eps) & (t <= t_end_s + eps)
     if sel.sum() < 4:
         raise ParameterError(
             f"window [{t_start_s:g}, {t_end_s:g}] s holds {int(sel.sum())} samples; "

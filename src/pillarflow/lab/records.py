@@ -14,7 +14,7 @@ Format (one file per run)::
     ...
 
 * Comment lines start with ``#``; those of the form ``# key = value`` carry metadata
-  (numbers are converted to ``float``, anything else is kept as text).
+  (numbers are converted to ``float``, anything else, and ``run_id``, is kept as text).
 * The header names ``time_s`` and exactly one of ``mass_kg`` or ``mass_g`` (grams are
   converted to kilograms). Other columns are ignored, with a :class:`MetadataWarning`.
 * Empty, ``nan`` or ``inf`` fields are dropouts: the row is dropped with a
@@ -186,7 +186,13 @@ def write_scale_record(
 # ---------------------------------------------------------------------------------- reading
 
 
-def _parse_meta_value(text: str) -> Any:
+#: metadata keys always kept as text
+TEXT_METADATA = ("run_id", "operator", "date", "material", "notes")
+
+
+def _parse_meta_value(text: str, key: str = "") -> Any:
+    if key in TEXT_METADATA:
+        return text
     try:
         value = float(text)
     except ValueError:
@@ -299,12 +305,12 @@ def read_scale_record(path: str | Path) -> ScaleRecord:
                 if header is not None:
                     warn(MetadataWarning, f"{src}:{lineno}: metadata line after the header "
                          f"({key} = {value}) used", notes)
-                if key in metadata and metadata[key] != _parse_meta_value(value):
+                if key in metadata and metadata[key] != _parse_meta_value(value, key):
                     raise DataFormatError(
                         f"{src}:{lineno}: metadata {key!r} given twice with different "
                         f"values ({metadata[key]!r} and {value!r})"
                     )
-                metadata[key] = _parse_meta_value(value)
+                metadata[key] = _parse_meta_value(value, key)
             continue
         if header is None:
             delimiter = next((d for d in (",", ";", "\t") if d in line), ",")

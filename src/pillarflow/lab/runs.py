@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -226,17 +227,21 @@ def analyse_run(record: ScaleRecord | str | Path, *, theta_deg: float | None = N
              f"{opt.despike_threshold:g} sigma from the running median; sigma = "
              f"{noise * 1e3:.3g} g)", notes)
     tc, mc = t[keep], m[keep]
-    flow = flow_rate(tc, mc, smooth_s=opt.smooth_s, polyorder=opt.polyorder)
+    t0 = float(tc[0])  # work in time since the first sample: invariant to a clock offset
+    flow = flow_rate(tc - t0, mc, smooth_s=opt.smooth_s, polyorder=opt.polyorder)
     window = detect_steady_window(flow, opt)
     nan = math.nan
     q = q_std = nan
     if np.isfinite(window.t_start_s):
         try:
-            fit = fit_steady_flow_rate(tc, mc, window.t_start_s, window.t_end_s,
+            fit = fit_steady_flow_rate(tc - t0, mc, window.t_start_s, window.t_end_s,
                                        shrink=opt.shrink)
             q, q_std = fit.q_kg_s, fit.q_std_kg_s
         except ParameterError:
             pass
+    flow = dataclasses.replace(flow, time_s=flow.time_s + t0)
+    window = dataclasses.replace(window, t_start_s=window.t_start_s + t0,
+                                 t_end_s=window.t_end_s + t0)
     if not window.steady:
         warn(NoPlateauWarning, f"{src}: {window.reason}", notes)
     n_tare = max(3, int(0.5 / median_step(tc)))

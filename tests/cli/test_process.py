@@ -1,0 +1,73 @@
+"""``pillarflow process``: JSON contract, repeats, flags, errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from pillarflow.cli import main
+from pillarflow.lab import synthetic_record, write_scale_record
+
+
+@pytest.fixture()
+def records(tmp_path):
+    paths = []
+    for i, q in enumerate((0.20, 0.21, 0.19)):
+        rec, _ = synthetic_record(seed=i, q_kg_s=q, plateau_s=15, tail_s=4)
+        meta = {"theta_deg": 29.5, "chi_per_cm2": 0.51, "h_over_d": 10.0, "run_id": f"r{i}"}
+        paths.append(write_scale_record(tmp_path / f"r{i}.csv", rec.time_s, rec.mass_kg, meta))
+    return paths
+
+
+def _json(capsys, argv):
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    return json.loads(out)
+
+
+def test_single_file_json(capsys, records):
+    doc = _json(capsys, ["process", str(records[0]), "--json"])
+    for key in ("Q_kg_s", "Q_std_kg_s", "t_start_s", "t_end_s", "Q_tilde", "Q_tilde_std"):
+        assert isinstance(doc[key], float)
+    assert doc["steady"] is True
+    assert doc["Q_kg_s"] == pytest.approx(0.20, rel=5e-3)
+    assert doc["runs"][0]["run_id"] == "r0"
+    assert doc["theta_deg"] == 29.5
+
+
+def test_repeats_averaged(capsys, records):
+    doc = _json(capsys, ["process", *map(str, records), "--json"])
+    assert len(doc["runs"]) == 3 and "Q_kg_s" not in doc
+    (group,) = doc["groups"]
+    assert group["n_repeats"] == 3
+    assert group["Q_kg_s"] == pytest.approx(sum(r["Q_kg_s"] for r in doc["runs"]) / 3)
+
+
+def test_flags_override_metadata_plot_and_table(capsys, records, tmp_path):
+    plot, table = tmp_path / "f.png", tmp_path / "t.csv"
+    doc = _json(capsys, ["process", str(records[0]), "--theta-deg", "31", "--chi-per-cm2",
+                         "0", "--h-over-d", "12", "--plot", str(plot), "--out", str(table),
+                         "--json"])
+    assert doc["theta_deg"] == 31 and doc["chi_per_cm2"] == 0 and doc["h_over_d"] == 12
+    assert plot.stat().st_size > 1000
+    assert table.read_text().startswith("chi_per_cm2,theta_deg,h_over_d,Q_tilde,Q_tilde_std")
+    err = capsys.readouterr().err
+    assert main(["process", str(records[0]), "--out", str(table)]) == 2
+    assert "exists" in capsys.readouterr().err
+    del err
+
+
+def test_text_output(capsys, records):
+    assert main(["process", *map(str, records)]) == 0
+    out = capsys.readouterr().out
+    assert "r0" in out and "n_repeats" in out
+
+
+def test_bad_file_exit_2(capsys, tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,mass\n0,1\n")
+    assert main(["process", str(bad), "--json"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    assert "bad.csv" in cap.err and "time_s" in cap.err
