@@ -1,0 +1,213 @@
+"""Plain NumPy implementation of the scheme of :mod:`~pillarflow.transient.numerics_numba`.
+
+Kept as the test oracle: array slicing instead of loops, the friction laws evaluated
+through the physics functions of :mod:`pillarflow.physics` (via the law objects) and the
+forest drag through :func:`pillarflow.physics.forest_drag_per_area`. Same signature as the
+numba ``ssp_step`` except that the law is an object (``law``) and the forest is given as
+the two fields χ [m⁻²] and D [m].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..physics import forest_drag_per_area
+from .boundaries import BC, fill_ghosts
+from .grid import NG
+
+
+def _slope(a, b, c, limiter):
+    dl = b - a
+    dr = c - b
+    if limiter == 0:
+        s = np.where(np.abs(dl) < np.abs(dr), dl, dr)
+    else:
+        m = np.minimum(np.minimum(2 * np.abs(dl), 2 * np.abs(dr)), 0.5 * np.abs(dl + dr))
+        s = np.where(dl > 0, m, -m)
+    return np.where(dl * dr <= 0, 0.0, s)
+
+
+def _vel(m, h, h_dry):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(h > h_dry, m / h, 0.0)
+
+
+def _hll(hl, ul, vl, hr, ur, vr, gc):
+    cl = np.sqrt(gc * hl)
+    cr = np.sqrt(gc * hr)
+    sl = np.minimum(ul - cl, ur - cr)
+    sr = np.maximum(ul + cl, ur + cr)
+    fl = (hl * ul, hl * ul * ul + 0.5 * gc * hl * hl, hl * ul * vl)
+    fr = (hr * ur, hr * ur * ur + 0.5 * gc * hr * hr, hr * ur * vr)
+    ql = (hl, hl * ul, hl * vl)
+    qr = (hr, hr * ur, hr * vr)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / (sr - sl)
+        out = []
+        for a, b, c, d in zip(fl, fr, ql, qr, strict=True):
+            mid = (sr * a - sl * b + sl * sr * (d - c)) * inv
+            out.append(np.where(sl >= 0, a, np.where(sr <= 0, b,
+                                                     np.where(sr - sl <= 0, 0.0, mid))))
+    return out
+
+
+def _faces(q, held, axis, gc, h_dry, order, limiter):
+    """Fluxes at the faces between consecutive cells along ``axis`` (1: y, 2: x),
+    for the faces NG-1+½ … n+NG-1+½ (all rows/columns of q)."""
+    normal, tang = (1, 2) if axis == 2 else (2, 1)
+    n = q.shape[axis] - 2 * NG
+
+    def take(a, start):
+        idx = [slice(None)] * a.ndim
+        idx[axis - (3 - a.ndim)] = slice(start, start + n + 1)
+        return a[tuple(idx)]
+
+    h = q[0]
+    un = _vel(q[normal], h, h_dry)
+    ut = _vel(q[tang], h, h_dry)
+    ha, hb = take(h, NG - 1), take(h, NG)
+    if order == 2:
+        hm, hp = take(h, NG - 2), take(h, NG + 1)
+        hl = ha + 0.5 * _slope(hm, ha, hb, limiter)
+        hr = hb - 0.5 * _slope(ha, hb, hp, limiter)
+        ua, ub, um, up = (take(un, s) for s in (NG - 1, NG, NG - 2, NG + 1))
+        va, vb, vm, vp = (take(ut, s) for s in (NG - 1, NG, NG - 2, NG + 1))
+        ul = ua + 0.5 * _slope(um, ua, ub, limiter)
+        ur = ub - 0.5 * _slope(ua, ub, up, limiter)
+        vl = va + 0.5 * _slope(vm, va, vb, limiter)
+        vr = vb - 0.5 * _slope(va, vb, vp, limiter)
+    else:
+        hl, hr = ha, hb
+        ul, ur = take(un, NG - 1), take(un, NG)
+        vl, vr = take(ut, NG - 1), take(ut, NG)
+    f_mass, f_norm, f_tang = _hll(hl, ul, vl, hr, ur, vr, gc)
+    ka, kb = take(held, NG - 1), take(held, NG)
+    lock = (ka | (ha <= h_dry)) & (kb | (hb <= h_dry))
+    f_mass = np.where(lock, 0.0, f_mass)
+    f_norm = np.where(lock, 0.25 * gc * (ha * ha + hb * hb), f_norm)
+    f_tang = np.where(lock, 0.0, f_tang)
+    out = [f_mass, None, None]
+    out[normal], out[tang] = f_norm, f_tang
+    return out
+
+
+def _held(q, chi, d_field, dx, dy, gc, g_sin, h_dry, law, beta, two_d):
+    h = q[0]
+    held = np.zeros(h.shape, dtype=bool)
+    c = (slice(1, -1), slice(1, -1)) if two_d else (slice(NG, -NG), slice(1, -1))
+    hc = h[c]
+    px = g_sin * hc - 0.25 * gc * (h[c[0], 2:] ** 2 - h[c[0], :-2] ** 2) / dx
+    if two_d:
+        py = -0.25 * gc * (h[2:, 1:-1] ** 2 - h[:-2, 1:-1] ** 2) / dy
+    else:
+        py = 0.0 * px
+    chid = chi[c] * d_field[c]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mus = law.mu_static(np.where(hc > h_dry, hc, 1.0), chi_d=chid)
+    thr = gc * hc * (mus + beta * chid * hc)
+    rest = (hc > h_dry) & (q[1][c] == 0) & (q[2][c] == 0)
+    held[c] = rest & (px * px + py * py <= thr * thr)
+    return held
+
+
+def _tau(law, h, s, *, theta_rad, g, chi, d_field, beta, cd):
+    """Basal friction + forest drag per unit area over ρ, and its derivative in s."""
+    chid = chi * d_field
+    gc = g * math.cos(theta_rad)
+    mu = law.mu(h, s, theta_rad=theta_rad, g_m_s2=g, chi_d=chid)
+    drag = forest_drag_per_area(h, s, chi_m2=chi, theta_rad=theta_rad, beta=beta, cd=cd,
+                                rho_kg_m3=1.0, pillar_diameter_m=d_field, g_m_s2=g)
+    dmu = law.dmu_dspeed(h, s, theta_rad=theta_rad, g_m_s2=g, chi_d=chid)
+    return gc * h * mu + drag, gc * h * dmu + 2.0 * cd * chid * h * s
+
+
+def friction_speed(law, h, m, dt, *, theta_rad, g, chi, d_field, beta, cd):
+    """Vectorised safeguarded Newton for h s + dt τ(s) = m (see the numba kernel)."""
+    gc = g * math.cos(theta_rad)
+    chid = chi * d_field
+    tau0 = gc * h * (law.mu_static(h, chi_d=chid) + beta * chid * h)
+    moving = m > dt * tau0
+    s_out = np.zeros_like(h)
+    if not np.any(moving):
+        return s_out
+    h, m, chi, d_field = h[moving], m[moving], chi[moving], d_field[moving]
+    kw = {"theta_rad": theta_rad, "g": g, "chi": chi, "d_field": d_field, "beta": beta,
+          "cd": cd}
+    lo = np.zeros_like(h)
+    hi = m / h
+    tau, _ = _tau(law, h, hi, **kw)
+    s = hi - dt * tau / h
+    s = np.where(s <= lo, 0.5 * hi, s)
+    active = np.ones(h.shape, dtype=bool)
+    for _ in range(80):
+        tau, dtau = _tau(law, h, s, **kw)
+        f = h * s + dt * tau - m
+        hi = np.where(active & (f > 0), s, hi)
+        lo = np.where(active & (f <= 0), s, lo)
+        s_new = s - f / (h + dt * dtau)
+        s_new = np.where((s_new > lo) & (s_new < hi), s_new, 0.5 * (lo + hi))
+        done = (np.abs(s_new - s) <= 1e-13 * s_new) | (hi - lo <= 1e-16 * hi)
+        s = np.where(active, s_new, s)
+        active &= ~done
+        if not np.any(active):
+            break
+    s_out[moving] = s
+    return s_out
+
+
+def euler_stage(q, chi, d_field, dt, dx, dy, g, theta_rad, h_dry, order, limiter, two_d,
+                codes, q_in, h_in, law, beta, cd):
+    """One forward-Euler stage; returns (new state, upslope flux sum, downslope flux sum)."""
+    sin_t, cos_t = math.sin(theta_rad), math.cos(theta_rad)
+    gc, g_sin = g * cos_t, g * sin_t
+    fill_ghosts(q, codes, 2 if two_d else 1)
+    held = _held(q, chi, d_field, dx, dy, gc, g_sin, h_dry, law, beta, two_d)
+    rows = slice(NG, q.shape[1] - NG)
+    cols = slice(NG, q.shape[2] - NG)
+    fx = _faces(q[:, rows, :], held[rows, :], 2, gc, h_dry, order, limiter)
+    if codes[0] == BC.INFLOW and q_in > 0:
+        fx[0][:, 0] = q_in
+        fx[1][:, 0] = q_in * (q_in / h_in) + 0.5 * gc * h_in * h_in
+        fx[2][:, 0] = 0.0
+    out = q.copy()
+    new = [q[c, rows, cols] - dt / dx * (fx[c][:, 1:] - fx[c][:, :-1]) for c in range(3)]
+    if two_d:
+        gy = _faces(q[:, :, cols], held[:, cols], 1, gc, h_dry, order, limiter)
+        for c in range(3):
+            new[c] = new[c] - dt / dy * (gy[c][1:, :] - gy[c][:-1, :])
+    new[1] = new[1] + dt * g_sin * new[0]
+    hn, mx, my = new
+    m = np.sqrt(mx * mx + my * my)
+    wet = (hn > h_dry) & (m > 0)
+    s = np.zeros_like(hn)
+    s[wet] = friction_speed(law, hn[wet], m[wet], dt, theta_rad=theta_rad, g=g,
+                            chi=chi[rows, cols][wet], d_field=d_field[rows, cols][wet],
+                            beta=beta, cd=cd)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fac = np.where(wet, s * hn / m, 0.0)
+    out[0, rows, cols] = hn
+    out[1, rows, cols] = mx * fac
+    out[2, rows, cols] = my * fac
+    return out, float(np.sum(fx[0][:, 0])), float(np.sum(fx[0][:, -1]))
+
+
+def ssp_step(q, chi, d_field, dt, dx, dy, g, theta_rad, h_dry, order, limiter, two_d, codes,
+             q_in, h_in, law, beta, cd):
+    """One step in place on q (forward Euler or SSP-RK2); returns the weighted fluxes."""
+    args = (chi, d_field, dt, dx, dy, g, theta_rad, h_dry, order, limiter, two_d, codes,
+            q_in, h_in, law, beta, cd)
+    q1, f_lo, f_hi = euler_stage(q, *args)
+    inner = (slice(None), slice(NG, q.shape[1] - NG), slice(NG, q.shape[2] - NG))
+    if order == 1:
+        q[inner] = q1[inner]
+        return f_lo, f_hi
+    q2, g_lo, g_hi = euler_stage(q1, *args)
+    q[inner] = 0.5 * (q[inner] + q2[inner])
+    stopped = (q2[1] == 0) & (q2[2] == 0)
+    stopped[:NG, :] = stopped[-NG:, :] = False
+    stopped[:, :NG] = stopped[:, -NG:] = False
+    q[1][stopped] = 0.0
+    q[2][stopped] = 0.0
+    return 0.5 * (f_lo + g_lo), 0.5 * (f_hi + g_hi)

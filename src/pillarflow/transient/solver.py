@@ -1,0 +1,230 @@
+"""The transient depth-averaged solver: configuration, time step, step, advance.
+
+Savage–Hutter-type equations in slope-aligned coordinates (x down-slope, y across),
+earth-pressure coefficient 1 (isotropic, hydrostatic normal stress):
+
+.. math::
+    \\partial_t h + \\partial_x(hu) + \\partial_y(hv) = 0
+
+    \\partial_t(hu) + \\partial_x(hu^2 + \\tfrac12 g\\cos\\theta h^2) + \\partial_y(huv)
+      = g h\\sin\\theta - \\frac{u}{|\\mathbf u|}\\,\\tau
+
+    \\partial_t(hv) + \\partial_x(huv) + \\partial_y(hv^2 + \\tfrac12 g\\cos\\theta h^2)
+      = - \\frac{v}{|\\mathbf u|}\\,\\tau
+
+with τ = g cosθ h μ_b + χ(β g h² D cosθ + C_d h D |u|²) (basal friction law + the forest
+drag of the paper's Eq. 6, per unit area over ρ). The scheme is described in
+:mod:`~pillarflow.transient.numerics_numba`.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import check_range, scalar
+from ..errors import ConvergenceError, ParameterError
+from ..params import PAPER, ModelParams
+from . import numerics_numba as nb
+from . import numerics_numpy as npy
+from .boundaries import BC, Boundaries, fill_field_ghosts
+from .friction import FrictionLaw
+from .grid import Grid
+from .sources import ForestField
+from .state import State
+
+
+class Limiter(enum.IntEnum):
+    """Slope limiters of the MUSCL reconstruction."""
+
+    MINMOD = 0
+    MC = 1
+
+    @classmethod
+    def parse(cls, name: str | Limiter) -> Limiter:
+        if isinstance(name, Limiter):
+            return name
+        try:
+            return cls[str(name).upper()]
+        except KeyError:
+            raise ParameterError(f"limiter = {name!r}; valid choices: minmod, mc") from None
+
+
+class Backend(str, enum.Enum):
+    """Implementations of the scheme: the numba kernels or the NumPy oracle."""
+
+    NUMBA = "numba"
+    NUMPY = "numpy"
+
+    @classmethod
+    def parse(cls, name: str | Backend) -> Backend:
+        try:
+            return cls(name)
+        except ValueError:
+            raise ParameterError(f"backend = {name!r}; valid choices: numba, numpy") from None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SchemeOptions:
+    """Numerical options.
+
+    Parameters
+    ----------
+    order : int
+        1 (piecewise constant, forward Euler) or 2 (MUSCL + SSP-RK2).
+    limiter : Limiter or str
+        ``minmod`` (default) or ``mc``.
+    cfl : float
+        Courant number, 0 < cfl ≤ 0.5 (dt = cfl / max((|u|+c)/dx + (|v|+c)/dy)).
+    h_dry_m : float
+        Dry threshold [m]: cells thinner than this have zero velocity.
+    dt_max_s : float
+        Largest time step [s] (used when everything is at rest).
+    backend : Backend or str
+        ``numba`` (default) or ``numpy`` (the oracle; slow).
+    """
+
+    order: int = 2
+    limiter: Limiter = Limiter.MINMOD
+    cfl: float = 0.4
+    h_dry_m: float = 1e-9
+    dt_max_s: float = 0.01
+    backend: Backend = Backend.NUMBA
+
+    def __post_init__(self) -> None:
+        if self.order not in (1, 2):
+            raise ParameterError(f"order = {self.order!r}; valid choices: 1, 2")
+        object.__setattr__(self, "limiter", Limiter.parse(self.limiter))
+        object.__setattr__(self, "backend", Backend.parse(self.backend))
+        check_range("cfl", scalar("cfl", self.cfl), 0.0, 0.5, high_inclusive=True)
+        check_range("h_dry_m", scalar("h_dry_m", self.h_dry_m), 0.0)
+        check_range("dt_max_s", scalar("dt_max_s", self.dt_max_s), 0.0)
+
+
+@dataclass(slots=True)
+class Solver:
+    """The depth-averaged solver on a grid, for a slope, friction law and forest.
+
+    Parameters
+    ----------
+    grid : Grid
+    theta_rad : float
+        Slope θ [rad], 0 ≤ θ < π/2.
+    friction : FrictionLaw
+        One of :mod:`pillarflow.transient.friction`.
+    params : ModelParams
+        g, β, C_d (and the defaults of the laws) are taken from here.
+    forest : ForestField, optional
+        χ and D fields (default: no pillars).
+    boundaries : Boundaries
+    scheme : SchemeOptions
+    """
+
+    grid: Grid
+    theta_rad: float
+    friction: FrictionLaw
+    params: ModelParams = PAPER
+    forest: ForestField | None = None
+    boundaries: Boundaries = field(default_factory=Boundaries)
+    scheme: SchemeOptions = field(default_factory=SchemeOptions)
+    _chi: np.ndarray = field(init=False, repr=False)
+    _dfield: np.ndarray = field(init=False, repr=False)
+    _chid: np.ndarray = field(init=False, repr=False)
+    _work: dict = field(init=False, repr=False)
+    _kind: int = field(init=False, repr=False)
+    _lawp: np.ndarray = field(init=False, repr=False)
+    _codes: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        check_range("theta_deg", math.degrees(scalar("theta_rad", self.theta_rad)), 0.0, 90.0,
+                    low_inclusive=True)
+        g = self.grid
+        if self.forest is None:
+            self.forest = ForestField(np.zeros((g.ny, g.nx)),
+                                      np.full((g.ny, g.nx), self.params.drag.pillar_diameter_m))
+        for name in ("chi_m2", "pillar_diameter_m"):
+            arr = getattr(self.forest, name)
+            if np.shape(arr) != (g.ny, g.nx):
+                raise ParameterError(f"forest.{name} has shape {np.shape(arr)}; "
+                                     f"expected (ny, nx) = {(g.ny, g.nx)}")
+        self._codes = self.boundaries.codes()
+        self._chi = g.field(self.forest.chi_m2)
+        self._dfield = g.field(self.forest.pillar_diameter_m)
+        fill_field_ghosts(self._chi, self._codes, g.dims)
+        fill_field_ghosts(self._dfield, self._codes, g.dims)
+        self._chid = self._chi * self._dfield
+        self._work = nb.kernel_arrays(g.shape)
+        self._kind, self._lawp = self.friction.kernel_spec()
+
+    @property
+    def g(self) -> float:
+        return self.params.setup.g_m_s2
+
+    def stable_dt(self, state: State, *, inflow_h_m: float = 0.0,
+                  inflow_q_m2_s: float = 0.0) -> float:
+        """CFL time step [s] for the state (and the inflow state, if any)."""
+        gc = self.g * math.cos(self.theta_rad)
+        g = self.grid
+        rate = nb.max_rate(state.q, g.dx, g.dy, gc, self.scheme.h_dry_m, g.dims == 2)
+        if inflow_q_m2_s > 0 and inflow_h_m > 0:
+            c = math.sqrt(gc * inflow_h_m)
+            rate = max(rate, (inflow_q_m2_s / inflow_h_m + c) / g.dx
+                       + (c / g.dy if g.dims == 2 else 0.0))
+        if rate == 0:
+            return self.scheme.dt_max_s
+        return min(self.scheme.cfl / rate, self.scheme.dt_max_s)
+
+    def step(self, state: State, dt: float, *, inflow_q_m2_s: float = 0.0,
+             inflow_h_m: float = 0.0) -> tuple[float, float]:
+        """Advance ``state`` in place by ``dt``.
+
+        ``inflow_q_m2_s`` is the volume flux per unit width [m²/s] through the upslope face
+        (with an ``inflow`` boundary there), entering with thickness ``inflow_h_m``.
+        Returns the volumes [m³] that crossed the upslope face (inwards) and the downslope
+        face (outwards) during the step.
+        """
+        if inflow_q_m2_s > 0:
+            if self.boundaries.x_lo is not BC.INFLOW:
+                raise ParameterError("inflow_q_m2_s > 0 needs boundaries.x_lo = inflow")
+            check_range("inflow_h_m", inflow_h_m, 0.0)
+        g = self.grid
+        s = self.scheme
+        sin_t, cos_t = math.sin(self.theta_rad), math.cos(self.theta_rad)
+        beta, cd = self.params.drag.beta, self.params.drag.cd
+        if s.backend is Backend.NUMBA:
+            w = self._work
+            f_lo, f_hi = nb.ssp_step(
+                state.q, w["q1"], w["q2"], w["fx"], w["gy"], w["held"], self._chid, dt,
+                g.dx, g.dy, self.g, sin_t, cos_t, s.h_dry_m, s.order, int(s.limiter),
+                g.dims == 2, self._codes, inflow_q_m2_s, inflow_h_m, self._kind, self._lawp,
+                beta, cd)
+        else:
+            f_lo, f_hi = npy.ssp_step(
+                state.q, self._chi, self._dfield, dt, g.dx, g.dy, self.g, self.theta_rad,
+                s.h_dry_m, s.order, int(s.limiter), g.dims == 2, self._codes, inflow_q_m2_s,
+                inflow_h_m, self.friction, beta, cd)
+        state.time_s += dt
+        return f_lo * g.dy * dt, f_hi * g.dy * dt
+
+    def advance(self, state: State, t_end_s: float, *,
+                callback: Callable[[State, float], None] | None = None,
+                max_steps: int = 10_000_000) -> int:
+        """Advance a state without inflow until ``t_end_s``; returns the number of steps.
+
+        ``callback(state, dt)`` is called after each step.
+        """
+        n = 0
+        while state.time_s < t_end_s * (1 - 1e-15):
+            dt = min(self.stable_dt(state), t_end_s - state.time_s)
+            self.step(state, dt)
+            n += 1
+            if callback is not None:
+                callback(state, dt)
+            if n >= max_steps:
+                raise ConvergenceError(f"max_steps = {max_steps} reached at t = "
+                                       f"{state.time_s} s before t_end_s = {t_end_s}")
+        return n
