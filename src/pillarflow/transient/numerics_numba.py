@@ -38,16 +38,29 @@ NG = 2
 
 
 @njit(**_JIT)
-def mu_law(kind, p, h, s, gc, g, chid):
-    """(μ, dμ/d|u|) of law ``kind`` at thickness h and speed s (gc = g cos θ)."""
-    if kind == 0:  # mu(I), I = 5 s d / (2 sqrt(phi g cos h^3))
-        a = 2.5 * p[3] / math.sqrt(p[4] * gc * h * h * h)
+def law_factor(kind, p, h, gc, g):
+    """The speed-independent factor of law ``kind`` at thickness h (computed once per
+    cell): a = I_b/|u| for μ(I), 1/√(g cosθ h) for Pouliquen–Forterre, g/(g cosθ ξ h) for
+    Voellmy."""
+    if kind == 0:
+        return 2.5 * p[3] / math.sqrt(p[4] * gc * h * h * h)
+    if kind == 1:
+        return 1.0 / math.sqrt(gc * h)
+    if kind == 3:
+        return g / (gc * p[1] * h)
+    return 0.0
+
+
+@njit(**_JIT)
+def mu_law_f(kind, p, h, s, a, chid):
+    """(μ, dμ/d|u|) of law ``kind`` at thickness h and speed s, with a = law_factor."""
+    if kind == 0:  # mu(I), I = a s, a = 5 d / (2 sqrt(phi g cos h^3))
         den = a * s + p[2]
         dmu = p[1] - p[0]
         return p[0] + dmu * (a * s) / den, dmu * a * p[2] / (den * den)
-    if kind == 1:  # Pouliquen-Forterre: mu_stop(h beta / max(Fr, beta))
+    if kind == 1:  # Pouliquen-Forterre: mu_stop(h beta / max(Fr, beta)), Fr = a s
         t1 = p[0] + p[4] * chid
-        fr = s / math.sqrt(gc * h)
+        fr = s * a
         if fr <= p[3]:
             return (h * t1 + p[2] * p[1]) / (h + p[2]), 0.0
         hp = h * p[3] / fr
@@ -55,9 +68,14 @@ def mu_law(kind, p, h, s, gc, g, chid):
         return (hp * t1 + p[2] * p[1]) / den, (hp / s) * p[2] * (p[1] - t1) / (den * den)
     if kind == 2:  # Coulomb
         return p[0], 0.0
-    # Voellmy: mu + s^2 / (xi h cos)
-    c = g / (gc * p[1] * h)
-    return p[0] + c * s * s, 2.0 * c * s
+    # Voellmy: mu + s^2 g / (g cos xi h)
+    return p[0] + a * s * s, 2.0 * a * s
+
+
+@njit(**_JIT)
+def mu_law(kind, p, h, s, gc, g, chid):
+    """(μ, dμ/d|u|) of law ``kind`` at thickness h and speed s (gc = g cos θ)."""
+    return mu_law_f(kind, p, h, s, law_factor(kind, p, h, gc, g), chid)
 
 
 @njit(**_JIT)
@@ -70,24 +88,30 @@ def mu_static(kind, p, h, chid):
 
 
 @njit(**_JIT)
-def friction_speed(kind, p, h, m, dt, gc, g, chid, beta, cd):
+def friction_speed(kind, p, h, m, dt, gc, g, chid, beta, cd, s_guess=-1.0):
     """New speed s ≥ 0 solving h s + dt τ(s) = m (m = |momentum| after the explicit step).
 
     τ(s) = g cosθ h (μ(h, s) + β χD h) + C_d χD h s² is the friction plus forest drag per
     unit area over ρ. Returns 0 when m ≤ dt τ(0) (the flow stops, never reverses).
+    ``s_guess`` (e.g. the speed before the step) starts the Newton iteration when it lies
+    inside the bracket [0, m/h].
     """
     tau0 = gc * h * (mu_static(kind, p, h, chid) + beta * chid * h)
     if m <= dt * tau0:
         return 0.0
+    a = law_factor(kind, p, h, gc, g)
     lo = 0.0
     hi = m / h
-    mu, dmu = mu_law(kind, p, h, hi, gc, g, chid)
-    tau = gc * h * (mu + beta * chid * h) + cd * chid * h * hi * hi
-    s = hi - dt * tau / h
-    if s <= lo:
-        s = 0.5 * hi
+    if 0.0 < s_guess < hi:
+        s = s_guess
+    else:
+        mu, dmu = mu_law_f(kind, p, h, hi, a, chid)
+        tau = gc * h * (mu + beta * chid * h) + cd * chid * h * hi * hi
+        s = hi - dt * tau / h
+        if s <= lo:
+            s = 0.5 * hi
     for _ in range(80):
-        mu, dmu = mu_law(kind, p, h, s, gc, g, chid)
+        mu, dmu = mu_law_f(kind, p, h, s, a, chid)
         tau = gc * h * (mu + beta * chid * h) + cd * chid * h * s * s
         f = h * s + dt * tau - m
         if f > 0.0:
@@ -96,9 +120,9 @@ def friction_speed(kind, p, h, m, dt, gc, g, chid, beta, cd):
             lo = s
         fp = h + dt * (gc * h * dmu + 2.0 * cd * chid * h * s)
         s_new = s - f / fp
-        if not (lo < s_new < hi):
+        if s_new < lo or s_new > hi:
             s_new = 0.5 * (lo + hi)
-        if abs(s_new - s) <= 1e-13 * s_new or hi - lo <= 1e-16 * hi:
+        if abs(s_new - s) <= 1e-14 * s_new or hi - lo <= 1e-16 * hi:
             return s_new
         s = s_new
     return s
@@ -291,7 +315,11 @@ def euler_stage(q, out, fx, gy, held, chid, dt, dx, dy, g, sin_t, cos_t, h_dry, 
                 out[1, j, i] = 0.0
                 out[2, j, i] = 0.0
                 continue
-            s = friction_speed(kind, p, hn, m, dt, gc, g, chid[j, i], beta, cd)
+            h_old = q[0, j, i]
+            s_old = -1.0
+            if h_old > h_dry:
+                s_old = math.sqrt(q[1, j, i] ** 2 + q[2, j, i] ** 2) / h_old
+            s = friction_speed(kind, p, hn, m, dt, gc, g, chid[j, i], beta, cd, s_old)
             fac = s * hn / m
             out[1, j, i] = mx * fac
             out[2, j, i] = my * fac

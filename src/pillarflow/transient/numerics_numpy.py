@@ -147,8 +147,8 @@ def friction_speed(law, h, m, dt, *, theta_rad, g, chi, d_field, beta, cd):
         hi = np.where(active & (f > 0), s, hi)
         lo = np.where(active & (f <= 0), s, lo)
         s_new = s - f / (h + dt * dtau)
-        s_new = np.where((s_new > lo) & (s_new < hi), s_new, 0.5 * (lo + hi))
-        done = (np.abs(s_new - s) <= 1e-13 * s_new) | (hi - lo <= 1e-16 * hi)
+        s_new = np.where((s_new >= lo) & (s_new <= hi), s_new, 0.5 * (lo + hi))
+        done = (np.abs(s_new - s) <= 1e-14 * s_new) | (hi - lo <= 1e-16 * hi)
         s = np.where(active, s_new, s)
         active &= ~done
         if not np.any(active):
