@@ -186,10 +186,9 @@ def _vel(m, h, h_dry):
 
 
 @njit(**_JIT)
-def _hll(hl, ul, vl, hr, ur, vr, gc):
-    """HLL flux (mass, normal momentum, tangential momentum) with Einfeldt speeds."""
-    cl = math.sqrt(gc * hl)
-    cr = math.sqrt(gc * hr)
+def _hll(hl, ul, vl, cl, hr, ur, vr, cr, gc):
+    """HLL flux (mass, normal momentum, tangential momentum) with Einfeldt speeds;
+    c = √(g cosθ h) of each side."""
     sl = min(ul - cl, ur - cr)
     sr = max(ul + cl, ur + cr)
     f0l = hl * ul
@@ -233,36 +232,52 @@ def _held(q, held, chid, dx, dy, gc, g_sin, h_dry, kind, p, beta, two_d):
 
 
 @njit(**_JIT)
-def _face(q, held, ja, ia, jb, ib, jm, im, jp, ip, normal, tang, gc, h_dry, order, limiter):
+def _primitives(q, pr, gc, h_dry):
+    """u, v (0 in dry cells) and c = √(g cosθ h) of every cell, ghosts included."""
+    nyt, nxt = q.shape[1], q.shape[2]
+    for j in range(nyt):
+        for i in range(nxt):
+            h = q[0, j, i]
+            if h > h_dry:
+                inv = 1.0 / h
+                pr[0, j, i] = q[1, j, i] * inv
+                pr[1, j, i] = q[2, j, i] * inv
+            else:
+                pr[0, j, i] = 0.0
+                pr[1, j, i] = 0.0
+            pr[2, j, i] = math.sqrt(gc * h)
+
+
+@njit(**_JIT)
+def _face(q, pr, held, ja, ia, jb, ib, jm, im, jp, ip, normal, tang, gc, h_dry, order,
+          limiter):
     """Flux across the face between cells a (left/below) and b; m, p: their outer
     neighbours (a's upwind and b's downwind cell) for the reconstruction."""
     ha = q[0, ja, ia]
     hb = q[0, jb, ib]
     if (held[ja, ia] or ha <= h_dry) and (held[jb, ib] or hb <= h_dry):
         return 0.0, 0.25 * gc * (ha * ha + hb * hb), 0.0
-    ua = _vel(q[normal, ja, ia], ha, h_dry)
-    ub = _vel(q[normal, jb, ib], hb, h_dry)
-    va = _vel(q[tang, ja, ia], ha, h_dry)
-    vb = _vel(q[tang, jb, ib], hb, h_dry)
+    n = normal - 1
+    t = tang - 1
+    ua = pr[n, ja, ia]
+    ub = pr[n, jb, ib]
+    va = pr[t, ja, ia]
+    vb = pr[t, jb, ib]
     if order == 2:
         hm = q[0, jm, im]
         hp = q[0, jp, ip]
-        um = _vel(q[normal, jm, im], hm, h_dry)
-        up = _vel(q[normal, jp, ip], hp, h_dry)
-        vm = _vel(q[tang, jm, im], hm, h_dry)
-        vp = _vel(q[tang, jp, ip], hp, h_dry)
         hl = ha + 0.5 * _slope(hm, ha, hb, limiter)
         hr = hb - 0.5 * _slope(ha, hb, hp, limiter)
-        ul = ua + 0.5 * _slope(um, ua, ub, limiter)
-        ur = ub - 0.5 * _slope(ua, ub, up, limiter)
-        vl = va + 0.5 * _slope(vm, va, vb, limiter)
-        vr = vb - 0.5 * _slope(va, vb, vp, limiter)
-        return _hll(hl, ul, vl, hr, ur, vr, gc)
-    return _hll(ha, ua, va, hb, ub, vb, gc)
+        ul = ua + 0.5 * _slope(pr[n, jm, im], ua, ub, limiter)
+        ur = ub - 0.5 * _slope(ua, ub, pr[n, jp, ip], limiter)
+        vl = va + 0.5 * _slope(pr[t, jm, im], va, vb, limiter)
+        vr = vb - 0.5 * _slope(va, vb, pr[t, jp, ip], limiter)
+        return _hll(hl, ul, vl, math.sqrt(gc * hl), hr, ur, vr, math.sqrt(gc * hr), gc)
+    return _hll(ha, ua, va, pr[2, ja, ia], hb, ub, vb, pr[2, jb, ib], gc)
 
 
 @njit(**_JIT)
-def euler_stage(q, out, fx, gy, held, chid, dt, dx, dy, g, sin_t, cos_t, h_dry, order,
+def euler_stage(q, out, fx, gy, held, pr, chid, dt, dx, dy, g, sin_t, cos_t, h_dry, order,
                 limiter, two_d, bc, q_in, h_in, kind, p, beta, cd):
     """One forward-Euler stage q → out (interiors); returns the summed mass fluxes
     (Σ over rows of h u) through the upslope and the downslope faces [m²/s]."""
@@ -271,10 +286,11 @@ def euler_stage(q, out, fx, gy, held, chid, dt, dx, dy, g, sin_t, cos_t, h_dry, 
     nyt, nxt = q.shape[1], q.shape[2]
     nx, ny = nxt - 2 * NG, nyt - 2 * NG
     fill_ghosts(q, bc, two_d)
+    _primitives(q, pr, gc, h_dry)
     _held(q, held, chid, dx, dy, gc, g_sin, h_dry, kind, p, beta, two_d)
     for j in range(NG, NG + ny):
         for i in range(NG - 1, NG + nx):
-            f0, f1, f2 = _face(q, held, j, i, j, i + 1, j, i - 1, j, i + 2, 1, 2, gc, h_dry,
+            f0, f1, f2 = _face(q, pr, held, j, i, j, i + 1, j, i - 1, j, i + 2, 1, 2, gc, h_dry,
                                order, limiter)
             fx[0, j, i] = f0
             fx[1, j, i] = f1
@@ -288,7 +304,7 @@ def euler_stage(q, out, fx, gy, held, chid, dt, dx, dy, g, sin_t, cos_t, h_dry, 
     if two_d:
         for j in range(NG - 1, NG + ny):
             for i in range(NG, NG + nx):
-                f0, f2, f1 = _face(q, held, j, i, j + 1, i, j - 1, i, j + 2, i, 2, 1, gc,
+                f0, f2, f1 = _face(q, pr, held, j, i, j + 1, i, j - 1, i, j + 2, i, 2, 1, gc,
                                    h_dry, order, limiter)
                 gy[0, j, i] = f0
                 gy[1, j, i] = f1
@@ -332,12 +348,12 @@ def euler_stage(q, out, fx, gy, held, chid, dt, dx, dy, g, sin_t, cos_t, h_dry, 
 
 
 @njit(**_JIT)
-def ssp_step(q, q1, q2, fx, gy, held, chid, dt, dx, dy, g, sin_t, cos_t, h_dry, order,
+def ssp_step(q, q1, q2, fx, gy, held, pr, chid, dt, dx, dy, g, sin_t, cos_t, h_dry, order,
              limiter, two_d, bc, q_in, h_in, kind, p, beta, cd):
     """One time step in place on q: forward Euler (order 1) or SSP-RK2 (order 2).
 
     Returns the time-weighted mass fluxes through the upslope and downslope faces."""
-    f_lo, f_hi = euler_stage(q, q1, fx, gy, held, chid, dt, dx, dy, g, sin_t, cos_t, h_dry,
+    f_lo, f_hi = euler_stage(q, q1, fx, gy, held, pr, chid, dt, dx, dy, g, sin_t, cos_t, h_dry,
                              order, limiter, two_d, bc, q_in, h_in, kind, p, beta, cd)
     nyt, nxt = q.shape[1], q.shape[2]
     if order == 1:
@@ -346,7 +362,7 @@ def ssp_step(q, q1, q2, fx, gy, held, chid, dt, dx, dy, g, sin_t, cos_t, h_dry, 
                 for i in range(NG, nxt - NG):
                     q[c, j, i] = q1[c, j, i]
         return f_lo, f_hi
-    g_lo, g_hi = euler_stage(q1, q2, fx, gy, held, chid, dt, dx, dy, g, sin_t, cos_t, h_dry,
+    g_lo, g_hi = euler_stage(q1, q2, fx, gy, held, pr, chid, dt, dx, dy, g, sin_t, cos_t, h_dry,
                              order, limiter, two_d, bc, q_in, h_in, kind, p, beta, cd)
     for j in range(NG, nyt - NG):
         for i in range(NG, nxt - NG):
@@ -385,4 +401,4 @@ def kernel_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
     """Work arrays of a step for a field shape (with ghosts)."""
     return {"q1": np.zeros((3, *shape)), "q2": np.zeros((3, *shape)),
             "fx": np.zeros((3, *shape)), "gy": np.zeros((3, *shape)),
-            "held": np.zeros(shape, dtype=np.bool_)}
+            "held": np.zeros(shape, dtype=np.bool_), "pr": np.zeros((3, *shape))}

@@ -198,7 +198,8 @@ class Solver:
         if s.backend is Backend.NUMBA:
             w = self._work
             f_lo, f_hi = nb.ssp_step(
-                state.q, w["q1"], w["q2"], w["fx"], w["gy"], w["held"], self._chid, dt,
+                state.q, w["q1"], w["q2"], w["fx"], w["gy"], w["held"], w["pr"], self._chid,
+                dt,
                 g.dx, g.dy, self.g, sin_t, cos_t, s.h_dry_m, s.order, int(s.limiter),
                 g.dims == 2, self._codes, inflow_q_m2_s, inflow_h_m, self._kind, self._lawp,
                 beta, cd)
