@@ -17,13 +17,13 @@ from collections.abc import Sequence
 from .errors import PillarflowError
 
 COMMAND_MODULES: tuple[str, ...] = (
+    "reproduce",
     "predict",
     "design",
-    "fit",
     "process",
-    "dem",
+    "fit",
     "simulate",
-    # further sub-commands (process, fit, simulate, reproduce, dem) are added here
+    "dem",
 )
 """Sub-command modules under :mod:`pillarflow.commands`, in help order."""
 

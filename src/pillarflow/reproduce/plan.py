@@ -45,11 +45,24 @@ class StopRun:
 
 
 @dataclass(frozen=True, slots=True)
+class GateRun:
+    """A run through the Beverloo gate at a fixed aperture (the paper's Fig. 3a series)."""
+
+    run_id: str
+    theta_deg: float
+    chi_per_cm2: float
+    gate_mm: float
+    reservoir_kg: float
+    seed: int
+
+
+@dataclass(frozen=True, slots=True)
 class Plan:
     """The whole virtual campaign and the truth of the virtual lab."""
 
     flow_runs: tuple[FlowRun, ...]
     stop_runs: tuple[StopRun, ...]
+    gate_runs: tuple[GateRun, ...] = ()
     truth: ModelParams = field(default=PAPER)
     quick: bool = False
     seed: int = 2023
@@ -73,10 +86,16 @@ def _stop_angles(chi: float, truth: ModelParams, n: int) -> np.ndarray:
     return np.round(np.linspace(lo, hi, n) * 2) / 2  # the paper's half-degree steps
 
 
+MIN_VELOCITY_M_S = 0.0125
+"""Slowest layer the virtual campaign runs: it crosses the 0.5 m plane in 40 s (a slower
+one would empty the reservoir before a plateau forms)."""
+
+
 def _flows(theta_deg: float, h_over_d: float, chi: float, truth: ModelParams) -> bool:
+    """Does the truth model give a steady layer fast enough for a run (≥ 1.25 cm/s)?"""
     sol = solve_steady(math.radians(theta_deg), h_over_d * truth.grains.diameter_m,
                        chi * PER_CM2, params=truth)
-    return bool(sol.state == "steady")
+    return bool(sol.state == "steady") and float(sol.U_m_s) >= MIN_VELOCITY_M_S
 
 
 def paper_plan(*, quick: bool = False, truth: ModelParams = PAPER, seed: int = 2023) -> Plan:
@@ -91,8 +110,11 @@ def paper_plan(*, quick: bool = False, truth: ModelParams = PAPER, seed: int = 2
     rng = np.random.default_rng(seed)
     flow: list[FlowRun] = []
     for chi in PAPER_DENSITIES_PER_CM2:
-        conditions = [(29.5, float(h), "thickness") for h in np.linspace(5, 22, n_h)]
-        slopes = [t for t in np.arange(24.5, 32.51, 0.5) if _flows(t, 10.0, chi, truth)]
+        # the averaged model arrests thick layers in dense forests (h >= h_arrest, the
+        # paper's noted failure): the virtual lab cannot sustain those runs
+        conditions = [(29.5, float(h), "thickness") for h in np.linspace(5, 22, n_h)
+                      if _flows(29.5, float(h), chi, truth)]
+        slopes = [float(t) for t in np.arange(24.5, 32.51, 0.5) if _flows(t, 10.0, chi, truth)]
         if quick:
             idx = np.unique(np.linspace(0, len(slopes) - 1, 5).round().astype(int))
             slopes = [slopes[i] for i in idx]
@@ -107,7 +129,11 @@ def paper_plan(*, quick: bool = False, truth: ModelParams = PAPER, seed: int = 2
         for theta in _stop_angles(chi, truth, n_stop):
             stop.append(StopRun(f"stop_chi{chi:.2f}_th{theta:.1f}", float(theta), chi,
                                 int(rng.integers(2**31))))
-    return Plan(tuple(flow), tuple(stop), truth, quick, seed)
+    # Fig. 3a: H = 5.5 mm, chi = 0.51 cm^-2, nine slopes from 28° to 32° (paper Sec. II.B)
+    gate_angles = np.arange(28.0, 32.01, 1.0 if quick else 0.5)
+    gate = tuple(GateRun(f"gate_H5.5_chi0.51_th{t:.1f}", float(t), 0.51, 5.5, 8.0,
+                         int(rng.integers(2**31))) for t in gate_angles)
+    return Plan(tuple(flow), tuple(stop), gate, truth, quick, seed)
 
 
 def truth_hstop_over_d(theta_deg: float, chi_per_cm2: float, truth: ModelParams) -> float:

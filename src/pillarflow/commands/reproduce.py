@@ -1,0 +1,56 @@
+"""``pillarflow reproduce``: the paper's study end to end on the virtual lab."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from ._common import add_json_flag, print_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "reproduce",
+        help="replay the paper's whole study on the virtual lab and write a report",
+        description="Runs the paper's protocol in the virtual lab (transient solver with the "
+        "paper's parameters as truth: stopping curves, flow runs at 29.5° and h ≈ 10 d, "
+        "repeats with scale noise), then the user pipeline (process, fit hstop, fit flow, "
+        "scaling) and writes report.html, figures/*.png and the tables as CSV into --out. "
+        "A killed run resumes from its cached records when started again with the same "
+        "--out.",
+    )
+    p.add_argument("--out", type=Path, default=Path("reproduce_out"),
+                   help="output directory (default: reproduce_out)")
+    p.add_argument("--quick", action="store_true",
+                   help="reduced campaign (the one the tests run; under two minutes)")
+    p.add_argument("--jobs", type=int, default=1,
+                   help=f"processes for the virtual runs (this machine has {os.cpu_count()})")
+    p.add_argument("--n-boot", type=int, default=None,
+                   help="bootstrap resamples (default 1000, 200 with --quick)")
+    p.add_argument("--seed", type=int, default=2023, help="seed of the campaign")
+    p.add_argument("--force", action="store_true",
+                   help="empty a non-empty --out that is not a run of the same plan")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..reproduce.run import reproduce
+
+    doc = reproduce(args.out, quick=args.quick, jobs=args.jobs, force=args.force,
+                    n_boot=args.n_boot, seed=args.seed, progress=sys.stderr)
+    if args.json:
+        print_json(doc)
+    else:
+        width = max(len(r["name"]) for r in doc["parameter_table"])
+        print(f"{'parameter':<{width}}  {'published':>9}  {'recovered':>10}  {'± σ':>8}  "
+              f"{'truth':>8}")
+        for r in doc["parameter_table"]:
+            def f(v, w=9, d=4):
+                return f"{v:>{w}.{d}g}" if isinstance(v, float) else f"{'–':>{w}}"
+            print(f"{r['name']:<{width}}  {f(r['published'])}  {f(r['recovered'], 10)}  "
+                  f"{f(r['std'], 8, 2)}  {f(r['truth'], 8)}")
+        print(f"report: {doc['paths']['report']}")
+    return 0

@@ -1,0 +1,233 @@
+"""Run the virtual campaign, then the user's pipeline on its records: process → fit.
+
+Steps (each the public API a user of a real lab calls):
+
+1. the virtual lab writes one scale record per flow run (:mod:`.virtual`), cached in
+   ``DIR/runs/`` so a killed campaign resumes where it stopped;
+2. stopping thicknesses are measured for every density (``stopping.csv``);
+3. :class:`pillarflow.lab.Campaign` turns the records into the tidy table (``flow.csv``);
+4. :func:`pillarflow.fitting.fit_hstop` on the stopping data (θ2, λ, θ1(χ), α);
+5. :func:`pillarflow.fitting.fit_flow_sequence` with θ1, θ2 fixed from step 4, without
+   (C_d = 0) and with inertia; the uncertainty of θ1 and θ2 is carried into I0, β, C_d by
+   refitting the flow data for draws of (θ1, θ2) from the stopping fit's bootstrap;
+6. :func:`pillarflow.fitting.fit_scaling` for Pouliquen's slope b.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import warnings
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from ..errors import PillarflowWarning
+from ..fitting import (
+    FitResult,
+    FlowData,
+    StoppingData,
+    StoppingFitResult,
+    fit_flow_sequence,
+    fit_hstop,
+    fit_scaling,
+)
+from ..lab import Campaign, RunResult, analyse_run
+from ..params import ModelParams
+from .plan import FlowRun, Plan
+from .virtual import VirtualLabSettings, run_flow, run_stop
+
+
+@dataclass(frozen=True, slots=True)
+class CampaignOutputs:
+    """Everything the campaign and the fits produced."""
+
+    plan: Plan
+    record_paths: tuple[Path, ...]
+    runs: tuple[RunResult, ...]
+    flow_table_rows: tuple[dict[str, Any], ...]
+    stop_rows: tuple[dict[str, Any], ...]
+    flow_data: FlowData
+    stop_data: StoppingData
+    stop_fit: StoppingFitResult
+    flow_fit_noninertial: FitResult
+    flow_fit_inertial: FitResult
+    scaling_fit: FitResult
+    propagated_std: dict[str, dict[str, float]]
+    n_simulated: int
+
+
+def _say(progress: TextIO | None, text: str) -> None:
+    if progress is not None:
+        print(text, file=progress, flush=True)
+
+
+def _run_flow_job(args: tuple[FlowRun, ModelParams, Path, VirtualLabSettings]) -> Path:
+    spec, truth, path, settings = args
+    return run_flow(spec, truth, path, settings)
+
+
+def _record_is_complete(path: Path) -> bool:
+    """A cached record is reused only if it was fully written (its last line ends)."""
+    try:
+        text = path.read_text()
+    except OSError:
+        return False
+    return text.endswith("\n") and "time_s" in text
+
+
+def simulate_flow_runs(plan: Plan, runs_dir: Path, *, jobs: int = 1,
+                       settings: VirtualLabSettings | None = None,
+                       progress: TextIO | None = sys.stderr) -> tuple[list[Path], int]:
+    """Write the scale record of every flow run that is not cached yet."""
+    settings = settings or VirtualLabSettings()
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    paths = [runs_dir / f"{r.run_id}.csv" for r in plan.flow_runs]
+    todo = [(r, plan.truth, p, settings) for r, p in zip(plan.flow_runs, paths, strict=True)
+            if not _record_is_complete(p)]
+    if len(todo) < len(paths):
+        _say(progress, f"reusing {len(paths) - len(todo)} cached scale records")
+    done = 0
+
+    def tick() -> None:
+        nonlocal done
+        done += 1
+        if done == len(todo) or done % max(1, len(todo) // 10) == 0:
+            _say(progress, f"virtual lab: {done}/{len(todo)} flow runs")
+
+    if jobs <= 1 or len(todo) <= 1:
+        for job in todo:
+            _run_flow_job(job)
+            tick()
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(_run_flow_job, job) for job in todo]
+            for fut in as_completed(futures):
+                fut.result()
+                tick()
+    return paths, len(todo)
+
+
+def measure_stopping(plan: Plan, settings: VirtualLabSettings | None = None,
+                     progress: TextIO | None = sys.stderr) -> list[dict[str, Any]]:
+    """Stopping thickness of every stopping run (fast: no caching needed)."""
+    settings = settings or VirtualLabSettings()
+    rows = [run_stop(s, plan.truth, settings) for s in plan.stop_runs]
+    _say(progress, f"virtual lab: {len(rows)} stopping measurements")
+    return rows
+
+
+def process_records(paths: Sequence[Path], params: ModelParams
+                    ) -> tuple[list[RunResult], list[dict[str, Any]]]:
+    """The lab pipeline on the scale records: runs and the tidy repeat-averaged table."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PillarflowWarning)
+        runs = [analyse_run(p, params=params) for p in paths]
+        campaign = Campaign(runs, params)
+        table = campaign.table()
+    return runs, _table_rows(table)
+
+
+def _table_rows(table: Any) -> list[dict[str, Any]]:
+    return [dict(r) for r in table.rows()]
+
+
+def flow_data_from_rows(rows: Sequence[dict[str, Any]]) -> FlowData:
+    """Flow data for the fits: steady groups only, unweighted.
+
+    The repeat standard errors describe the flux only; the thickness is measured to
+    0.1 mm, which scatters Q̃ ∝ h^{5/2} by several per cent more than the flux error.
+    Unweighted log residuals, with the covariance scaled by the reduced χ², are the
+    honest choice (a weighted fit would claim too much).
+    """
+    keep = [r for r in rows if r.get("Q_tilde") is not None and np.isfinite(
+        float(r["Q_tilde"])) and float(r["Q_tilde"]) > 0]
+    cols = {k: np.array([float(r[k]) for r in keep])
+            for k in ("chi_per_cm2", "theta_deg", "h_over_d", "Q_tilde")}
+    return FlowData.from_columns(cols, source="virtual campaign flow table")
+
+
+def stop_data_from_rows(rows: Sequence[dict[str, Any]]) -> StoppingData:
+    cols = {k: np.array([float(r[k]) for r in rows])
+            for k in ("chi_per_cm2", "theta_deg", "hstop_over_d")}
+    return StoppingData.from_columns(cols, source="virtual campaign stopping table")
+
+
+def propagate_friction_angles(data: FlowData, stop: StoppingFitResult, *, inertial: bool,
+                              n_draws: int, seed: int) -> dict[str, float]:
+    """Spread of I0, β (and C_d) over draws of θ1(0), θ2 from the stopping bootstrap.
+
+    The flow fits hold θ1 and θ2 fixed (as the paper does); this is the part of their
+    uncertainty that comes from those angles. Returns the standard deviation per
+    parameter (added in quadrature to the flow fit's own by the caller).
+    """
+    per = stop.per_density
+    samples = per.boot_samples
+    names = list(per.free_names)
+    if samples is None or n_draws <= 0:
+        return {}
+    i2 = names.index("theta2_deg")
+    chi0 = [n for n in names if n.startswith("theta1") and "chi=0" in n.replace(" ", "")]
+    i1 = names.index(chi0[0]) if chi0 else None
+    ok = np.all(np.isfinite(samples), axis=1)
+    samples = samples[ok]
+    rng = np.random.default_rng(seed)
+    pick = rng.choice(samples.shape[0], size=min(n_draws, samples.shape[0]), replace=False)
+    values: dict[str, list[float]] = {}
+    for row in samples[pick]:
+        over = {"theta2_deg": float(row[i2])}
+        if i1 is not None:
+            over["theta1_deg"] = float(row[i1])
+        try:
+            params = stop.params.replace(**over)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = fit_flow_sequence(data, inertial=inertial, params=params, n_boot=0)
+        except Exception:  # noqa: BLE001 - a failed draw is skipped, counted below
+            continue
+        for e in res.estimates:
+            if e.free:
+                values.setdefault(e.name, []).append(e.value)
+    return {k: float(np.std(v, ddof=1)) for k, v in values.items() if len(v) > 2}
+
+
+def analyse_campaign(plan: Plan, record_paths: Sequence[Path],
+                     stop_rows: Sequence[dict[str, Any]], *, n_boot: int, n_draws: int,
+                     n_simulated: int, progress: TextIO | None = sys.stderr
+                     ) -> CampaignOutputs:
+    """Process the records and run the paper's fits on the virtual data."""
+    truth = plan.truth
+    runs, table_rows = process_records(record_paths, truth)
+    _say(progress, f"processed {len(runs)} scale records into {len(table_rows)} conditions")
+    flow = flow_data_from_rows(table_rows)
+    stop = stop_data_from_rows(stop_rows)
+    stop_fit = fit_hstop(stop, params=truth, n_boot=n_boot, seed=plan.seed)
+    _say(progress, "fitted the stopping curves")
+    fits: dict[bool, FitResult] = {}
+    spread: dict[str, dict[str, float]] = {}
+    for inertial in (False, True):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", PillarflowWarning)
+            fits[inertial] = fit_flow_sequence(flow, inertial=inertial, params=stop_fit.params,
+                                               n_boot=n_boot, seed=plan.seed)
+        spread["inertial" if inertial else "noninertial"] = propagate_friction_angles(
+            flow, stop_fit, inertial=inertial, n_draws=n_draws, seed=plan.seed)
+    _say(progress, "fitted the flow rates (C_d = 0 and inertial)")
+    scaling = fit_scaling(flow, params=stop_fit.params, densities=[0.0], n_boot=n_boot,
+                          seed=plan.seed)
+    return CampaignOutputs(plan, tuple(record_paths), tuple(runs), tuple(table_rows),
+                           tuple(stop_rows), flow, stop, stop_fit, fits[False], fits[True],
+                           scaling, spread, n_simulated)
+
+
+def total_std(fit: FitResult, spread: dict[str, float], name: str) -> float:
+    """Fit standard error and the θ1/θ2 spread in quadrature."""
+    e = fit[name]
+    return math.sqrt(e.std**2 + spread.get(name, 0.0) ** 2)
+
+
+ProgressFn = Callable[[str], None]

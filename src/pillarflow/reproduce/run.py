@@ -1,0 +1,264 @@
+"""Orchestration of ``pillarflow reproduce``: directory, cache, campaign, report, summary."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import shutil
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Any, TextIO
+
+from .. import __version__
+from ..errors import ParameterError, PillarflowWarning
+from ..lab import analyse_run
+from ..params import PAPER, ModelParams
+from ..physics import tan_theta1_of_chi
+from .figures import write_figures
+from .pipeline import (
+    CampaignOutputs,
+    analyse_campaign,
+    measure_stopping,
+    simulate_flow_runs,
+    total_std,
+)
+from .plan import Plan, paper_plan
+from .report import ParameterRow, write_csv, write_html_report
+from .virtual import VirtualLabSettings, run_gate
+
+MANIFEST = "pillarflow_reproduce.json"
+
+PUBLISHED = {
+    # arXiv:2303.01617: Fig. 2 caption and Sec. II.B (θ1, θ2, λ, the θ1(χ) line), Sec. III
+    # (I0 = 0.35, β = 1.5 ± 0.1, C_d = 3 ± 1), Sec. II.B/Fig. 5 (b = 0.14, Pouliquen 1999)
+    "theta2_deg": 36.6, "lambda": 1.55, "alpha": 10.2, "tan_theta1_0": 0.404,
+    "I0": 0.35, "beta": 1.5, "cd": 3.0, "b": 0.14,
+    "theta1_deg": {0.0: 22.2, 0.25: 22.4, 0.51: 25.0, 1.0: 26.2},
+}
+
+
+def plan_hash(plan: Plan) -> str:
+    """Stable content hash of a plan (runs, seeds, truth): the cache key of a directory."""
+    doc = {"flow": [(r.run_id, r.seed) for r in plan.flow_runs],
+           "stop": [(r.run_id, r.seed) for r in plan.stop_runs],
+           "gate": [(r.run_id, r.seed) for r in plan.gate_runs],
+           "truth": plan.truth.to_dict(), "version": __version__}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def prepare_directory(out_dir: Path, plan: Plan, *, force: bool) -> bool:
+    """Create ``out_dir`` or check that it may be used; returns True when resuming.
+
+    A non-empty directory is used only if it holds the manifest of the same plan (then the
+    cached runs are reused and the report is rewritten) or with ``force`` (then it is
+    emptied first). Anything else is refused: nothing a user made is overwritten.
+    """
+    key = plan_hash(plan)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ParameterError(f"--out = {str(out_dir)!r} exists and is not a directory")
+    if out_dir.exists() and any(out_dir.iterdir()):
+        manifest = out_dir / MANIFEST
+        same = False
+        if manifest.exists():
+            try:
+                same = json.loads(manifest.read_text()).get("plan_hash") == key
+            except (OSError, ValueError):
+                same = False
+        if same and not force:
+            return True
+        if not force:
+            raise ParameterError(
+                f"--out = {str(out_dir)!r} is not empty and is not a reproduce run of the same "
+                "plan; choose another directory or pass --force to empty it")
+        shutil.rmtree(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / MANIFEST).write_text(json.dumps(
+        {"plan_hash": key, "quick": plan.quick, "seed": plan.seed,
+         "pillarflow_version": __version__, "complete": False}, indent=2))
+    return False
+
+
+def _estimate(fit: Any, name: str) -> tuple[float | None, float | None, tuple | None]:
+    try:
+        e = fit[name]
+    except KeyError:
+        return None, None, None
+    return e.value, (e.std if math.isfinite(e.std) else None), e.ci95
+
+
+def parameter_rows(out: CampaignOutputs) -> list[ParameterRow]:
+    """The comparison table: published — recovered ± σ — truth."""
+    truth = out.plan.truth
+    rows: list[ParameterRow] = []
+    per = out.stop_fit.per_density
+    for name, unit, true in (("theta2_deg", "°", truth.friction.theta2_deg),
+                             ("lambda", "–", truth.stopping.lambda_)):
+        v, s, ci = _estimate(per, name)
+        rows.append(ParameterRow(name, unit, PUBLISHED[name], v, s, true, ci))
+    for item in out.stop_fit.theta1():
+        chi = item["chi_per_cm2"]
+        true = math.degrees(math.atan(float(tan_theta1_of_chi(
+            chi * 1e4, tan_theta1_0=truth.friction.mu1, alpha=truth.stopping.alpha,
+            pillar_diameter_m=truth.drag.pillar_diameter_m,
+            grain_diameter_m=truth.grains.diameter_m))))
+        ci = item.get("theta1_ci95_deg")
+        rows.append(ParameterRow(f"theta1_deg (chi = {chi:g} cm^-2)", "°",
+                                 PUBLISHED["theta1_deg"].get(chi), item["theta1_deg"],
+                                 item["theta1_std_deg"], true, tuple(ci) if ci else None))
+    law = out.stop_fit.linear_law
+    if law is not None:
+        for name, true in (("alpha", truth.stopping.alpha),
+                           ("tan_theta1_0", truth.friction.mu1)):
+            v, s, ci = _estimate(law, name)
+            rows.append(ParameterRow(name, "–", PUBLISHED[name], v, s, true, ci))
+    inert = out.flow_fit_inertial
+    spread = out.propagated_std.get("inertial", {})
+    for name, key, true in (("I0", "I0", truth.friction.i0), ("beta", "beta", truth.drag.beta),
+                            ("cd", "cd", truth.drag.cd)):
+        v, s, ci = _estimate(inert, key)
+        if v is not None and s is not None:
+            s = total_std(inert, spread, key)
+        rows.append(ParameterRow(f"{name} (inertial fit)", "–", PUBLISHED[name], v, s, true, ci))
+    non = out.flow_fit_noninertial
+    v, s, ci = _estimate(non, "beta")
+    if v is not None and s is not None:
+        s = total_std(non, out.propagated_std.get("noninertial", {}), "beta")
+    rows.append(ParameterRow("beta (C_d = 0 fit)", "–", PUBLISHED["beta"], v, s, None, ci))
+    v, s, ci = _estimate(out.scaling_fit, "b")
+    rows.append(ParameterRow("b (Pouliquen scaling, chi = 0)", "–", PUBLISHED["b"], v, s, None,
+                             ci))
+    return rows
+
+
+def _intro(out: CampaignOutputs, wall_s: float) -> str:
+    p = out.plan
+    return (
+        "<p class='note'><b>These data are virtual.</b> No experiment was run: the "
+        "measurements below were made by pillarflow's virtual lab, the transient "
+        "depth-averaged solver (<code>pillarflow.transient</code>) running the paper's chute "
+        "with the paper's published parameters as its truth (μ(I) with θ1 = 22.2°, "
+        "θ2 = 36.6°, I0 = 0.35; forest drag β = 1.5, C_d = 3; stopping law with λ = 1.55, "
+        "α = 10.2). The scale records carry Gaussian reading noise (0.5 g) and rare spikes, "
+        "the thickness is 'measured' at mid-plane with the paper's 0.1 mm accuracy, and the "
+        "stopping thickness is the threshold found on layers released at rest with the "
+        "Pouliquen–Forterre law. The virtual records then went through the pipeline a user "
+        "runs on real data: <code>pillarflow process</code>, <code>fit hstop</code>, "
+        "<code>fit flow</code> (C_d = 0 and inertial) and the Pouliquen scaling fit.</p>"
+        f"<p>Campaign: {len(p.flow_runs)} flow runs ({'quick' if p.quick else 'full'} plan), "
+        f"{len(p.stop_runs)} stopping measurements, {len(p.gate_runs)} gate runs for Fig. 3a; "
+        f"{out.n_simulated} flow runs simulated in this call, the rest from the cache. "
+        f"Wall time {wall_s:.1f} s. Seed {p.seed}.</p>"
+        "<p>The paper's protocol is followed, with one exception forced by the model: at "
+        "θ = 29.5° the averaged model arrests layers thicker than "
+        "h_arrest = (tan θ − tan θ1)/(βχD) (11.7 d for χ = 1.00 cm⁻², 22.9 d for 0.51 cm⁻²), "
+        "so those runs of the thickness series cannot be made in the virtual lab — the "
+        "paper's real layers did flow there, which is the limitation of averaging the "
+        "pillars' force that the paper discusses.</p>")
+
+
+def _methods(out: CampaignOutputs) -> str:
+    dep = [r for r in out.stop_rows if "deposit_over_d" in r]
+    rel = [abs(r["deposit_over_d"] / r["true_hstop_over_d"] - 1) for r in dep
+           if r["true_hstop_over_d"] > 0]
+    text = ("<p>Uncertainties: the flow fits use unweighted log residuals with the covariance "
+            "scaled by the reduced χ² (the repeat errors of Q̃ do not include the 0.1 mm "
+            "thickness error); θ1 and θ2 are fixed from the stopping fit as in the paper and "
+            "their uncertainty is carried into I0, β and C_d by refitting for draws of "
+            "(θ1, θ2) from the stopping bootstrap (added in quadrature). 95 % intervals are "
+            "seeded case-bootstrap percentiles.</p>")
+    if rel:
+        text += (f"<p>Check of the dynamics: the deposit left after a layer of 1.5 h_stop "
+                 f"drains with the supply closed lies within {100 * max(rel):.1f} % of the "
+                 "static threshold (below it: the draining layer still moves when it "
+                 "reaches h_stop).</p>")
+    warns = list(out.stop_fit.warnings) + list(out.flow_fit_inertial.warnings) + list(
+        out.flow_fit_noninertial.warnings)
+    if warns:
+        text += "<p>Fit warnings:</p><ul>" + "".join(f"<li>{w}</li>" for w in warns) + "</ul>"
+    return text
+
+
+def reproduce(out_dir: Path | str, *, quick: bool = False, jobs: int = 1, force: bool = False,
+              n_boot: int | None = None, truth: ModelParams = PAPER, seed: int = 2023,
+              progress: TextIO | None = sys.stderr) -> dict[str, Any]:
+    """Replay the paper's study on the virtual lab and write the report into ``out_dir``.
+
+    Returns the JSON summary: the parameter table and the paths written.
+    """
+    t0 = time.perf_counter()
+    if jobs < 1:
+        raise ParameterError(f"jobs = {jobs!r} must be >= 1")
+    out_dir = Path(out_dir)
+    plan = paper_plan(quick=quick, truth=truth, seed=seed)
+    resumed = prepare_directory(out_dir, plan, force=force)
+    if resumed and progress is not None:
+        print(f"resuming the campaign in {out_dir}", file=progress)
+    settings = VirtualLabSettings()
+    paths, n_sim = simulate_flow_runs(plan, out_dir / "runs", jobs=jobs, settings=settings,
+                                      progress=progress)
+    gate_dir = out_dir / "runs" / "gate"
+    gate_dir.mkdir(parents=True, exist_ok=True)
+    gate_results = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PillarflowWarning)
+        for g in plan.gate_runs:
+            path = gate_dir / f"{g.run_id}.csv"
+            if not path.exists():
+                run_gate(g, truth, path, settings)
+            gate_results.append(analyse_run(path, params=truth))
+    stop_rows = measure_stopping(plan, settings, progress=progress)
+    boots = n_boot if n_boot is not None else (200 if quick else 1000)
+    out = analyse_campaign(plan, paths, stop_rows, n_boot=boots,
+                           n_draws=40 if quick else 200, n_simulated=n_sim, progress=progress)
+    written: dict[str, str] = {}
+    tables = [
+        ("stopping thickness (virtual)", out_dir / "stopping.csv", list(out.stop_rows)),
+        ("steady flow rates, repeat-averaged (the tidy table the fits read)",
+         out_dir / "flow.csv", list(out.flow_table_rows)),
+        ("every run", out_dir / "runs.csv", [r.to_dict() for r in out.runs]),
+    ]
+    for _, path, rows in tables:
+        write_csv(path, rows)
+        written[path.stem] = str(path)
+    rows = parameter_rows(out)
+    write_csv(out_dir / "parameters.csv", [r.to_dict() for r in rows])
+    written["parameters"] = str(out_dir / "parameters.csv")
+    figures = write_figures(out, out_dir / "figures", gate_results)
+    written.update({p.stem: str(p) for _, p in figures})
+    wall = time.perf_counter() - t0
+    report = write_html_report(
+        out_dir / "report.html", title="pillarflow reproduce — Downslope granular flow "
+        "through a forest of obstacles (virtual replay)", intro_html=_intro(out, wall),
+        parameter_rows=rows, figures=figures,
+        tables=[(c, p, r) for c, p, r in tables[:2]],
+        sections_html=[("Method and checks", _methods(out))])
+    written["report"] = str(report)
+    fits = {"hstop": out.stop_fit.to_dict(), "flow_inertial": out.flow_fit_inertial.to_dict(),
+            "flow_noninertial": out.flow_fit_noninertial.to_dict(),
+            "scaling": out.scaling_fit.to_dict()}
+    (out_dir / "fits.json").write_text(json.dumps(_jsonable(fits), indent=2, allow_nan=False))
+    written["fits"] = str(out_dir / "fits.json")
+    manifest = json.loads((out_dir / MANIFEST).read_text())
+    manifest.update({"complete": True, "wall_s": wall})
+    (out_dir / MANIFEST).write_text(json.dumps(manifest, indent=2))
+    return {
+        "parameters": {r.name: r.to_dict() for r in rows},
+        "parameter_table": [r.to_dict() for r in rows],
+        "paths": written,
+        "out_dir": str(out_dir),
+        "quick": quick,
+        "n_flow_runs": len(plan.flow_runs),
+        "n_stop_runs": len(plan.stop_runs),
+        "n_simulated": n_sim,
+        "resumed": resumed,
+        "wall_s": wall,
+    }
+
+
+def _jsonable(obj: Any) -> Any:
+    from ..commands._common import to_jsonable
+
+    return to_jsonable(obj)
