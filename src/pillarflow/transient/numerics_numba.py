@@ -21,6 +21,20 @@ The scheme (documented in ``docs/transient.md``; the NumPy oracle
 
 The formula of each friction law is the scalar form of the physics functions
 (:mod:`pillarflow.physics`); ``tests/unit/transient`` asserts that both agree.
+
+Implementation (for speed, one core): one numba call per time step
+(:data:`STEP_KERNELS`), specialised at compile time on the friction law and the order
+(constant arguments, one compiled variant each), so that the law's formula is inlined
+in the cell loop with no dispatch. Each Euler stage is a single sweep over the rows:
+the primitives (u, v, c) and the held/dry flags of a row are computed once into a ring
+of four row buffers; then one pass along the row computes the x-face flux, the y-face
+flux above the cell (the one below was kept from the previous row in a row buffer), the
+explicit update and the implicit friction, and writes the new cell, together with the
+CFL rate of the result (returned for the next ``stable_dt``). At first order the stage
+is done in place (a cell's old value is read by no later face); at second order stage 1
+writes the work array ``q1`` and stage 2 writes the Heun average straight into ``q``.
+No array is allocated per step. Fast-math flags keep NaN/inf semantics (no
+``nnan``/``ninf``): results agree with the oracle to round-off.
 """
 
 from __future__ import annotations
@@ -30,11 +44,102 @@ import math
 import numpy as np
 from numba import njit
 
-_JIT = {"cache": True, "error_model": "numpy"}
+# fast-math without 'nnan'/'ninf': NaN and infinities keep their IEEE meaning
+_FM = {"nsz", "arcp", "contract", "afn"}
+_JIT = {"cache": True, "error_model": "numpy", "fastmath": _FM}
+_INL = _JIT  # LLVM inlines these small kernels; numba-IR inlining compiles far slower
 
 # boundary codes (pillarflow.transient.boundaries.BC)
 _PERIODIC, _WALL, _OUTFLOW, _INFLOW = 0, 1, 2, 3
 NG = 2
+
+# slots of the float parameter vector of step_kernel (see Solver)
+F_DT, F_DX, F_DY, F_G, F_GC, F_GSIN, F_HDRY, F_QIN, F_HIN, F_BETA, F_CD = range(11)
+N_FPAR = 11
+
+
+@njit(**_INL)
+def _lfac(kind, p0, p1, p2, p3, p4, h, gc, g):
+    if kind == 0:
+        return 2.5 * p3 / math.sqrt(p4 * gc * h * h * h)
+    if kind == 1:
+        return 1.0 / math.sqrt(gc * h)
+    if kind == 3:
+        return g / (gc * p1 * h)
+    return 0.0
+
+
+@njit(**_INL)
+def _mu(kind, p0, p1, p2, p3, p4, h, s, a, chid):
+    if kind == 0:  # mu(I), I = a s, a = 5 d / (2 sqrt(phi g cos h^3))
+        r = 1.0 / (a * s + p2)
+        dmu = p1 - p0
+        return p0 + dmu * (a * s) * r, dmu * a * p2 * (r * r)
+    if kind == 1:  # Pouliquen-Forterre: mu_stop(h beta / max(Fr, beta)), Fr = a s
+        t1 = p0 + p4 * chid
+        fr = s * a
+        if fr <= p3:
+            return (h * t1 + p2 * p1) / (h + p2), 0.0
+        hp = h * p3 / fr
+        r = 1.0 / (hp + p2)
+        return (hp * t1 + p2 * p1) * r, (hp / s) * p2 * (p1 - t1) * (r * r)
+    if kind == 2:  # Coulomb
+        return p0, 0.0
+    # Voellmy: mu + s^2 g / (g cos xi h)
+    return p0 + a * s * s, 2.0 * a * s
+
+
+@njit(**_INL)
+def _mus(kind, p0, p1, p2, p3, p4, h, chid):
+    if kind == 1:
+        t1 = p0 + p4 * chid
+        return (h * t1 + p2 * p1) / (h + p2)
+    return p0
+
+
+@njit(**_INL)
+def _fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, g, chid, beta, cd, s_guess):
+    tau0 = gc * h * (_mus(kind, p0, p1, p2, p3, p4, h, chid) + beta * chid * h)
+    if m <= dt * tau0:
+        return 0.0
+    a = _lfac(kind, p0, p1, p2, p3, p4, h, gc, g)
+    lo = 0.0
+    hi = m / h
+    gch = gc * h
+    bch = beta * chid * h
+    cdh = cd * chid * h
+    if 0.0 < s_guess < hi:
+        s = s_guess
+    else:
+        mu, dmu = _mu(kind, p0, p1, p2, p3, p4, h, hi, a, chid)
+        tau = gch * (mu + bch) + cdh * hi * hi
+        s = hi - dt * tau / h
+        if s <= lo:
+            s = 0.5 * hi
+    for _ in range(80):
+        mu, dmu = _mu(kind, p0, p1, p2, p3, p4, h, s, a, chid)
+        tau = gch * (mu + bch) + cdh * s * s
+        f = h * s + dt * tau - m
+        if f > 0.0:
+            hi = s
+        else:
+            lo = s
+        fp = h + dt * (gch * dmu + 2.0 * cdh * s)
+        s_new = s - f / fp
+        if s_new < lo or s_new > hi:
+            s_new = 0.5 * (lo + hi)
+        if abs(s_new - s) <= 1e-14 * s_new or hi - lo <= 1e-16 * hi:
+            return s_new
+        s = s_new
+    return s
+
+
+@njit(**_INL)
+def _unpack(p):
+    """The law parameter vector as five scalars (missing ones 0)."""
+    n = p.shape[0]
+    return (p[0] if n > 0 else 0.0, p[1] if n > 1 else 0.0, p[2] if n > 2 else 0.0,
+            p[3] if n > 3 else 0.0, p[4] if n > 4 else 0.0)
 
 
 @njit(**_JIT)
@@ -42,49 +147,30 @@ def law_factor(kind, p, h, gc, g):
     """The speed-independent factor of law ``kind`` at thickness h (computed once per
     cell): a = I_b/|u| for μ(I), 1/√(g cosθ h) for Pouliquen–Forterre, g/(g cosθ ξ h) for
     Voellmy."""
-    if kind == 0:
-        return 2.5 * p[3] / math.sqrt(p[4] * gc * h * h * h)
-    if kind == 1:
-        return 1.0 / math.sqrt(gc * h)
-    if kind == 3:
-        return g / (gc * p[1] * h)
-    return 0.0
+    p0, p1, p2, p3, p4 = _unpack(p)
+    return _lfac(kind, p0, p1, p2, p3, p4, h, gc, g)
 
 
 @njit(**_JIT)
 def mu_law_f(kind, p, h, s, a, chid):
     """(μ, dμ/d|u|) of law ``kind`` at thickness h and speed s, with a = law_factor."""
-    if kind == 0:  # mu(I), I = a s, a = 5 d / (2 sqrt(phi g cos h^3))
-        den = a * s + p[2]
-        dmu = p[1] - p[0]
-        return p[0] + dmu * (a * s) / den, dmu * a * p[2] / (den * den)
-    if kind == 1:  # Pouliquen-Forterre: mu_stop(h beta / max(Fr, beta)), Fr = a s
-        t1 = p[0] + p[4] * chid
-        fr = s * a
-        if fr <= p[3]:
-            return (h * t1 + p[2] * p[1]) / (h + p[2]), 0.0
-        hp = h * p[3] / fr
-        den = hp + p[2]
-        return (hp * t1 + p[2] * p[1]) / den, (hp / s) * p[2] * (p[1] - t1) / (den * den)
-    if kind == 2:  # Coulomb
-        return p[0], 0.0
-    # Voellmy: mu + s^2 g / (g cos xi h)
-    return p[0] + a * s * s, 2.0 * a * s
+    p0, p1, p2, p3, p4 = _unpack(p)
+    return _mu(kind, p0, p1, p2, p3, p4, h, s, a, chid)
 
 
 @njit(**_JIT)
 def mu_law(kind, p, h, s, gc, g, chid):
     """(μ, dμ/d|u|) of law ``kind`` at thickness h and speed s (gc = g cos θ)."""
-    return mu_law_f(kind, p, h, s, law_factor(kind, p, h, gc, g), chid)
+    p0, p1, p2, p3, p4 = _unpack(p)
+    return _mu(kind, p0, p1, p2, p3, p4, h, s, _lfac(kind, p0, p1, p2, p3, p4, h, gc, g),
+               chid)
 
 
 @njit(**_JIT)
 def mu_static(kind, p, h, chid):
     """Static friction μ_s(h): the yield threshold of a layer at rest."""
-    if kind == 1:
-        t1 = p[0] + p[4] * chid
-        return (h * t1 + p[2] * p[1]) / (h + p[2])
-    return p[0]
+    p0, p1, p2, p3, p4 = _unpack(p)
+    return _mus(kind, p0, p1, p2, p3, p4, h, chid)
 
 
 @njit(**_JIT)
@@ -93,39 +179,11 @@ def friction_speed(kind, p, h, m, dt, gc, g, chid, beta, cd, s_guess=-1.0):
 
     τ(s) = g cosθ h (μ(h, s) + β χD h) + C_d χD h s² is the friction plus forest drag per
     unit area over ρ. Returns 0 when m ≤ dt τ(0) (the flow stops, never reverses).
-    ``s_guess`` (e.g. the speed before the step) starts the Newton iteration when it lies
-    inside the bracket [0, m/h].
+    ``s_guess`` (e.g. the speed before the step) starts the safeguarded Newton iteration
+    when it lies inside the bracket [0, m/h].
     """
-    tau0 = gc * h * (mu_static(kind, p, h, chid) + beta * chid * h)
-    if m <= dt * tau0:
-        return 0.0
-    a = law_factor(kind, p, h, gc, g)
-    lo = 0.0
-    hi = m / h
-    if 0.0 < s_guess < hi:
-        s = s_guess
-    else:
-        mu, dmu = mu_law_f(kind, p, h, hi, a, chid)
-        tau = gc * h * (mu + beta * chid * h) + cd * chid * h * hi * hi
-        s = hi - dt * tau / h
-        if s <= lo:
-            s = 0.5 * hi
-    for _ in range(80):
-        mu, dmu = mu_law_f(kind, p, h, s, a, chid)
-        tau = gc * h * (mu + beta * chid * h) + cd * chid * h * s * s
-        f = h * s + dt * tau - m
-        if f > 0.0:
-            hi = s
-        else:
-            lo = s
-        fp = h + dt * (gc * h * dmu + 2.0 * cd * chid * h * s)
-        s_new = s - f / fp
-        if s_new < lo or s_new > hi:
-            s_new = 0.5 * (lo + hi)
-        if abs(s_new - s) <= 1e-14 * s_new or hi - lo <= 1e-16 * hi:
-            return s_new
-        s = s_new
-    return s
+    p0, p1, p2, p3, p4 = _unpack(p)
+    return _fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, g, chid, beta, cd, s_guess)
 
 
 @njit(**_JIT)
@@ -167,7 +225,7 @@ def fill_ghosts(q, bc, two_d):
                     q[c, dst, i] = sign * q[c, src, i]
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _slope(a, b, c, limiter):
     dl = b - a
     dr = c - b
@@ -180,12 +238,7 @@ def _slope(a, b, c, limiter):
     return m if dl > 0.0 else -m
 
 
-@njit(**_JIT)
-def _vel(m, h, h_dry):
-    return m / h if h > h_dry else 0.0
-
-
-@njit(**_JIT)
+@njit(**_INL)
 def _hll(hl, ul, vl, cl, hr, ur, vr, cr, gc):
     """HLL flux (mass, normal momentum, tangential momentum) with Einfeldt speeds;
     c = √(g cosθ h) of each side."""
@@ -210,172 +263,257 @@ def _hll(hl, ul, vl, cl, hr, ur, vr, cr, gc):
             (sr * f2l - sl * f2r + ss * (hr * vr - hl * vl)) * inv)
 
 
-@njit(**_JIT)
-def _held(q, held, chid, dx, dy, gc, g_sin, h_dry, kind, p, beta, two_d):
-    nyt, nxt = q.shape[1], q.shape[2]
-    j0, j1 = (1, nyt - 1) if two_d else (NG, nyt - NG)
-    for j in range(nyt):
-        for i in range(nxt):
-            held[j, i] = False
-    for j in range(j0, j1):
-        for i in range(1, nxt - 1):
-            h = q[0, j, i]
-            if h <= h_dry or q[1, j, i] != 0.0 or q[2, j, i] != 0.0:
-                continue
-            px = g_sin * h - 0.25 * gc * (q[0, j, i + 1] ** 2 - q[0, j, i - 1] ** 2) / dx
+@njit(**_INL)
+def _prep_row(q, prim, inert, r, held_lo, held_hi, chid, dx, dy, gc, g_sin, h_dry, kind, p,
+              beta, two_d):
+    p0, p1, p2, p3, p4 = _unpack(p)
+    """Primitives u, v, c = √(g cosθ h) of row r into ring slot r & 3, and its *inert*
+    flags (held at rest below the yield threshold, or dry): the faces between two inert
+    cells are locked."""
+    nxt = q.shape[2]
+    k = r & 3
+    do_held = held_lo <= r < held_hi
+    for i in range(nxt):
+        h = q[0, r, i]
+        mx = q[1, r, i]
+        my = q[2, r, i]
+        dry = h <= h_dry
+        if dry:
+            prim[k, 0, i] = 0.0
+            prim[k, 1, i] = 0.0
+        else:
+            inv = 1.0 / h
+            prim[k, 0, i] = mx * inv
+            prim[k, 1, i] = my * inv
+        prim[k, 2, i] = math.sqrt(gc * h)
+        held = False
+        if do_held and not dry and mx == 0.0 and my == 0.0 and 0 < i < nxt - 1:
+            px = g_sin * h - 0.25 * gc * (q[0, r, i + 1] ** 2 - q[0, r, i - 1] ** 2) / dx
             py = 0.0
             if two_d:
-                py = -0.25 * gc * (q[0, j + 1, i] ** 2 - q[0, j - 1, i] ** 2) / dy
-            c = chid[j, i]
-            thr = gc * h * (mu_static(kind, p, h, c) + beta * c * h)
-            held[j, i] = px * px + py * py <= thr * thr
+                py = -0.25 * gc * (q[0, r + 1, i] ** 2 - q[0, r - 1, i] ** 2) / dy
+            c = chid[r, i]
+            thr = gc * h * (_mus(kind, p0, p1, p2, p3, p4, h, c) + beta * c * h)
+            held = px * px + py * py <= thr * thr
+        inert[k, i] = dry or held
 
 
-@njit(**_JIT)
-def _primitives(q, pr, gc, h_dry):
-    """u, v (0 in dry cells) and c = √(g cosθ h) of every cell, ghosts included."""
-    nyt, nxt = q.shape[1], q.shape[2]
-    for j in range(nyt):
-        for i in range(nxt):
-            h = q[0, j, i]
-            if h > h_dry:
-                inv = 1.0 / h
-                pr[0, j, i] = q[1, j, i] * inv
-                pr[1, j, i] = q[2, j, i] * inv
-            else:
-                pr[0, j, i] = 0.0
-                pr[1, j, i] = 0.0
-            pr[2, j, i] = math.sqrt(gc * h)
-
-
-@njit(**_JIT)
-def _face(q, pr, held, ja, ia, jb, ib, jm, im, jp, ip, normal, tang, gc, h_dry, order,
-          limiter):
-    """Flux across the face between cells a (left/below) and b; m, p: their outer
-    neighbours (a's upwind and b's downwind cell) for the reconstruction."""
-    ha = q[0, ja, ia]
-    hb = q[0, jb, ib]
-    if (held[ja, ia] or ha <= h_dry) and (held[jb, ib] or hb <= h_dry):
+@njit(**_INL)
+def _face(ha, hb, hm, hp, ua, ub, um, up, va, vb, vm, vp, ca, cb, lock, gc, order, limiter):
+    """Flux (mass, normal, tangential momentum) across the face between cells a
+    (left/below) and b, from their h, normal and tangential velocities and c; m, p: a's
+    upwind and b's downwind neighbours (order 2). Scalars only (no array reference
+    counting in the cell loop)."""
+    if lock:
         return 0.0, 0.25 * gc * (ha * ha + hb * hb), 0.0
-    n = normal - 1
-    t = tang - 1
-    ua = pr[n, ja, ia]
-    ub = pr[n, jb, ib]
-    va = pr[t, ja, ia]
-    vb = pr[t, jb, ib]
     if order == 2:
-        hm = q[0, jm, im]
-        hp = q[0, jp, ip]
         hl = ha + 0.5 * _slope(hm, ha, hb, limiter)
         hr = hb - 0.5 * _slope(ha, hb, hp, limiter)
-        ul = ua + 0.5 * _slope(pr[n, jm, im], ua, ub, limiter)
-        ur = ub - 0.5 * _slope(ua, ub, pr[n, jp, ip], limiter)
-        vl = va + 0.5 * _slope(pr[t, jm, im], va, vb, limiter)
-        vr = vb - 0.5 * _slope(va, vb, pr[t, jp, ip], limiter)
+        ul = ua + 0.5 * _slope(um, ua, ub, limiter)
+        ur = ub - 0.5 * _slope(ua, ub, up, limiter)
+        vl = va + 0.5 * _slope(vm, va, vb, limiter)
+        vr = vb - 0.5 * _slope(va, vb, vp, limiter)
         return _hll(hl, ul, vl, math.sqrt(gc * hl), hr, ur, vr, math.sqrt(gc * hr), gc)
-    return _hll(ha, ua, va, pr[2, ja, ia], hb, ub, vb, pr[2, jb, ib], gc)
+    return _hll(ha, ua, va, ca, hb, ub, vb, cb, gc)
 
 
-@njit(**_JIT)
-def euler_stage(q, out, fx, gy, held, pr, chid, dt, dx, dy, g, sin_t, cos_t, h_dry, order,
-                limiter, two_d, bc, q_in, h_in, kind, p, beta, cd):
-    """One forward-Euler stage q → out (interiors); returns the summed mass fluxes
-    (Σ over rows of h u) through the upslope and the downslope faces [m²/s]."""
-    gc = g * cos_t
-    g_sin = g * sin_t
+@njit(**_INL)
+def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, limiter,
+           two_d, kind, p):
+    """One forward-Euler stage of q, written into dst (``average``: dst ← ½(dst + new),
+    the Heun step, with the stopped-cell rule). dst may be q itself at first order.
+
+    Returns (Σ_rows upslope mass flux, Σ_rows downslope mass flux, CFL rate of the
+    written state or 0 unless ``want_rate``)."""
+    dt = fp[F_DT]
+    dx = fp[F_DX]
+    dy = fp[F_DY]
+    g = fp[F_G]
+    gc = fp[F_GC]
+    g_sin = fp[F_GSIN]
+    h_dry = fp[F_HDRY]
+    q_in = fp[F_QIN]
+    h_in = fp[F_HIN]
+    beta = fp[F_BETA]
+    cd = fp[F_CD]
+    p0, p1, p2, p3, p4 = _unpack(p)
     nyt, nxt = q.shape[1], q.shape[2]
     nx, ny = nxt - 2 * NG, nyt - 2 * NG
     fill_ghosts(q, bc, two_d)
-    _primitives(q, pr, gc, h_dry)
-    _held(q, held, chid, dx, dy, gc, g_sin, h_dry, kind, p, beta, two_d)
-    for j in range(NG, NG + ny):
-        for i in range(NG - 1, NG + nx):
-            f0, f1, f2 = _face(q, pr, held, j, i, j, i + 1, j, i - 1, j, i + 2, 1, 2, gc, h_dry,
-                               order, limiter)
-            fx[0, j, i] = f0
-            fx[1, j, i] = f1
-            fx[2, j, i] = f2
-    if bc[0] == _INFLOW and q_in > 0.0:
-        u_in = q_in / h_in
-        for j in range(NG, NG + ny):
-            fx[0, j, NG - 1] = q_in
-            fx[1, j, NG - 1] = q_in * u_in + 0.5 * gc * h_in * h_in
-            fx[2, j, NG - 1] = 0.0
-    if two_d:
-        for j in range(NG - 1, NG + ny):
-            for i in range(NG, NG + nx):
-                f0, f2, f1 = _face(q, pr, held, j, i, j + 1, i, j - 1, i, j + 2, i, 2, 1, gc,
-                                   h_dry, order, limiter)
-                gy[0, j, i] = f0
-                gy[1, j, i] = f1
-                gy[2, j, i] = f2
+    held_lo, held_hi = (1, nyt - 1) if two_d else (NG, nyt - NG)
     rx = dt / dx
     ry = dt / dy
-    for j in range(NG, NG + ny):
+    dtgs = dt * g_sin
+    inflow = bc[0] == _INFLOW and q_in > 0.0
+    fin0 = q_in
+    fin1 = 0.0
+    if inflow:
+        fin1 = q_in * (q_in / h_in) + 0.5 * gc * h_in * h_in
+    reach = 2 if order == 2 else 1  # rows beyond j whose primitives a y-face needs
+    if two_d:
+        r_next = NG - reach
+        while r_next <= NG - 1 + reach:
+            _prep_row(q, prim, inert, r_next, held_lo, held_hi, chid, dx, dy, gc, g_sin,
+                      h_dry, kind, p, beta, two_d)
+            r_next += 1
+        j = NG - 1
         for i in range(NG, NG + nx):
-            hn = q[0, j, i] - rx * (fx[0, j, i] - fx[0, j, i - 1])
-            mx = q[1, j, i] - rx * (fx[1, j, i] - fx[1, j, i - 1])
-            my = q[2, j, i] - rx * (fx[2, j, i] - fx[2, j, i - 1])
-            if two_d:
-                hn -= ry * (gy[0, j, i] - gy[0, j - 1, i])
-                mx -= ry * (gy[1, j, i] - gy[1, j - 1, i])
-                my -= ry * (gy[2, j, i] - gy[2, j - 1, i])
-            mx += dt * g_sin * hn  # gravity with the updated h, consistent with friction
-            out[0, j, i] = hn
-            if hn <= h_dry:
-                out[1, j, i] = 0.0
-                out[2, j, i] = 0.0
-                continue
-            m = math.sqrt(mx * mx + my * my)
-            if m == 0.0:
-                out[1, j, i] = 0.0
-                out[2, j, i] = 0.0
-                continue
-            h_old = q[0, j, i]
-            s_old = -1.0
-            if h_old > h_dry:
-                s_old = math.sqrt(q[1, j, i] ** 2 + q[2, j, i] ** 2) / h_old
-            s = friction_speed(kind, p, hn, m, dt, gc, g, chid[j, i], beta, cd, s_old)
-            fac = s * hn / m
-            out[1, j, i] = mx * fac
-            out[2, j, i] = my * fac
+            k, k1, km, k2 = j & 3, (j + 1) & 3, (j - 1) & 3, (j + 2) & 3
+            g0, g2, g1 = _face(q[0, j, i], q[0, j + 1, i], q[0, j - 1, i], q[0, j + 2, i],
+                               prim[k, 1, i], prim[k1, 1, i], prim[km, 1, i], prim[k2, 1, i],
+                               prim[k, 0, i], prim[k1, 0, i], prim[km, 0, i], prim[k2, 0, i],
+                               prim[k, 2, i], prim[k1, 2, i], inert[k, i] and inert[k1, i], gc,
+                               order, limiter)
+            gyb[0, i] = g0
+            gyb[1, i] = g1
+            gyb[2, i] = g2
+    else:
+        _prep_row(q, prim, inert, NG, held_lo, held_hi, chid, dx, dy, gc, g_sin, h_dry,
+                  kind, p, beta, two_d)
+        r_next = NG + 1
     f_lo = 0.0
     f_hi = 0.0
+    rate = 0.0
     for j in range(NG, NG + ny):
-        f_lo += fx[0, j, NG - 1]
-        f_hi += fx[0, j, NG + nx - 1]
-    return f_lo, f_hi
+        if two_d:
+            while r_next <= j + reach:
+                _prep_row(q, prim, inert, r_next, held_lo, held_hi, chid, dx, dy, gc, g_sin,
+                          h_dry, kind, p, beta, two_d)
+                r_next += 1
+        k = j & 3
+        km = (j - 1) & 3
+        k1 = (j + 1) & 3
+        k2 = (j + 2) & 3
+        i = NG - 1
+        if inflow:
+            fl0, fl1, fl2 = fin0, fin1, 0.0
+        else:
+            fl0, fl1, fl2 = _face(
+                q[0, j, i], q[0, j, i + 1], q[0, j, i - 1], q[0, j, i + 2],
+                prim[k, 0, i], prim[k, 0, i + 1], prim[k, 0, i - 1], prim[k, 0, i + 2],
+                prim[k, 1, i], prim[k, 1, i + 1], prim[k, 1, i - 1], prim[k, 1, i + 2],
+                prim[k, 2, i], prim[k, 2, i + 1], inert[k, i] and inert[k, i + 1], gc,
+                order, limiter)
+        f_lo += fl0
+        for i in range(NG, NG + nx):
+            fr0, fr1, fr2 = _face(
+                q[0, j, i], q[0, j, i + 1], q[0, j, i - 1], q[0, j, i + 2],
+                prim[k, 0, i], prim[k, 0, i + 1], prim[k, 0, i - 1], prim[k, 0, i + 2],
+                prim[k, 1, i], prim[k, 1, i + 1], prim[k, 1, i - 1], prim[k, 1, i + 2],
+                prim[k, 2, i], prim[k, 2, i + 1], inert[k, i] and inert[k, i + 1], gc,
+                order, limiter)
+            h_old = q[0, j, i]
+            m_old1 = q[1, j, i]
+            m_old2 = q[2, j, i]
+            hn = h_old - rx * (fr0 - fl0)
+            mx = m_old1 - rx * (fr1 - fl1)
+            my = m_old2 - rx * (fr2 - fl2)
+            if two_d:
+                g0, g2, g1 = _face(q[0, j, i], q[0, j + 1, i], q[0, j - 1, i], q[0, j + 2, i],
+                                   prim[k, 1, i], prim[k1, 1, i], prim[km, 1, i], prim[k2, 1, i],
+                                   prim[k, 0, i], prim[k1, 0, i], prim[km, 0, i], prim[k2, 0, i],
+                                   prim[k, 2, i], prim[k1, 2, i], inert[k, i] and inert[k1, i], gc,
+                                   order, limiter)
+                hn -= ry * (g0 - gyb[0, i])
+                mx -= ry * (g1 - gyb[1, i])
+                my -= ry * (g2 - gyb[2, i])
+                gyb[0, i] = g0
+                gyb[1, i] = g1
+                gyb[2, i] = g2
+            fl0, fl1, fl2 = fr0, fr1, fr2
+            mx += dtgs * hn  # gravity with the updated h, consistent with friction
+            nu = 0.0
+            nv = 0.0
+            if hn > h_dry:
+                m = math.sqrt(mx * mx + my * my)
+                if m != 0.0:
+                    s_old = -1.0
+                    if h_old > h_dry:
+                        s_old = math.sqrt(m_old1 * m_old1 + m_old2 * m_old2) / h_old
+                    s = _fspeed(kind, p0, p1, p2, p3, p4, hn, m, dt, gc, g, chid[j, i], beta,
+                                cd, s_old)
+                    fac = s * hn / m
+                    nu = mx * fac
+                    nv = my * fac
+            if average:
+                hn = 0.5 * (dst[0, j, i] + hn)
+                if nu == 0.0 and nv == 0.0:
+                    # stopped by friction in the last stage: stays stopped (the Heun
+                    # average alone would only halve the momentum each step)
+                    pass
+                else:
+                    nu = 0.5 * (dst[1, j, i] + nu)
+                    nv = 0.5 * (dst[2, j, i] + nv)
+            dst[0, j, i] = hn
+            dst[1, j, i] = nu
+            dst[2, j, i] = nv
+            if want_rate and hn > h_dry:
+                c = math.sqrt(gc * hn)
+                a = (abs(nu / hn) + c) / dx
+                if two_d:
+                    a += (abs(nv / hn) + c) / dy
+                if a > rate:
+                    rate = a
+        f_hi += fl0
+    return f_lo, f_hi, rate
 
 
 @njit(**_JIT)
-def ssp_step(q, q1, q2, fx, gy, held, pr, chid, dt, dx, dy, g, sin_t, cos_t, h_dry, order,
-             limiter, two_d, bc, q_in, h_in, kind, p, beta, cd):
+def _step(q, q1, prim, inert, gyb, chid, fp, bc, order, limiter, two_d, kind, p):
     """One time step in place on q: forward Euler (order 1) or SSP-RK2 (order 2).
 
-    Returns the time-weighted mass fluxes through the upslope and downslope faces."""
-    f_lo, f_hi = euler_stage(q, q1, fx, gy, held, pr, chid, dt, dx, dy, g, sin_t, cos_t, h_dry,
-                             order, limiter, two_d, bc, q_in, h_in, kind, p, beta, cd)
-    nyt, nxt = q.shape[1], q.shape[2]
+    Called with constant ``order`` and ``kind`` by the per-law entry points of
+    :data:`STEP_KERNELS`, so that numba compiles one specialisation per (law, order) with
+    the law's formula inlined. Returns the time-weighted sums over rows of the mass fluxes
+    through the upslope and downslope faces [m²/s], and the CFL rate
+    max((|u|+c)/dx + (|v|+c)/dy) of the new state [1/s].
+    """
     if order == 1:
-        for c in range(3):
-            for j in range(NG, nyt - NG):
-                for i in range(NG, nxt - NG):
-                    q[c, j, i] = q1[c, j, i]
-        return f_lo, f_hi
-    g_lo, g_hi = euler_stage(q1, q2, fx, gy, held, pr, chid, dt, dx, dy, g, sin_t, cos_t, h_dry,
-                             order, limiter, two_d, bc, q_in, h_in, kind, p, beta, cd)
-    for j in range(NG, nyt - NG):
-        for i in range(NG, nxt - NG):
-            q[0, j, i] = 0.5 * (q[0, j, i] + q2[0, j, i])
-            if q2[1, j, i] == 0.0 and q2[2, j, i] == 0.0:
-                # stopped by friction in the last stage: stays stopped (the Heun average
-                # alone would only halve the momentum each step, never reaching rest)
-                q[1, j, i] = 0.0
-                q[2, j, i] = 0.0
-            else:
-                q[1, j, i] = 0.5 * (q[1, j, i] + q2[1, j, i])
-                q[2, j, i] = 0.5 * (q[2, j, i] + q2[2, j, i])
-    return 0.5 * (f_lo + g_lo), 0.5 * (f_hi + g_hi)
+        return _stage(q, q, False, True, prim, inert, gyb, chid, fp, bc, order, limiter,
+                      two_d, kind, p)
+    f_lo, f_hi, _ = _stage(q, q1, False, False, prim, inert, gyb, chid, fp, bc, order,
+                           limiter, two_d, kind, p)
+    g_lo, g_hi, rate = _stage(q1, q, True, True, prim, inert, gyb, chid, fp, bc, order,
+                              limiter, two_d, kind, p)
+    return 0.5 * (f_lo + g_lo), 0.5 * (f_hi + g_hi), rate
+
+
+# one entry point per friction law (compiled on first use, cached): the law code and the
+# order are constants inside, so no per-cell dispatch remains
+
+
+@njit(**_JIT)
+def _step_mu_i(q, q1, prim, inert, gyb, chid, fp, bc, order, limiter, two_d, p):
+    if order == 1:
+        return _step(q, q1, prim, inert, gyb, chid, fp, bc, 1, limiter, two_d, 0, p)
+    return _step(q, q1, prim, inert, gyb, chid, fp, bc, 2, limiter, two_d, 0, p)
+
+
+@njit(**_JIT)
+def _step_pouliquen_forterre(q, q1, prim, inert, gyb, chid, fp, bc, order, limiter, two_d,
+                             p):
+    if order == 1:
+        return _step(q, q1, prim, inert, gyb, chid, fp, bc, 1, limiter, two_d, 1, p)
+    return _step(q, q1, prim, inert, gyb, chid, fp, bc, 2, limiter, two_d, 1, p)
+
+
+@njit(**_JIT)
+def _step_coulomb(q, q1, prim, inert, gyb, chid, fp, bc, order, limiter, two_d, p):
+    if order == 1:
+        return _step(q, q1, prim, inert, gyb, chid, fp, bc, 1, limiter, two_d, 2, p)
+    return _step(q, q1, prim, inert, gyb, chid, fp, bc, 2, limiter, two_d, 2, p)
+
+
+@njit(**_JIT)
+def _step_voellmy(q, q1, prim, inert, gyb, chid, fp, bc, order, limiter, two_d, p):
+    if order == 1:
+        return _step(q, q1, prim, inert, gyb, chid, fp, bc, 1, limiter, two_d, 3, p)
+    return _step(q, q1, prim, inert, gyb, chid, fp, bc, 2, limiter, two_d, 3, p)
+
+
+STEP_KERNELS = (_step_mu_i, _step_pouliquen_forterre, _step_coulomb, _step_voellmy)
+"""Step kernels by friction-law code: ``STEP_KERNELS[kind](q, q1, prim, inert, gyb, chid,
+fp, bc, order, limiter, two_d, p)`` (see :func:`_step`)."""
 
 
 @njit(**_JIT)
@@ -398,7 +536,9 @@ def max_rate(q, dx, dy, gc, h_dry, two_d):
 
 
 def kernel_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
-    """Work arrays of a step for a field shape (with ghosts)."""
-    return {"q1": np.zeros((3, *shape)), "q2": np.zeros((3, *shape)),
-            "fx": np.zeros((3, *shape)), "gy": np.zeros((3, *shape)),
-            "held": np.zeros(shape, dtype=np.bool_), "pr": np.zeros((3, *shape))}
+    """Work arrays of a step for a field shape (with ghosts): the stage-1 state ``q1``,
+    the ring of four rows of primitives ``prim`` and inert flags ``inert``, and the row of
+    y-face fluxes ``gyb``."""
+    nxt = shape[1]
+    return {"q1": np.zeros((3, *shape)), "prim": np.zeros((4, 3, nxt)),
+            "inert": np.zeros((4, nxt), dtype=np.bool_), "gyb": np.zeros((3, nxt))}

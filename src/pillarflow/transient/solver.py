@@ -138,6 +138,9 @@ class Solver:
     _kind: int = field(init=False, repr=False)
     _lawp: np.ndarray = field(init=False, repr=False)
     _codes: np.ndarray = field(init=False, repr=False)
+    _fpar: np.ndarray = field(init=False, repr=False)
+    _rate_key: tuple | None = field(init=False, repr=False, default=None)
+    _rate: float = field(init=False, repr=False, default=0.0)
 
     def __post_init__(self) -> None:
         check_range("theta_deg", math.degrees(scalar("theta_rad", self.theta_rad)), 0.0, 90.0,
@@ -159,6 +162,13 @@ class Solver:
         self._chid = self._chi * self._dfield
         self._work = nb.kernel_arrays(g.shape)
         self._kind, self._lawp = self.friction.kernel_spec()
+        self._lawp = np.ascontiguousarray(self._lawp, dtype=float)
+        self._fpar = np.zeros(nb.N_FPAR)
+        gr = self.params.setup.g_m_s2
+        self._fpar[[nb.F_DX, nb.F_DY, nb.F_G, nb.F_GC, nb.F_GSIN, nb.F_HDRY, nb.F_BETA,
+                    nb.F_CD]] = (g.dx, g.dy, gr, gr * math.cos(self.theta_rad),
+                                 gr * math.sin(self.theta_rad), self.scheme.h_dry_m,
+                                 self.params.drag.beta, self.params.drag.cd)
 
     @property
     def g(self) -> float:
@@ -166,10 +176,20 @@ class Solver:
 
     def stable_dt(self, state: State, *, inflow_h_m: float = 0.0,
                   inflow_q_m2_s: float = 0.0) -> float:
-        """CFL time step [s] for the state (and the inflow state, if any)."""
+        """CFL time step [s] for the state (and the inflow state, if any).
+
+        The rate max((|u|+c)/dx + (|v|+c)/dy) of a state that the numba backend has just
+        stepped comes from the step itself (the kernel computes it while writing the new
+        state); a state changed otherwise (a new state, a new time, other arrays) gets it
+        recomputed. After editing ``state.q`` in place by hand without changing
+        ``state.time_s``, call :meth:`forget_rate`.
+        """
         gc = self.g * math.cos(self.theta_rad)
         g = self.grid
-        rate = nb.max_rate(state.q, g.dx, g.dy, gc, self.scheme.h_dry_m, g.dims == 2)
+        if self._rate_key is not None and self._rate_key == self._key(state):
+            rate = self._rate
+        else:
+            rate = nb.max_rate(state.q, g.dx, g.dy, gc, self.scheme.h_dry_m, g.dims == 2)
         if inflow_q_m2_s > 0 and inflow_h_m > 0:
             c = math.sqrt(gc * inflow_h_m)
             rate = max(rate, (inflow_q_m2_s / inflow_h_m + c) / g.dx
@@ -177,6 +197,14 @@ class Solver:
         if rate == 0:
             return self.scheme.dt_max_s
         return min(self.scheme.cfl / rate, self.scheme.dt_max_s)
+
+    @staticmethod
+    def _key(state: State) -> tuple:
+        return (id(state), id(state.q), state.q.ctypes.data, state.time_s)
+
+    def forget_rate(self) -> None:
+        """Drop the CFL rate kept from the last step (see :meth:`stable_dt`)."""
+        self._rate_key = None
 
     def step(self, state: State, dt: float, *, inflow_q_m2_s: float = 0.0,
              inflow_h_m: float = 0.0) -> tuple[float, float]:
@@ -193,21 +221,24 @@ class Solver:
             check_range("inflow_h_m", inflow_h_m, 0.0)
         g = self.grid
         s = self.scheme
-        sin_t, cos_t = math.sin(self.theta_rad), math.cos(self.theta_rad)
-        beta, cd = self.params.drag.beta, self.params.drag.cd
+        self._rate_key = None
         if s.backend is Backend.NUMBA:
             w = self._work
-            f_lo, f_hi = nb.ssp_step(
-                state.q, w["q1"], w["q2"], w["fx"], w["gy"], w["held"], w["pr"], self._chid,
-                dt,
-                g.dx, g.dy, self.g, sin_t, cos_t, s.h_dry_m, s.order, int(s.limiter),
-                g.dims == 2, self._codes, inflow_q_m2_s, inflow_h_m, self._kind, self._lawp,
-                beta, cd)
-        else:
-            f_lo, f_hi = npy.ssp_step(
-                state.q, self._chi, self._dfield, dt, g.dx, g.dy, self.g, self.theta_rad,
-                s.h_dry_m, s.order, int(s.limiter), g.dims == 2, self._codes, inflow_q_m2_s,
-                inflow_h_m, self.friction, beta, cd)
+            fp = self._fpar
+            fp[nb.F_DT] = dt
+            fp[nb.F_QIN] = inflow_q_m2_s
+            fp[nb.F_HIN] = inflow_h_m
+            f_lo, f_hi, rate = nb.STEP_KERNELS[self._kind](
+                state.q, w["q1"], w["prim"], w["inert"], w["gyb"], self._chid, fp,
+                self._codes, s.order, int(s.limiter), g.dims == 2, self._lawp)
+            state.time_s += dt
+            self._rate = rate
+            self._rate_key = self._key(state)
+            return f_lo * g.dy * dt, f_hi * g.dy * dt
+        f_lo, f_hi = npy.ssp_step(
+            state.q, self._chi, self._dfield, dt, g.dx, g.dy, self.g, self.theta_rad,
+            s.h_dry_m, s.order, int(s.limiter), g.dims == 2, self._codes, inflow_q_m2_s,
+            inflow_h_m, self.friction, self.params.drag.beta, self.params.drag.cd)
         state.time_s += dt
         return f_lo * g.dy * dt, f_hi * g.dy * dt
 
