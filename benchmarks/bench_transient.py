@@ -79,15 +79,18 @@ def main() -> None:
     r2 = rate(nx, ny, 2, "numba", args.steps)
     rn1 = rate(nx, ny, 1, "numpy", args.numpy_steps)
     rn2 = rate(nx, ny, 2, "numpy", args.numpy_steps)
-    # bytes per cell and Euler stage: read q (3), write out (3), fluxes fx, gy (3+3, written
-    # then read), chid (1), held (1 byte, written + read) -> about 18 doubles
-    bytes_stage = 8 * 18
+    # bytes per cell and step of the fused kernels: order 1 (in place) reads q (3 doubles)
+    # and chi*D (1), writes q (3); order 2 stage 1 reads q, chi*D and writes q1 (7), stage 2
+    # reads q1, chi*D, q and writes q (10)
+    bytes_o1, bytes_o2 = 8 * 7, 8 * 17
     print(f"grid {nx} x {ny} = {nx * ny} cells, mu(I) + forest, flowing layer, 1 core")
     print(f"memory bandwidth (numpy copy, read+write): {bw:8.2f} GB/s")
-    print(f"  bandwidth-bound estimate: order 1 {bw * 1e9 / bytes_stage / 1e6:8.1f} M/s, "
-          f"order 2 {bw * 1e9 / (2 * bytes_stage + 48) / 1e6:8.1f} M/s")
-    print(f"numba order 1: {r1 / 1e6:8.2f} M cell-updates/s   (target >= 60)")
-    print(f"numba order 2: {r2 / 1e6:8.2f} M cell-updates/s   (target >= 20)")
+    print(f"  bandwidth-bound estimate: order 1 {bw * 1e9 / bytes_o1 / 1e6:8.1f} M/s, "
+          f"order 2 {bw * 1e9 / bytes_o2 / 1e6:8.1f} M/s")
+    print(f"numba order 1: {r1 / 1e6:8.2f} M cell-updates/s   (target >= 60)"
+          f"   {1e9 / r1:6.1f} ns/cell")
+    print(f"numba order 2: {r2 / 1e6:8.2f} M cell-updates/s   (target >= 20)"
+          f"   {1e9 / r2:6.1f} ns/cell")
     print(f"numpy order 1: {rn1 / 1e6:8.3f} M cell-updates/s")
     print(f"numpy order 2: {rn2 / 1e6:8.3f} M cell-updates/s")
     print(f"ratio numba/numpy: order 1 {r1 / rn1:6.1f}x, order 2 {r2 / rn2:6.1f}x "
