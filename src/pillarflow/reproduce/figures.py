@@ -40,7 +40,8 @@ def plot_slope_series(rows: Sequence[dict[str, Any]], *, h_over_d: float = 10.0)
     hd = _column(rows, "h_over_d")
     q = _column(rows, "Q_tilde")
     qs = _column(rows, "Q_tilde_std")
-    sel = np.abs(hd - h_over_d) < 0.35 * h_over_d
+    # the slope series (target h = 10 d; thinner where the forest's Q(h) turns over)
+    sel = (np.abs(hd - h_over_d) < 0.06 * h_over_d) | ((chi > 0.75) & (th != 29.5))
     for i, c in enumerate(np.unique(chi)):
         m = sel & (chi == c) & np.isfinite(q)
         col, mk = density_style(float(c), i)

@@ -156,7 +156,15 @@ def _intro(out: CampaignOutputs, wall_s: float) -> str:
         "h_arrest = (tan θ − tan θ1)/(βχD) (11.7 d for χ = 1.00 cm⁻², 22.9 d for 0.51 cm⁻²), "
         "so those runs of the thickness series cannot be made in the virtual lab — the "
         "paper's real layers did flow there, which is the limitation of averaging the "
-        "pillars' force that the paper discusses.</p>")
+        "pillars' force that the paper discusses. Runs slower than 1.25 cm/s (that would take "
+        "over 40 s to cross the plane) are left out as well.</p>"
+        "<p>A second effect of the model shows in Fig. 4b: in the densest forest the steady "
+        "flux Q(h) of the averaged model passes through a maximum before arrest, and a layer "
+        "on the falling branch (dQ/dh &lt; 0) cannot be set from the gate, because its "
+        "kinematic waves run upstream. The virtual chute then selects the thinner layer that "
+        "carries the same flux, so at χ = 1.00 cm⁻² the measured h/d falls short of the "
+        "target 10 at the lower slopes. The (h, Q) pairs stay on the steady curve and are "
+        "fitted as measured, as the paper does with its own thicknesses.</p>")
 
 
 def _methods(out: CampaignOutputs) -> str:
