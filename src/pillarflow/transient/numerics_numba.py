@@ -116,6 +116,7 @@ def _fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, g, chid, beta, cd, s_guess):
         s = hi - dt * tau / h
         if s <= lo:
             s = 0.5 * hi
+    c_prev = 0.0  # the previous Newton correction (0: none, or a bisection step)
     for _ in range(80):
         mu, dmu = _mu(kind, p0, p1, p2, p3, p4, h, s, a, chid)
         tau = gch * (mu + bch) + cdh * s * s
@@ -125,11 +126,19 @@ def _fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, g, chid, beta, cd, s_guess):
         else:
             lo = s
         fp = h + dt * (gch * dmu + 2.0 * cdh * s)
-        s_new = s - f / fp
+        c = f / fp
+        s_new = s - c
         if s_new < lo or s_new > hi:
             s_new = 0.5 * (lo + hi)
-        if abs(s_new - s) <= 1e-14 * s_new or hi - lo <= 1e-16 * hi:
+            c = 0.0
+        ac = abs(s_new - s)
+        if ac <= 1e-14 * s_new or hi - lo <= 1e-16 * hi:
             return s_new
+        # quadratic convergence observed: the next correction would be about
+        # |c|^3 / c_prev^2; below 1e-15 s it is round-off, so s_new is the root
+        if c != 0.0 and c_prev != 0.0 and ac * ac * ac <= 1e-15 * s_new * c_prev * c_prev:
+            return s_new
+        c_prev = c
         s = s_new
     return s
 
