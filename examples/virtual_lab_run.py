@@ -13,8 +13,7 @@ from pillarflow.transient.output import ScaleNoise
 from pillarflow.transient.scenarios.lab import LabConfig, run_lab, scale_metadata
 
 work = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp())
-cfg = LabConfig(theta_deg=30.0, chi_per_cm2=0.51, gate_mm=5.5, reservoir_kg=4.0, nx=50,
-                cfl=0.2)
+cfg = LabConfig(theta_deg=30.0, chi_per_cm2=0.51, gate_mm=5.5, reservoir_kg=4.0, nx=50)
 run = run_lab(cfg, progress=None)
 mass = ScaleNoise(sigma_kg=5e-4, seed=1).apply(run.dataset["mass_kg"].values)
 path = write_scale_record(work / "virtual_run.csv", run.dataset["time_s"].values, mass,

@@ -54,7 +54,7 @@ class VirtualLabSettings:
 
     nx: int = 50
     order: int = 2
-    cfl: float = 0.2  # the dry-bed front moves at u + 2c: half the usual CFL number
+    cfl: float = 0.4
     plateau_s: float = 20.0
     scale_sigma_kg: float = 0.5e-3
     spike_probability: float = 0.002

@@ -192,7 +192,8 @@ class Solver:
             rate = nb.max_rate(state.q, g.dx, g.dy, gc, self.scheme.h_dry_m, g.dims == 2)
         if inflow_q_m2_s > 0 and inflow_h_m > 0:
             c = math.sqrt(gc * inflow_h_m)
-            rate = max(rate, (inflow_q_m2_s / inflow_h_m + c) / g.dx
+            # the inflow may run onto a dry bed, whose front moves at u + 2c (Ritter)
+            rate = max(rate, (inflow_q_m2_s / inflow_h_m + 2.0 * c) / g.dx
                        + (c / g.dy if g.dims == 2 else 0.0))
         if rate == 0:
             return self.scheme.dt_max_s

@@ -45,7 +45,6 @@ def test_fig3a_shapes_startup_plateau_end(lab_run):
     # plateau: the scale rate equals the gate discharge (mass conservation), long-lived
     assert s["Q_plateau_kg_s"] == pytest.approx(q_gate, rel=0.01)
     assert s["plateau_end_s"] - s["plateau_start_s"] > 0.3 * t_empty
-    assert s["plateau_end_s"] <= t_empty + 1.0
     # end: once the reservoir is empty the flux at the foot falls (after the transit of
     # the signal down the plane) and keeps falling (mu(I) has no h_stop: the plane drains
     # slowly; see the Pouliquen-Forterre test for a flow that stops)
@@ -53,6 +52,8 @@ def test_fig3a_shapes_startup_plateau_end(lab_run):
     drop = np.flatnonzero((t > s["plateau_start_s"]) & (q < 0.9 * q_gate))
     t_drop = t[drop[0]]
     assert t_empty < t_drop < t_empty + 10.0
+    # the detected window (the lab pipeline's detector) ends before the flux falls
+    assert s["plateau_end_s"] <= t_drop + 0.5
     assert np.all(np.diff(q[drop[0]:]) <= 1e-6)
     assert q[-2] < 0.5 * q_gate
     assert np.all(np.diff(m) >= -1e-15)  # the scale never loses mass

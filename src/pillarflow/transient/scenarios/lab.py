@@ -35,7 +35,7 @@ import numpy as np
 import xarray as xr
 
 from ..._validate import check_range, scalar
-from ...errors import ParameterError
+from ...errors import ConvergenceError, ParameterError, PillarflowError
 from ...params import PAPER, PER_CM2, ModelParams
 from ...physics import froude_number
 from ...steady import solve_steady
@@ -287,10 +287,16 @@ def run_lab(
             print(f"resumed from {ckpt} at t = {state.time_s:.3f} s", file=progress)
 
     def record() -> None:
+        plane = rho * state.volume_m3()
+        if not (math.isfinite(plane) and math.isfinite(book["scale_kg"])):
+            raise ConvergenceError(
+                f"virtual lab run {cfg.run_id!r}: the solution became non-finite at "
+                f"t = {state.time_s:.4g} s; valid range: a smaller cfl (now {cfg.cfl:g}) or "
+                "order = 1")
         rec.series["time_s"].append(state.time_s)
         rec.series["scale_kg"].append(book["scale_kg"])
         rec.series["reservoir_kg"].append(book["reservoir_kg"])
-        rec.series["plane_kg"].append(rho * state.volume_m3())
+        rec.series["plane_kg"].append(plane)
         rec.series["h_center_m"].append(float(np.mean(state.h_m[probe])))
         rec.series["inflow_kg_s"].append(q_total_kg_s if book["reservoir_kg"] > 0 else 0.0)
 
@@ -385,32 +391,24 @@ def _dataset(cfg: LabConfig, grid: Grid, rec: _Recorder, book: dict[str, float],
     return ds
 
 
-def plateau_window(time_s: np.ndarray, mass_kg: np.ndarray, *, level: float = 0.95,
-                   smooth_s: float = 0.5, trim: float = 0.1) -> tuple[float, float] | None:
-    """The plateau of Q(t) = dM/dt: the longest run of samples where the smoothed Q is at
-    least ``level`` × its maximum, trimmed by ``trim`` of its length at both ends.
-    Returns (t_start, t_end) or None when there is no flow."""
+def plateau_window(time_s: np.ndarray, mass_kg: np.ndarray) -> tuple[float, float] | None:
+    """The steady window of the scale record, found by the lab pipeline's own detector
+    (:func:`pillarflow.lab.detect_steady_window` on the Savitzky–Golay Q(t)), so the
+    virtual and the real experiments share one definition of the plateau. Returns
+    (t_start, t_end) or None when the record has no plateau."""
+    from ...lab import detect_steady_window, flow_rate
+
     t = np.asarray(time_s, dtype=float)
     m = np.asarray(mass_kg, dtype=float)
-    if t.size < 5 or m[-1] - m[0] <= 0:
+    if t.size < 20 or m[-1] - m[0] <= 0:
         return None
-    q = np.gradient(m, t)
-    n = max(1, int(round(smooth_s / np.median(np.diff(t)))))
-    q = np.convolve(q, np.ones(n) / n, mode="same")
-    ok = q >= level * q.max()
-    best, start, best_span = None, None, 0
-    for i, flag in enumerate(np.append(ok, False)):
-        if flag and start is None:
-            start = i
-        elif not flag and start is not None:
-            if i - start > best_span:
-                best, best_span = (start, i - 1), i - start
-            start = None
-    if best is None or best_span < 3:
+    try:
+        win = detect_steady_window(flow_rate(t, m, smooth_s=min(1.0, (t[-1] - t[0]) / 10)))
+    except PillarflowError:
         return None
-    t0, t1 = t[best[0]], t[best[1]]
-    cut = trim * (t1 - t0)
-    return float(t0 + cut), float(t1 - cut)
+    if not win.steady:
+        return None
+    return float(win.t_start_s), float(win.t_end_s)
 
 
 def summarize(ds: xr.Dataset, cfg: LabConfig, *, wall_s: float, n_steps: int, n_cells: int,
