@@ -222,8 +222,18 @@ class Campaign:
         return out
 
     def table(self) -> CampaignTable:
-        """The tidy table (columns :data:`TIDY_COLUMNS`), one row per group."""
+        """The tidy table (columns :data:`TIDY_COLUMNS`), one row per group with at least
+        one steady run: the table the fits read. Groups without any steady run are left out
+        with a :class:`NoPlateauWarning` naming them (they stay in :meth:`groups` and in
+        :meth:`run_table`)."""
         groups = self.groups()
+        empty = [g for g in groups if g.n_repeats == 0]
+        if empty:
+            names = [f"(chi_per_cm2 = {g.chi_per_cm2:g}, theta_deg = {g.theta_deg:g}, "
+                     f"gate_mm = {g.gate_mm:.4g})" for g in empty]
+            warn(NoPlateauWarning, f"{len(empty)} condition(s) have no steady run and are left "
+                 f"out of the tidy table: {', '.join(names)}", None)
+            groups = [g for g in groups if g.n_repeats > 0]
         cols: dict[str, list[Any]] = {c: [] for c in TIDY_COLUMNS}
         for g in groups:
             d = g.to_dict()

@@ -120,3 +120,26 @@ def test_plots_return_figures(tmp_path):
     ax = plot_runs(runs).axes[0]
     assert len(ax.patches) >= 2  # one shaded window per run
     assert (tmp_path / "f.png").stat().st_size > 1000
+
+
+def test_conditions_without_a_steady_run_leave_the_tidy_table(tmp_path):
+    # a condition whose only run has no plateau (a record of a scale that never moves)
+    from pillarflow.fitting import read_flow_csv
+    from pillarflow.lab import NoPlateauWarning, ScaleRecord
+
+    good = _runs([0.2, 0.21], META)
+    t = np.arange(0, 30, 0.02)
+    flat = ScaleRecord(time_s=t, mass_kg=np.full(t.size, 0.35),
+                       metadata=dict(META, theta_deg=25.0, run_id="flat"), source="flat",
+                       warnings=())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        bad = analyse_run(flat)
+    assert not bad.steady
+    camp = Campaign([*good, bad])
+    assert len(camp.groups()) == 2
+    with pytest.warns(NoPlateauWarning, match="left out of the tidy table"):
+        table = camp.table()
+    assert len(table) == 1
+    path = table.to_csv(tmp_path / "tidy.csv")
+    assert len(read_flow_csv(path)) == 1  # the fits read it as it is
