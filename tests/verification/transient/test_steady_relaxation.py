@@ -34,6 +34,7 @@ def test_uniform_flow_relaxes_to_steady_u(theta_deg, h_over_d, chi_per_cm2, orde
     u, _ = state.velocity()
     expected = float(solve_steady(theta, h, chi_per_cm2 * 1e4).U_m_s)  # independent route
     assert expected > 0
-    assert abs(u.mean() / expected - 1) < 2e-3
+    # the issue asks for 0.2 %; the solver reaches ~1e-13, so guard regressions tighter
+    assert abs(u.mean() / expected - 1) < 1e-6
     # the layer stays uniform and keeps its thickness exactly (periodic, conservative)
     assert abs(state.h_m - h).max() < 1e-15

@@ -286,6 +286,8 @@ def run_lab(
         if progress is not None:
             print(f"resumed from {ckpt} at t = {state.time_s:.3f} s", file=progress)
 
+    empty_tol = 1e-12 * max(cfg.reservoir_kg, 1e-300)
+
     def record() -> None:
         plane = rho * state.volume_m3()
         if not (math.isfinite(plane) and math.isfinite(book["scale_kg"])):
@@ -298,7 +300,8 @@ def run_lab(
         rec.series["reservoir_kg"].append(book["reservoir_kg"])
         rec.series["plane_kg"].append(plane)
         rec.series["h_center_m"].append(float(np.mean(state.h_m[probe])))
-        rec.series["inflow_kg_s"].append(q_total_kg_s if book["reservoir_kg"] > 0 else 0.0)
+        rec.series["inflow_kg_s"].append(q_total_kg_s if book["reservoir_kg"] > empty_tol
+                                          else 0.0)
 
     def snapshot() -> None:
         u, v = state.velocity(solver.scheme.h_dry_m)
@@ -313,7 +316,6 @@ def run_lab(
         book["k_sample"] = book["k_snap"] = 1.0
     wall0 = time.perf_counter() - book["wall_s"]
     last_ckpt = last_msg = time.perf_counter()
-    empty_tol = 1e-12 * max(cfg.reservoir_kg, 1e-300)
     while state.time_s < t_end * (1 - 1e-14):
         t_next = min(book["k_sample"] * dt_sample, t_end)
         while state.time_s < t_next * (1 - 1e-14):
