@@ -26,7 +26,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..errors import PillarflowWarning
+from ..errors import PillarflowError, PillarflowWarning
 from ..fitting import (
     FitResult,
     FlowData,
@@ -178,6 +178,7 @@ def propagate_friction_angles(data: FlowData, stop: StoppingFitResult, *, inerti
     rng = np.random.default_rng(seed)
     pick = rng.choice(samples.shape[0], size=min(n_draws, samples.shape[0]), replace=False)
     values: dict[str, list[float]] = {}
+    failed = 0
     for row in samples[pick]:
         over = {"theta2_deg": float(row[i2])}
         if i1 is not None:
@@ -187,11 +188,16 @@ def propagate_friction_angles(data: FlowData, stop: StoppingFitResult, *, inerti
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 res = fit_flow_sequence(data, inertial=inertial, params=params, n_boot=0)
-        except Exception:  # noqa: BLE001 - a failed draw is skipped, counted below
+        except PillarflowError:
+            failed += 1  # e.g. a draw with θ1 >= θ2 or every point arrested
             continue
         for e in res.estimates:
             if e.free:
                 values.setdefault(e.name, []).append(e.value)
+    if failed:
+        warnings.warn(f"{failed} of {len(pick)} (theta1, theta2) draws could not be refitted "
+                      "and were skipped in the propagated uncertainty", PillarflowWarning,
+                      stacklevel=2)
     return {k: float(np.std(v, ddof=1)) for k, v in values.items() if len(v) > 2}
 
 
