@@ -98,7 +98,70 @@ def _mus(kind, p0, p1, p2, p3, p4, h, chid):
 
 
 @njit(**_INL)
+def _fspeed_mu_i(mu1, mu2, i0, h, m, dt, gc, a, chid, beta, cd, s_guess):
+    """Implicit μ(I) friction speed as the positive root of a cubic (Halley).
+
+    h s + dt τ(s) = m with τ = g cosθ h (μ1 + Δμ a s/(a s + I0) + βχD h) + C_d χD h s²,
+    multiplied by a s + I0 > 0, is P(s) = K a s³ + (K I0 + h a) s² + (h I0 + (C0 + D) a) s
+    + C0 I0 = 0 with K = dt C_d χD h, D = dt g cosθ h Δμ, C0 = dt τ(0) − m < 0 (the cell
+    moves): one positive root (Descartes), P < 0 below it and > 0 above, P convex on
+    s > 0, and root ≤ −C0/h. Halley's iteration from the warm start (or the bound),
+    safeguarded by the sign bracket; it stops when the predicted next correction
+    |A| c³ (A = (P''/(2P'))² − P'''/(6P'), c the last step) is below round-off.
+    """
+    tau0 = gc * h * (mu1 + beta * chid * h)
+    if m <= dt * tau0:
+        return 0.0
+    c0 = dt * tau0 - m
+    k = dt * cd * chid * h
+    d = dt * gc * h * (mu2 - mu1)
+    c3 = k * a
+    c2 = k * i0 + h * a
+    c1 = h * i0 + (c0 + d) * a
+    cc = c0 * i0
+    lo = 0.0
+    hi = -c0 / h
+    if 0.0 < s_guess < hi:
+        s = s_guess
+    else:
+        s = hi
+        if k > 0.0:
+            s = min(s, math.sqrt(-c0 / k))
+    for _ in range(60):
+        f = ((c3 * s + c2) * s + c1) * s + cc
+        if f > 0.0:
+            hi = s
+        elif f < 0.0:
+            lo = s
+        else:
+            return s
+        df = (3.0 * c3 * s + 2.0 * c2) * s + c1
+        d2 = 6.0 * c3 * s + 2.0 * c2
+        den = 2.0 * df * df - f * d2
+        if df > 0.0 and den > 0.0:
+            c = 2.0 * f * df / den
+            s_new = s - c
+            if not (lo < s_new < hi):
+                s_new = 0.5 * (lo + hi)
+                c = 0.0
+        else:
+            s_new = 0.5 * (lo + hi)
+            c = 0.0
+        ac = abs(s_new - s)
+        if ac <= 1e-14 * s_new or hi - lo <= 1e-16 * hi:
+            return s_new
+        # predicted next correction |A| c^3 below 1e-16 s: s_new is the root to round-off
+        if c != 0.0 and abs(d2 * d2 - 4.0 * c3 * df) * (ac * ac * ac) <= 4e-16 * df * df * s_new:
+            return s_new
+        s = s_new
+    return s
+
+
+@njit(**_INL)
 def _fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, g, chid, beta, cd, s_guess):
+    if kind == 0:
+        return _fspeed_mu_i(p0, p1, p2, h, m, dt, gc, _lfac(kind, p0, p1, p2, p3, p4, h, gc, g),
+                            chid, beta, cd, s_guess)
     tau0 = gc * h * (_mus(kind, p0, p1, p2, p3, p4, h, chid) + beta * chid * h)
     if m <= dt * tau0:
         return 0.0
