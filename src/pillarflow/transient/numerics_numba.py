@@ -13,7 +13,8 @@ The scheme (documented in ``docs/transient.md``; the NumPy oracle
    the HLL flux (Einfeldt speeds) of piecewise-constant (order 1) or MUSCL-limited
    (order 2; minmod or MC on h, u, v) states;
 4. explicit flux update, then gravity g h sinθ with the updated h; then the friction and
-   forest drag, implicit (backward Euler on |u|, solved by safeguarded Newton): they can
+   forest drag, implicit (backward Euler on |u|, solved by safeguarded Newton or, for
+   μ(I), Halley on the equivalent cubic): they can
    stop a cell but never reverse its momentum, and hold it at rest while the driving is
    below the threshold;
 5. order 2: SSP-RK2 (Heun) of two such Euler stages; a cell whose momentum the second
@@ -27,10 +28,13 @@ Implementation (for speed, one core): one numba call per time step
 (constant arguments, one compiled variant each), so that the law's formula is inlined
 in the cell loop with no dispatch. Each Euler stage is a single sweep over the rows:
 the primitives (u, v, c) and the held/dry flags of a row are computed once into a ring
-of four row buffers; then one pass along the row computes the x-face flux, the y-face
-flux above the cell (the one below was kept from the previous row in a row buffer), the
-explicit update and the implicit friction, and writes the new cell, together with the
-CFL rate of the result (returned for the next ``stable_dt``). At first order the stage
+of four row buffers; then two loops free of carried dependences compute the row's
+x-face fluxes and the y-face fluxes above it into row buffers (the HLL flux is written
+branch-free), and a last pass along the row does the explicit update (the y faces below
+were kept from the previous row) and the implicit friction, and writes the new cell,
+together with the CFL rate of the result (returned for the next ``stable_dt``). For μ(I)
+the implicit friction is the positive root of a cubic, found by safeguarded Halley
+iteration (:func:`_fspeed_mu_i`); the other laws use safeguarded Newton. At first order the stage
 is done in place (a cell's old value is read by no later face); at second order stage 1
 writes the work array ``q1`` and stage 2 writes the Heun average straight into ``q``.
 No array is allocated per step. Fast-math flags keep NaN/inf semantics (no
@@ -304,7 +308,7 @@ def _slope(a, b, c, limiter):
     if dl * dr <= 0.0:
         return 0.0
     if limiter == 0:  # minmod
-        return dl if abs(dl) < abs(dr) else dr
+        return min(dl, dr) if dl > 0.0 else max(dl, dr)
     # monotonized central
     m = min(2.0 * abs(dl), 2.0 * abs(dr), 0.5 * abs(dl + dr))
     return m if dl > 0.0 else -m
@@ -314,21 +318,18 @@ def _slope(a, b, c, limiter):
 def _hll(hl, ul, vl, cl, hr, ur, vr, cr, gc):
     """HLL flux (mass, normal momentum, tangential momentum) with Einfeldt speeds;
     c = √(g cosθ h) of each side."""
-    sl = min(ul - cl, ur - cr)
-    sr = max(ul + cl, ur + cr)
+    # branch-free: with sl clipped to <= 0 and sr to >= 0 the HLL formula is the upwind
+    # flux when all waves go one way (so the face loop can be vectorised)
+    sl = min(min(ul - cl, ur - cr), 0.0)
+    sr = max(max(ul + cl, ur + cr), 0.0)
     f0l = hl * ul
     f0r = hr * ur
     f1l = hl * ul * ul + 0.5 * gc * hl * hl
     f1r = hr * ur * ur + 0.5 * gc * hr * hr
     f2l = hl * ul * vl
     f2r = hr * ur * vr
-    if sl >= 0.0:
-        return f0l, f1l, f2l
-    if sr <= 0.0:
-        return f0r, f1r, f2r
-    if sr - sl <= 0.0:
-        return 0.0, 0.0, 0.0
-    inv = 1.0 / (sr - sl)
+    den = sr - sl
+    inv = 1.0 / den if den > 0.0 else 0.0
     ss = sl * sr
     return ((sr * f0l - sl * f0r + ss * (hr - hl)) * inv,
             (sr * f1l - sl * f1r + ss * (hr * ur - hl * ul)) * inv,
@@ -415,6 +416,8 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
     held_lo, held_hi = (1, nyt - 1) if two_d else (NG, nyt - NG)
     rx = dt / dx
     ry = dt / dy
+    rdx = 1.0 / dx
+    rdy = 1.0 / dy
     dtgs = dt * g_sin
     inflow = bc[0] == _INFLOW and q_in > 0.0
     fin0 = q_in
@@ -456,52 +459,61 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
         km = (j - 1) & 3
         k1 = (j + 1) & 3
         k2 = (j + 2) & 3
-        i = NG - 1
+        # fluxes of the row first (loops free of carried dependences): x faces i | i+1
+        # into gyb[3:6], y faces above the row into gyb[6:9]
+        for i in range(NG - 1, NG + nx):
+            a0, a1, a2 = _face(
+                q[0, j, i], q[0, j, i + 1], q[0, j, i - 1], q[0, j, i + 2],
+                prim[k, 0, i], prim[k, 0, i + 1], prim[k, 0, i - 1], prim[k, 0, i + 2],
+                prim[k, 1, i], prim[k, 1, i + 1], prim[k, 1, i - 1], prim[k, 1, i + 2],
+                prim[k, 2, i], prim[k, 2, i + 1], inert[k, i] and inert[k, i + 1], gc,
+                order, limiter)
+            gyb[3, i] = a0
+            gyb[4, i] = a1
+            gyb[5, i] = a2
         if inflow:
-            fl0, fl1, fl2 = fin0, fin1, 0.0
-        else:
-            fl0, fl1, fl2 = _face(
-                q[0, j, i], q[0, j, i + 1], q[0, j, i - 1], q[0, j, i + 2],
-                prim[k, 0, i], prim[k, 0, i + 1], prim[k, 0, i - 1], prim[k, 0, i + 2],
-                prim[k, 1, i], prim[k, 1, i + 1], prim[k, 1, i - 1], prim[k, 1, i + 2],
-                prim[k, 2, i], prim[k, 2, i + 1], inert[k, i] and inert[k, i + 1], gc,
-                order, limiter)
-        f_lo += fl0
-        for i in range(NG, NG + nx):
-            fr0, fr1, fr2 = _face(
-                q[0, j, i], q[0, j, i + 1], q[0, j, i - 1], q[0, j, i + 2],
-                prim[k, 0, i], prim[k, 0, i + 1], prim[k, 0, i - 1], prim[k, 0, i + 2],
-                prim[k, 1, i], prim[k, 1, i + 1], prim[k, 1, i - 1], prim[k, 1, i + 2],
-                prim[k, 2, i], prim[k, 2, i + 1], inert[k, i] and inert[k, i + 1], gc,
-                order, limiter)
-            h_old = q[0, j, i]
-            m_old1 = q[1, j, i]
-            m_old2 = q[2, j, i]
-            hn = h_old - rx * (fr0 - fl0)
-            mx = m_old1 - rx * (fr1 - fl1)
-            my = m_old2 - rx * (fr2 - fl2)
-            if two_d:
+            gyb[3, NG - 1] = fin0
+            gyb[4, NG - 1] = fin1
+            gyb[5, NG - 1] = 0.0
+        f_lo += gyb[3, NG - 1]
+        f_hi += gyb[3, NG + nx - 1]
+        if two_d:
+            for i in range(NG, NG + nx):
                 g0, g2, g1 = _face(q[0, j, i], q[0, j + 1, i], q[0, j - 1, i], q[0, j + 2, i],
                                    prim[k, 1, i], prim[k1, 1, i], prim[km, 1, i], prim[k2, 1, i],
                                    prim[k, 0, i], prim[k1, 0, i], prim[km, 0, i], prim[k2, 0, i],
                                    prim[k, 2, i], prim[k1, 2, i], inert[k, i] and inert[k1, i], gc,
                                    order, limiter)
+                gyb[6, i] = g0
+                gyb[7, i] = g1
+                gyb[8, i] = g2
+        for i in range(NG, NG + nx):
+            h_old = q[0, j, i]
+            m_old1 = q[1, j, i]
+            m_old2 = q[2, j, i]
+            hn = h_old - rx * (gyb[3, i] - gyb[3, i - 1])
+            mx = m_old1 - rx * (gyb[4, i] - gyb[4, i - 1])
+            my = m_old2 - rx * (gyb[5, i] - gyb[5, i - 1])
+            if two_d:
+                g0 = gyb[6, i]
+                g1 = gyb[7, i]
+                g2 = gyb[8, i]
                 hn -= ry * (g0 - gyb[0, i])
                 mx -= ry * (g1 - gyb[1, i])
                 my -= ry * (g2 - gyb[2, i])
                 gyb[0, i] = g0
                 gyb[1, i] = g1
                 gyb[2, i] = g2
-            fl0, fl1, fl2 = fr0, fr1, fr2
             mx += dtgs * hn  # gravity with the updated h, consistent with friction
             nu = 0.0
             nv = 0.0
             if hn > h_dry:
                 m = math.sqrt(mx * mx + my * my)
                 if m != 0.0:
-                    s_old = -1.0
-                    if h_old > h_dry:
-                        s_old = math.sqrt(m_old1 * m_old1 + m_old2 * m_old2) / h_old
+                    # warm start: the speed before the step (0 for a dry cell: no start)
+                    uo = prim[k, 0, i]
+                    vo = prim[k, 1, i]
+                    s_old = math.sqrt(uo * uo + vo * vo)
                     s = _fspeed(kind, p0, p1, p2, p3, p4, hn, m, dt, gc, g, chid[j, i], beta,
                                 cd, s_old)
                     fac = s * hn / m
@@ -521,12 +533,12 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
             dst[2, j, i] = nv
             if want_rate and hn > h_dry:
                 c = math.sqrt(gc * hn)
-                a = (abs(nu / hn) + c) / dx
+                inv_h = 1.0 / hn
+                a = (abs(nu) * inv_h + c) * rdx
                 if two_d:
-                    a += (abs(nv / hn) + c) / dy
+                    a += (abs(nv) * inv_h + c) * rdy
                 if a > rate:
                     rate = a
-        f_hi += fl0
     return f_lo, f_hi, rate
 
 
@@ -609,8 +621,8 @@ def max_rate(q, dx, dy, gc, h_dry, two_d):
 
 def kernel_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
     """Work arrays of a step for a field shape (with ghosts): the stage-1 state ``q1``,
-    the ring of four rows of primitives ``prim`` and inert flags ``inert``, and the row of
-    y-face fluxes ``gyb``."""
+    the ring of four rows of primitives ``prim`` and inert flags ``inert``, and the row
+    buffers of fluxes ``gyb`` (y faces below the row, x faces of the row, y faces above)."""
     nxt = shape[1]
     return {"q1": np.zeros((3, *shape)), "prim": np.zeros((4, 3, nxt)),
-            "inert": np.zeros((4, nxt), dtype=np.bool_), "gyb": np.zeros((3, nxt))}
+            "inert": np.zeros((4, nxt), dtype=np.bool_), "gyb": np.zeros((9, nxt))}
