@@ -38,6 +38,20 @@ _FM = {"nsz", "arcp", "contract", "afn"}
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FM)
+def _halley_step(x: float, a_: float, b1: float, k: float) -> tuple[float, float]:
+    """One safeguarded Halley step on f(x) = k x³ + k x² + b1 x − A; returns (x, step)."""
+    f = ((k * x + k) * x + b1) * x - a_
+    df = (3.0 * k * x + 2.0 * k) * x + b1
+    d2 = 6.0 * k * x + 2.0 * k
+    den = 2.0 * df * df - f * d2
+    step = 2.0 * f * df / den if den > 0.0 else f / df
+    x_new = x - step
+    if x_new <= 0.0:
+        x_new = 0.5 * x
+    return x_new, step
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath=_FM)
 def positive_root(a_: float, dmu: float, k: float) -> tuple[float, int]:
     """Positive root x of k x³ + k x² + (dmu − A) x − A = 0, and the state code."""
     if not a_ > 0.0:
@@ -58,18 +72,16 @@ def positive_root(a_: float, dmu: float, k: float) -> tuple[float, int]:
         return a_ / b1, STEADY
     else:
         return math.inf, ACCELERATING
-    for _ in range(60):
-        f = ((k * x + k) * x + b1) * x - a_
-        df = (3.0 * k * x + 2.0 * k) * x + b1
-        d2 = 6.0 * k * x + 2.0 * k
-        den = 2.0 * df * df - f * d2
-        step = 2.0 * f * df / den if den > 0.0 else f / df
-        x_new = x - step
-        if x_new <= 0.0:
-            x_new = 0.5 * x
-        x = x_new
-        if abs(step) <= 1e-14 * x:
-            break
+    # Four Halley steps without a convergence test (from within a factor 3 of the root they
+    # reach it for almost every point, and a loop without data-dependent exits runs faster),
+    # then more steps only where the last one was still not negligible.
+    step = 0.0
+    for _ in range(4):
+        x, step = _halley_step(x, a_, b1, k)
+    n_more = 0
+    while abs(step) > 1e-14 * x and n_more < 60:
+        x, step = _halley_step(x, a_, b1, k)
+        n_more += 1
     f = ((k * x + k) * x + b1) * x - a_
     df = (3.0 * k * x + 2.0 * k) * x + b1
     if df > 0.0:
