@@ -4,7 +4,8 @@ The run advances in chunks of ``chunk_steps`` steps (one ``run`` command each, n
 between chunks). After each chunk the driver reads the chunk averages of ``fix avg``
 (Σ m vₓ, kinetic energy, forces on the base and on every pillar) and the packing and
 velocity profiles of ``fix prof``. The flow is declared steady when, over the last
-``window_chunks`` chunks, both the flux (Σ m vₓ) and the kinetic energy pass the windowed
+``window_chunks`` chunks, the mean acceleration (least-squares slope of Σ m vₓ / M) is below
+``accel_tol`` g cos θ and both the flux (Σ m vₓ) and the kinetic energy pass the windowed
 slope test of :func:`~pillarflow.dem.analysis.windowed_slope_test` (or the layer has
 arrested); the driver then samples ``sample_chunks`` more chunks and averages over them.
 Checkpoints are LAMMPS restart files (``write_restart``) plus a small JSON of the driver's
@@ -56,8 +57,13 @@ class RunControl:
     window_chunks : int
         Length of the steadiness window in chunks.
     rel_tol : float
-        Relative drift tolerated over the window (flux and kinetic energy), and largest
-        mean momentum rate |dP/dt| over the window relative to the weight M g sin θ.
+        Relative drift tolerated over the window (flux and kinetic energy).
+    accel_tol : float
+        Largest mean acceleration of the layer over the window (least-squares slope of the
+        chunk-averaged momentum over the mass) relative to g cos θ: the error it leaves
+        on the basal friction coefficient μ_b = tan θ − a/(g cos θ). A slowly accelerating
+        flow (above the DEM's θ2) passes short drift tests between its fluctuations; this
+        test, over a window of 20 √(d/g) by default, does not let it.
     min_chunks : int
         No steadiness is declared before this many chunks (the initial collapse).
     sample_chunks : int
@@ -73,8 +79,9 @@ class RunControl:
 
     settle_steps: int = 60_000
     chunk_steps: int = 1000
-    window_chunks: int = 50
+    window_chunks: int = 200
     rel_tol: float = 0.03
+    accel_tol: float = 0.005
     min_chunks: int = 100
     sample_chunks: int = 100
     max_steps: int = 3_000_000
@@ -90,6 +97,8 @@ class RunControl:
                 raise ParameterError(f"{name} = {v!r} must be an integer >= 0")
         if self.chunk_steps < 10 or self.chunk_steps % 10:
             raise ParameterError(f"chunk_steps = {self.chunk_steps} must be a multiple of 10")
+        if not 0.0 < self.accel_tol:
+            raise ParameterError(f"accel_tol = {self.accel_tol!r} must be > 0")
         if self.window_chunks < 3:
             raise ParameterError(f"window_chunks = {self.window_chunks} must be >= 3")
         if self.settle_steps % self.chunk_steps:
@@ -199,7 +208,7 @@ class DemRun:
             raise ParameterError(
                 f"--resume: the run in {str(self.out_dir)!r} has a different configuration; "
                 "use the same flags as the original run, or another --out")
-        state = json.loads(restart.with_suffix(".json").read_text())
+        state = json.loads(state_path(restart).read_text())
         self.history = History.from_dict(state)
         deck = deck_text(self.config, self.system, str(self.out_dir / "cell.data"),
                          chunk_steps=self.control.chunk_steps, restart_file=str(restart),
@@ -280,22 +289,32 @@ class DemRun:
         if abs(float(u.mean())) < c.u_arrest:
             return True
         floor_ke = 0.5 * mass * c.u_arrest**2
-        # flux plateau as a force: |dP/dt| over the window small against M g sin θ
-        p = self.history.p_end
-        p0 = p[-w - 1] if len(p) > w else self.history.p_start
-        rate = (p[-1] - p0) / (t[-1] - t[0] + self.control.chunk_steps * self.config.dt)
-        drive = mass * self.config.gravity * math.sin(self.config.theta_rad)
-        if drive > 0 and abs(rate) > c.rel_tol * drive:
+        # residual acceleration: least-squares slope of the momentum over the window
+        tc = t - t.mean()
+        accel = float(tc @ (u - u.mean())) / float(tc @ tc)
+        g = self.config.gravity if self.config.gravity > 0 else 1.0
+        if abs(accel) > c.accel_tol * g * math.cos(self.config.theta_rad):
             return False
         return (windowed_slope_test(t, u, rel_tol=c.rel_tol, abs_floor=c.u_arrest).steady
                 and windowed_slope_test(t, ke, rel_tol=c.rel_tol, abs_floor=floor_ke).steady)
 
     def checkpoint(self) -> Path:
-        """Write ``restart.<step>`` and its driver state ``restart.<step>.json``."""
+        """Write ``restart.<step>`` and its driver state ``restart.<step>.json``.
+
+        The state is written (atomically) after the restart file, so a restart without its
+        state is never taken by :func:`latest_restart`; older checkpoints than the last
+        :data:`KEEP_RESTARTS` are removed.
+        """
         path = self.out_dir / f"restart.{self.steps:010d}"
         self.lmp.command(f"write_restart {path}")
         if self.rank == 0:
-            path.with_suffix(".json").write_text(json.dumps(self.history.to_dict()))
+            state = state_path(path)
+            tmp = state.with_name(state.name + ".tmp")
+            tmp.write_text(json.dumps(self.history.to_dict()))
+            tmp.replace(state)
+            for old in restart_files(self.out_dir)[:-KEEP_RESTARTS]:
+                old.unlink(missing_ok=True)
+                state_path(old).unlink(missing_ok=True)
         return path
 
     def run(self) -> DemResult:
@@ -353,10 +372,24 @@ class DemRun:
         return x[np.argsort(ids)].copy()
 
 
+#: checkpoints kept in a run directory (the newest ones)
+KEEP_RESTARTS = 2
+
+
+def state_path(restart: Path) -> Path:
+    """The driver-state file ``restart.<step>.json`` of a restart file."""
+    return restart.with_name(restart.name + ".json")
+
+
+def restart_files(out_dir: Path) -> list[Path]:
+    """Restart files ``restart.<step>`` of a run directory, oldest first."""
+    return sorted(p for p in Path(out_dir).glob("restart.*")
+                  if p.name.split(".", 1)[1].isdigit())
+
+
 def latest_restart(out_dir: Path) -> Path | None:
     """The restart file with the highest step that has its driver state next to it."""
-    files = sorted(p for p in Path(out_dir).glob("restart.*")
-                   if p.suffix != ".json" and p.with_suffix(".json").exists())
+    files = [p for p in restart_files(out_dir) if state_path(p).exists()]
     return files[-1] if files else None
 
 
