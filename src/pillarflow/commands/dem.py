@@ -149,7 +149,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
-    from ..dem.calibrate import DEFAULT_CAMPAIGN, compare_bare, fit_drag, load_results
+    from ..dem.calibrate import (
+        DEFAULT_CAMPAIGN,
+        compare_bare,
+        fit_drag,
+        fit_mu_of_i,
+        load_results,
+    )
     from ..dem.setup import cell_config
 
     if args.plan:
@@ -192,16 +198,35 @@ def run_calibrate(args: argparse.Namespace) -> int:
     if not dirs:
         raise ParameterError("dem calibrate needs --runs DIR ... or --execute (see --plan)")
     results = load_results(dirs)
-    fit = fit_drag(results)
-    doc = {"drag": fit.to_dict(), "bare_vs_mu_of_I": compare_bare(results),
-           "runs": [str(d) for d in dirs]}
+    doc = {"drag": _optional(fit_drag, results), "mu_of_I": _optional(fit_mu_of_i, results),
+           "bare_vs_mu_of_I": compare_bare(results), "runs": [str(d) for d in dirs],
+           "steady": [bool(r["steady"]) for r in results]}
+    if doc["drag"] is None and doc["mu_of_I"] is None and not doc["bare_vs_mu_of_I"]:
+        raise ParameterError("dem calibrate: nothing to fit; give >= 2 runs with pillars at "
+                             "different Fr (beta, C_d) or >= 3 steady bare runs (mu(I))")
     if args.json:
         print_json(doc)
+        return 0
+    d = doc["drag"]
+    if d is None:
+        print("beta, C_d: not fitted (needs >= 2 runs with pillars at different Fr)")
     else:
-        d = doc["drag"]
         print(f"beta = {d['beta']:.3g} ± {d['beta_err']:.2g}  (paper 1.5 ± 0.1)")
         print(f"C_d  = {d['cd']:.3g} ± {d['cd_err']:.2g}  (paper 3 ± 1)")
-        for b in doc["bare_vs_mu_of_I"]:
-            print(f"bare θ = {b['theta_deg']:g}°: I_b = {b['I_b']:.3g}, tanθ = "
-                  f"{b['mu_dem']:.3f}, paper μ(I_b) = {b['mu_paper']:.3f}")
+    m = doc["mu_of_I"]
+    if m is not None:
+        print(f"DEM mu(I): theta1 = {m['theta1_deg']:.2f}°, theta2 = {m['theta2_deg']:.2f}°, "
+              f"I0 = {m['i0']:.3g}  (paper 22.2°, 36.6°, 0.35)")
+    for b in doc["bare_vs_mu_of_I"]:
+        print(f"bare θ = {b['theta_deg']:g}°: I_b = {b['I_b']:.3g}, tanθ = "
+              f"{b['mu_dem']:.3f}, paper μ(I_b) = {b['mu_paper']:.3f}"
+              f"{'' if b['steady'] else '  (not steady)'}")
     return 0
+
+
+def _optional(fit, results):
+    """``fit(results).to_dict()``, or None when there are too few suitable runs."""
+    try:
+        return fit(results).to_dict()
+    except ParameterError:
+        return None

@@ -137,6 +137,67 @@ def compare_bare(results: Iterable[Mapping[str, Any]], params: ModelParams = PAP
     return out
 
 
+@dataclass(frozen=True)
+class MuIFit:
+    """The DEM grains' own μ(I) law from steady bare-incline runs, with 1σ errors.
+
+    NaN errors when there are no more runs than parameters (an exact fit).
+    """
+
+    theta1_deg: float
+    theta1_err_deg: float
+    theta2_deg: float
+    theta2_err_deg: float
+    i0: float
+    i0_err: float
+    n_runs: int
+    redchi2: float
+
+    def to_dict(self) -> dict[str, Any]:
+        fr = PAPER.friction
+        return {"theta1_deg": self.theta1_deg, "theta1_err_deg": self.theta1_err_deg,
+                "theta2_deg": self.theta2_deg, "theta2_err_deg": self.theta2_err_deg,
+                "i0": self.i0, "i0_err": self.i0_err, "n_runs": self.n_runs,
+                "redchi2": self.redchi2, "paper_theta1_deg": math.degrees(fr.theta1_rad),
+                "paper_theta2_deg": math.degrees(fr.theta2_rad), "paper_i0": fr.i0}
+
+
+def fit_mu_of_i(results: Iterable[Mapping[str, Any]], params: ModelParams = PAPER) -> MuIFit:
+    """Fit μ(I) = μ1 + (μ2 − μ1)/(1 + I0/I) to steady bare runs: tan θ against I_b.
+
+    At steady state the base carries the whole weight, so μ_b = tan θ, and the Bagnold
+    basal inertial number I_b of each run's U and h
+    (:func:`~pillarflow.physics.rheology.bagnold_inertial_number`) is where the grains'
+    μ(I) takes that value (Jop, Forterre & Pouliquen 2006; the paper's Eq. for U uses the
+    same I_b). Needs ≥ 3 steady, flowing bare runs at different slopes; θ1 = atan μ1,
+    θ2 = atan μ2 (errors by linear propagation).
+    """
+    rows = [r for r in compare_bare(results, params) if r["steady"] and r["I_b"] > 0]
+    if len({r["theta_deg"] for r in rows}) < 3:
+        raise ParameterError(f"fit_mu_of_i needs >= 3 steady flowing bare runs at different "
+                             f"slopes; got {len(rows)}")
+    i_b = np.array([r["I_b"] for r in rows])
+    mu = np.array([r["mu_dem"] for r in rows])
+
+    def resid(p: np.ndarray) -> np.ndarray:
+        return mu_of_i(i_b, mu1=p[0], mu2=p[0] + p[1], i0=p[2]) - mu
+
+    from ..fitting.core import covariance, solve
+
+    out = solve(resid, [0.4, 0.3, 0.3], [0.0, 1e-6, 1e-6], [2.0, 5.0, 50.0],
+                [0.1, 0.1, 0.1], what="DEM mu(I) fit")
+    cov, redchi2, _ = covariance(out.jac, out.chi2, i_b.size, weighted=False)
+    mu1, dmu, i0 = (float(v) for v in out.x)
+    # errors of μ1, μ2 = μ1 + Δμ and I0 from the covariance of (μ1, Δμ, I0)
+    jac = np.array([[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    c = jac @ cov @ jac.T
+    err = np.sqrt(np.diag(c)) if np.all(np.isfinite(c)) else np.full(3, math.nan)
+    mu2 = mu1 + dmu
+    return MuIFit(math.degrees(math.atan(mu1)), math.degrees(err[0] / (1 + mu1**2)),
+                  math.degrees(math.atan(mu2)), math.degrees(err[1] / (1 + mu2**2)),
+                  i0, float(err[2]), int(i_b.size), float(redchi2))
+
+
 #: the default campaign: (θ [deg], h/d, χ [cm⁻²]) — Fr spread for the β, C_d regression
 DEFAULT_CAMPAIGN: tuple[tuple[float, float, float], ...] = (
     (24.0, 10.0, 1.0), (27.0, 10.0, 1.0), (30.0, 10.0, 1.0), (33.0, 10.0, 1.0),
