@@ -7,7 +7,8 @@ velocity profiles of ``fix prof``. The flow is declared steady when, over the la
 ``window_chunks`` chunks, the mean acceleration (least-squares slope of Σ m vₓ / M) is below
 ``accel_tol`` g cos θ and both the flux (Σ m vₓ) and the kinetic energy pass the windowed
 slope test of :func:`~pillarflow.dem.analysis.windowed_slope_test` (or the layer has
-arrested); the driver then samples ``sample_chunks`` more chunks and averages over them.
+arrested); the driver then samples ``sample_chunks`` more chunks and averages over them,
+provided the sample passes the same tests (else the run goes on, unsteady).
 Checkpoints are LAMMPS restart files (``write_restart``) plus a small JSON of the driver's
 history, written at chunk boundaries; ``resume`` continues from the latest one.
 """
@@ -276,13 +277,18 @@ class DemRun:
         return len(self.history.step)
 
     def check_steady(self) -> bool:
-        """Windowed slope test on flux and kinetic energy over the last window."""
+        """Is the flow steady over the last ``window_chunks`` chunks? (see the module doc)"""
         c = self.control
-        if self._chunks() < max(c.min_chunks, c.window_chunks):
+        k = self._chunks()
+        if k < max(c.min_chunks, c.window_chunks):
             return False
-        w = c.window_chunks
-        t = np.asarray(self.history.step[-w:], dtype=float) * self.config.dt
-        avg = np.asarray(self.history.avg[-w:])
+        return self.window_steady(k - c.window_chunks, k)
+
+    def window_steady(self, lo: int, hi: int) -> bool:
+        """Acceleration, flux-drift and kinetic-energy-drift tests over chunks [lo, hi)."""
+        c = self.control
+        t = np.asarray(self.history.step[lo:hi], dtype=float) * self.config.dt
+        avg = np.asarray(self.history.avg[lo:hi])
         mass = self.system.free_mass
         u = avg[:, 0] / mass
         ke = avg[:, 1]
@@ -332,7 +338,12 @@ class DemRun:
                 self._say(f"step {self.steps}: steady; sampling {c.sample_chunks} chunks")
             if self.history.steady_at is not None and k - self.history.steady_at >= \
                     c.sample_chunks:
-                done = True
+                # the sample itself must pass the tests (a slow drift can pass one window)
+                if c.sample_chunks < 3 or self.window_steady(self.history.steady_at, k):
+                    done = True
+                else:
+                    self._say(f"step {self.steps}: the sample drifted; not steady yet")
+                    self.history.steady_at = None
             if c.progress_every and k % c.progress_every == 0:
                 u = self.history.avg[-1][0] / self.system.free_mass
                 self._say(f"step {self.steps}: U = {u:.4g} sqrt(gd), "
