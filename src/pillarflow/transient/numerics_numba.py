@@ -162,14 +162,13 @@ def _fspeed_mu_i(mu1, mu2, i0, h, m, dt, gc, a, chid, beta, cd, s_guess):
 
 
 @njit(**_INL)
-def _fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, g, chid, beta, cd, s_guess):
+def _fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, a, chid, beta, cd, s_guess):
+    """The implicit friction speed with the law factor ``a`` = _lfac (precomputed)."""
     if kind == 0:
-        return _fspeed_mu_i(p0, p1, p2, h, m, dt, gc, _lfac(kind, p0, p1, p2, p3, p4, h, gc, g),
-                            chid, beta, cd, s_guess)
+        return _fspeed_mu_i(p0, p1, p2, h, m, dt, gc, a, chid, beta, cd, s_guess)
     tau0 = gc * h * (_mus(kind, p0, p1, p2, p3, p4, h, chid) + beta * chid * h)
     if m <= dt * tau0:
         return 0.0
-    a = _lfac(kind, p0, p1, p2, p3, p4, h, gc, g)
     lo = 0.0
     hi = m / h
     gch = gc * h
@@ -259,7 +258,8 @@ def friction_speed(kind, p, h, m, dt, gc, g, chid, beta, cd, s_guess=-1.0):
     when it lies inside the bracket [0, m/h].
     """
     p0, p1, p2, p3, p4 = _unpack(p)
-    return _fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, g, chid, beta, cd, s_guess)
+    a = _lfac(kind, p0, p1, p2, p3, p4, h, gc, g)
+    return _fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, a, chid, beta, cd, s_guess)
 
 
 @njit(**_JIT)
@@ -303,15 +303,15 @@ def fill_ghosts(q, bc, two_d):
 
 @njit(**_INL)
 def _slope(a, b, c, limiter):
+    """Limited slope of the middle of three values (branch-free selects)."""
     dl = b - a
     dr = c - b
-    if dl * dr <= 0.0:
-        return 0.0
     if limiter == 0:  # minmod
-        return min(dl, dr) if dl > 0.0 else max(dl, dr)
-    # monotonized central
-    m = min(2.0 * abs(dl), 2.0 * abs(dr), 0.5 * abs(dl + dr))
-    return m if dl > 0.0 else -m
+        s = min(dl, dr) if dl > 0.0 else max(dl, dr)
+    else:  # monotonized central
+        m = min(2.0 * abs(dl), 2.0 * abs(dr), 0.5 * abs(dl + dr))
+        s = m if dl > 0.0 else -m
+    return 0.0 if dl * dr <= 0.0 else s
 
 
 @njit(**_INL)
@@ -337,57 +337,232 @@ def _hll(hl, ul, vl, cl, hr, ur, vr, cr, gc):
 
 
 @njit(**_INL)
-def _prep_row(q, prim, inert, r, held_lo, held_hi, chid, dx, dy, gc, g_sin, h_dry, kind, p,
-              beta, two_d):
-    p0, p1, p2, p3, p4 = _unpack(p)
-    """Primitives u, v, c = √(g cosθ h) of row r into ring slot r & 3, and its *inert*
-    flags (held at rest below the yield threshold, or dry): the faces between two inert
-    cells are locked."""
-    nxt = q.shape[2]
-    k = r & 3
-    do_held = held_lo <= r < held_hi
-    for i in range(nxt):
-        h = q[0, r, i]
-        mx = q[1, r, i]
-        my = q[2, r, i]
-        dry = h <= h_dry
-        if dry:
-            prim[k, 0, i] = 0.0
-            prim[k, 1, i] = 0.0
-        else:
-            inv = 1.0 / h
-            prim[k, 0, i] = mx * inv
-            prim[k, 1, i] = my * inv
-        prim[k, 2, i] = math.sqrt(gc * h)
-        held = False
-        if do_held and not dry and mx == 0.0 and my == 0.0 and 0 < i < nxt - 1:
-            px = g_sin * h - 0.25 * gc * (q[0, r, i + 1] ** 2 - q[0, r, i - 1] ** 2) / dx
-            py = 0.0
-            if two_d:
-                py = -0.25 * gc * (q[0, r + 1, i] ** 2 - q[0, r - 1, i] ** 2) / dy
-            c = chid[r, i]
-            thr = gc * h * (_mus(kind, p0, p1, p2, p3, p4, h, c) + beta * c * h)
-            held = px * px + py * py <= thr * thr
-        inert[k, i] = dry or held
+def _prim_row(h, mx, my, u, v, c, ine, n, gc, h_dry):
+    """Primitives u, v, c = √(g cosθ h) of a row and its dry flags (1-D views)."""
+    for i in range(n):
+        hh = h[i]
+        dry = hh <= h_dry
+        inv = 1.0 / hh
+        u[i] = 0.0 if dry else mx[i] * inv
+        v[i] = 0.0 if dry else my[i] * inv
+        c[i] = math.sqrt(gc * hh)
+        ine[i] = dry
 
 
 @njit(**_INL)
-def _face(ha, hb, hm, hp, ua, ub, um, up, va, vb, vm, vp, ca, cb, lock, gc, order, limiter):
-    """Flux (mass, normal, tangential momentum) across the face between cells a
-    (left/below) and b, from their h, normal and tangential velocities and c; m, p: a's
-    upwind and b's downwind neighbours (order 2). Scalars only (no array reference
-    counting in the cell loop)."""
-    if lock:
-        return 0.0, 0.25 * gc * (ha * ha + hb * hb), 0.0
-    if order == 2:
-        hl = ha + 0.5 * _slope(hm, ha, hb, limiter)
-        hr = hb - 0.5 * _slope(ha, hb, hp, limiter)
-        ul = ua + 0.5 * _slope(um, ua, ub, limiter)
-        ur = ub - 0.5 * _slope(ua, ub, up, limiter)
-        vl = va + 0.5 * _slope(vm, va, vb, limiter)
-        vr = vb - 0.5 * _slope(va, vb, vp, limiter)
-        return _hll(hl, ul, vl, math.sqrt(gc * hl), hr, ur, vr, math.sqrt(gc * hr), gc)
-    return _hll(ha, ua, va, ca, hb, ub, vb, cb, gc)
+def _held_row(hc, hw, he, hs, hn, mx, my, chid, ine, n, dx, dy, gc, g_sin, h_dry, two_d,
+              kind, p0, p1, p2, p3, p4, beta):
+    """Adds the *held* flags (at rest, driving not above the yield threshold) to the dry
+    flags ``ine`` of the cells of a row (views centred on the cells; w/e/s/n neighbours)."""
+    for i in range(n):
+        h = hc[i]
+        px = g_sin * h - 0.25 * gc * (he[i] ** 2 - hw[i] ** 2) / dx
+        py = 0.0
+        if two_d:
+            py = -0.25 * gc * (hn[i] ** 2 - hs[i] ** 2) / dy
+        cc = chid[i]
+        thr = gc * h * (_mus(kind, p0, p1, p2, p3, p4, h, cc) + beta * cc * h)
+        held = (h > h_dry) & (mx[i] == 0.0) & (my[i] == 0.0) & (px * px + py * py <= thr * thr)
+        ine[i] = ine[i] | held
+
+
+@njit(**_INL)
+def _prep_row(q, prim, inert, r, held_lo, held_hi, chid, dx, dy, gc, g_sin, h_dry, kind, p,
+              beta, two_d):
+    """Primitives u, v, c = √(g cosθ h) of row r into ring slot r & 3, and its *inert*
+    flags (held at rest below the yield threshold, or dry): the faces between two inert
+    cells are locked."""
+    p0, p1, p2, p3, p4 = _unpack(p)
+    nxt = q.shape[2]
+    k = r & 3
+    _prim_row(q[0, r], q[1, r], q[2, r], prim[k, 0], prim[k, 1], prim[k, 2], inert[k], nxt,
+              gc, h_dry)
+    if held_lo <= r < held_hi:
+        rs = r - 1 if two_d else r
+        rn = r + 1 if two_d else r
+        _held_row(q[0, r, 1:], q[0, r, 0:], q[0, r, 2:], q[0, rs, 1:], q[0, rn, 1:],
+                  q[1, r, 1:], q[2, r, 1:], chid[r, 1:], inert[k, 1:], nxt - 2, dx, dy, gc,
+                  g_sin, h_dry, two_d, kind, p0, p1, p2, p3, p4, beta)
+
+
+@njit(**_INL)
+def _faces(ha, hb, hm, hp, ua, ub, um, up, va, vb, vm, vp, ca, cb, ia, ib, f0, f1, f2, n, gc,
+           order, limiter):
+    """Fluxes (mass, normal, tangential momentum) across n faces between cells a
+    (left/below) and b, from 1-D views of their h, normal and tangential velocities, c and
+    inert flags; m, p: a's upwind and b's downwind neighbours (order 2). A face between
+    two inert cells is locked: no mass flux, the centred pressure. Branch-free (the
+    loop vectorises)."""
+    for t in range(n):
+        h0 = ha[t]
+        h1 = hb[t]
+        if order == 2:
+            hl = h0 + 0.5 * _slope(hm[t], h0, h1, limiter)
+            hr = h1 - 0.5 * _slope(h0, h1, hp[t], limiter)
+            u0 = ua[t]
+            u1 = ub[t]
+            ul = u0 + 0.5 * _slope(um[t], u0, u1, limiter)
+            ur = u1 - 0.5 * _slope(u0, u1, up[t], limiter)
+            v0 = va[t]
+            v1 = vb[t]
+            vl = v0 + 0.5 * _slope(vm[t], v0, v1, limiter)
+            vr = v1 - 0.5 * _slope(v0, v1, vp[t], limiter)
+            a0, a1, a2 = _hll(hl, ul, vl, math.sqrt(gc * hl), hr, ur, vr, math.sqrt(gc * hr),
+                              gc)
+        else:
+            a0, a1, a2 = _hll(h0, ua[t], va[t], ca[t], h1, ub[t], vb[t], cb[t], gc)
+        lock = ia[t] & ib[t]
+        f0[t] = 0.0 if lock else a0
+        f1[t] = 0.25 * gc * (h0 * h0 + h1 * h1) if lock else a1
+        f2[t] = 0.0 if lock else a2
+
+
+@njit(**_INL)
+def _yfaces(q, prim, inert, gyb, j, nx, gc, order, limiter):
+    """Fluxes across the y faces above the cells of row j into gyb[o:o+3] (mass, x and y
+    momentum), o = 0 for odd j, 6 for even j (a ring of two rows of y faces)."""
+    o = 0 if j & 1 else 6
+    k, k1, km, k2 = j & 3, (j + 1) & 3, (j - 1) & 3, (j + 2) & 3
+    s = NG
+    _faces(q[0, j, s:], q[0, j + 1, s:], q[0, j - 1, s:], q[0, j + 2, s:],
+           prim[k, 1, s:], prim[k1, 1, s:], prim[km, 1, s:], prim[k2, 1, s:],
+           prim[k, 0, s:], prim[k1, 0, s:], prim[km, 0, s:], prim[k2, 0, s:],
+           prim[k, 2, s:], prim[k1, 2, s:], inert[k, s:], inert[k1, s:],
+           gyb[o, s:], gyb[o + 2, s:], gyb[o + 1, s:], nx, gc, order, limiter)
+
+
+@njit(**_INL)
+def _explicit_row(h, m1, m2, fx0l, fx0r, fx1l, fx1r, fx2l, fx2r, gb0, gb1, gb2, ga0, ga1,
+                  ga2, hn_b, mx_b, my_b, n, rx, ry, dtgs, two_d):
+    """Explicit flux update and gravity of the cells of a row into buffers (gb, ga: the
+    y fluxes below and above the row). Branch-free (vectorises)."""
+    for t in range(n):
+        hn = h[t] - rx * (fx0r[t] - fx0l[t])
+        mx = m1[t] - rx * (fx1r[t] - fx1l[t])
+        my = m2[t] - rx * (fx2r[t] - fx2l[t])
+        if two_d:
+            hn -= ry * (ga0[t] - gb0[t])
+            mx -= ry * (ga1[t] - gb1[t])
+            my -= ry * (ga2[t] - gb2[t])
+        mx += dtgs * hn  # gravity with the updated h, consistent with friction
+        hn_b[t] = hn
+        mx_b[t] = mx
+        my_b[t] = my
+
+
+@njit(**_INL)
+def _speeds_row(hn_b, mx_b, my_b, uo, vo, m_b, so_b, a_b, n, kind, p0, p1, p2, p3, p4, gc,
+                g):
+    """|momentum|, the old speed (warm start of the friction solve) and the law factor
+    of the cells of a row. Branch-free (vectorises)."""
+    for t in range(n):
+        mx = mx_b[t]
+        my = my_b[t]
+        m_b[t] = math.sqrt(mx * mx + my * my)
+        u = uo[t]
+        v = vo[t]
+        so_b[t] = math.sqrt(u * u + v * v)
+        a_b[t] = _lfac(kind, p0, p1, p2, p3, p4, hn_b[t], gc, g)
+
+
+@njit(**_INL)
+def _halley_mu_i_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, mu1, mu2, i0, p3,
+                     p4, dt, gc, beta, cd):
+    """μ(I) friction of the cells of a row, vectorised: the cubic of :func:`_fspeed_mu_i`
+    from the same warm start, two unconditional Halley steps, then its convergence test
+    on the second step. ``ok_b`` is False where a step left the bracket or the test
+    failed (those cells are redone by the safeguarded scalar solve); elsewhere ``fac_b``
+    is the factor s h / |m| (0: dry, at rest or stopped). Branch-free (vectorises)."""
+    for t in range(n):
+        h = hn_b[t]
+        mx = mx_b[t]
+        my = my_b[t]
+        m = math.sqrt(mx * mx + my * my)
+        u = uo[t]
+        v = vo[t]
+        s_guess = math.sqrt(u * u + v * v)
+        a = _lfac(0, mu1, mu2, i0, p3, p4, h, gc, 0.0)
+        cx = chid[t]
+        tau0 = gc * h * (mu1 + beta * cx * h)
+        moving = (h > h_dry) & (m != 0.0) & (m > dt * tau0)
+        c0 = dt * tau0 - m
+        k = dt * cd * cx * h
+        d = dt * gc * h * (mu2 - mu1)
+        c3 = k * a
+        c2 = k * i0 + h * a
+        c1 = h * i0 + (c0 + d) * a
+        cc = c0 * i0
+        hi = -c0 / h
+        s0 = min(hi, math.sqrt(-c0 / k)) if k > 0.0 else hi
+        s = s_guess if (0.0 < s_guess) & (s_guess < hi) else s0
+        # Halley step 1
+        f = ((c3 * s + c2) * s + c1) * s + cc
+        df = (3.0 * c3 * s + 2.0 * c2) * s + c1
+        d2 = 6.0 * c3 * s + 2.0 * c2
+        den = 2.0 * df * df - f * d2
+        s1 = s - 2.0 * f * df / den
+        good = (df > 0.0) & (den > 0.0) & (0.0 < s1) & (s1 < hi)
+        # Halley step 2 and the convergence test of _fspeed_mu_i
+        f = ((c3 * s1 + c2) * s1 + c1) * s1 + cc
+        df = (3.0 * c3 * s1 + 2.0 * c2) * s1 + c1
+        d2 = 6.0 * c3 * s1 + 2.0 * c2
+        den = 2.0 * df * df - f * d2
+        s2 = s1 - 2.0 * f * df / den
+        good = good & (df > 0.0) & (den > 0.0) & (0.0 < s2) & (s2 < hi)
+        ac = abs(s2 - s1)
+        conv = (ac <= 1e-14 * s2) | (abs(d2 * d2 - 4.0 * c3 * df) * (ac * ac * ac)
+                                     <= 4e-16 * df * df * s2)
+        fac_b[t] = s2 * h / m if moving else 0.0
+        ok = good & conv
+        ok_b[t] = 1.0 if ok or not moving else 0.0
+
+
+@njit(**_INL)
+def _friction_row(hn_b, m_b, so_b, a_b, chid, fac_b, n, h_dry, kind, p0, p1, p2, p3, p4, dt,
+                  gc, beta, cd):
+    """Implicit friction of the cells of a row: the factor s h / |m| by which the
+    momentum is scaled (0 for a dry or stopped cell)."""
+    for t in range(n):
+        hn = hn_b[t]
+        m = m_b[t]
+        fac = 0.0
+        if hn > h_dry and m != 0.0:
+            # warm start: the speed before the step (0 for a dry cell: no start)
+            s = _fspeed(kind, p0, p1, p2, p3, p4, hn, m, dt, gc, a_b[t], chid[t], beta, cd,
+                        so_b[t])
+            fac = s * hn / m
+        fac_b[t] = fac
+
+
+@njit(**_INL)
+def _write_row(hn_b, mx_b, my_b, fac_b, d0, d1, d2, rate_b, n, average, want_rate, h_dry, gc,
+               rdx, rdy, two_d):
+    """Writes the new cells of a row (``average``: the Heun average with the stopped-cell
+    rule) and, if ``want_rate``, the CFL rate of each written cell into ``rate_b`` (0 for
+    a dry cell). Branch-free (vectorises)."""
+    for t in range(n):
+        fac = fac_b[t]
+        hn = hn_b[t]
+        stop = fac == 0.0  # dry, at rest, or stopped by friction
+        nu = 0.0 if stop else mx_b[t] * fac
+        nv = 0.0 if stop else my_b[t] * fac
+        if average:
+            hn = 0.5 * (d0[t] + hn)
+            # stopped by friction in the last stage: stays stopped (the Heun average
+            # alone would only halve the momentum each step)
+            stopped = (nu == 0.0) & (nv == 0.0)
+            nu = 0.0 if stopped else 0.5 * (d1[t] + nu)
+            nv = 0.0 if stopped else 0.5 * (d2[t] + nv)
+        d0[t] = hn
+        d1[t] = nu
+        d2[t] = nv
+        if want_rate:
+            c = math.sqrt(gc * hn)
+            inv_h = 1.0 / hn
+            a = (abs(nu) * inv_h + c) * rdx
+            if two_d:
+                a += (abs(nv) * inv_h + c) * rdy
+            rate_b[t] = a if hn > h_dry else 0.0
 
 
 @njit(**_INL)
@@ -431,17 +606,7 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
             _prep_row(q, prim, inert, r_next, held_lo, held_hi, chid, dx, dy, gc, g_sin,
                       h_dry, kind, p, beta, two_d)
             r_next += 1
-        j = NG - 1
-        for i in range(NG, NG + nx):
-            k, k1, km, k2 = j & 3, (j + 1) & 3, (j - 1) & 3, (j + 2) & 3
-            g0, g2, g1 = _face(q[0, j, i], q[0, j + 1, i], q[0, j - 1, i], q[0, j + 2, i],
-                               prim[k, 1, i], prim[k1, 1, i], prim[km, 1, i], prim[k2, 1, i],
-                               prim[k, 0, i], prim[k1, 0, i], prim[km, 0, i], prim[k2, 0, i],
-                               prim[k, 2, i], prim[k1, 2, i], inert[k, i] and inert[k1, i], gc,
-                               order, limiter)
-            gyb[0, i] = g0
-            gyb[1, i] = g1
-            gyb[2, i] = g2
+        _yfaces(q, prim, inert, gyb, NG - 1, nx, gc, order, limiter)
     else:
         _prep_row(q, prim, inert, NG, held_lo, held_hi, chid, dx, dy, gc, g_sin, h_dry,
                   kind, p, beta, two_d)
@@ -449,6 +614,7 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
     f_lo = 0.0
     f_hi = 0.0
     rate = 0.0
+    s = NG - 1  # first x face: between cells NG-1 and NG
     for j in range(NG, NG + ny):
         if two_d:
             while r_next <= j + reach:
@@ -456,21 +622,15 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
                           h_dry, kind, p, beta, two_d)
                 r_next += 1
         k = j & 3
-        km = (j - 1) & 3
-        k1 = (j + 1) & 3
-        k2 = (j + 2) & 3
-        # fluxes of the row first (loops free of carried dependences): x faces i | i+1
-        # into gyb[3:6], y faces above the row into gyb[6:9]
-        for i in range(NG - 1, NG + nx):
-            a0, a1, a2 = _face(
-                q[0, j, i], q[0, j, i + 1], q[0, j, i - 1], q[0, j, i + 2],
-                prim[k, 0, i], prim[k, 0, i + 1], prim[k, 0, i - 1], prim[k, 0, i + 2],
-                prim[k, 1, i], prim[k, 1, i + 1], prim[k, 1, i - 1], prim[k, 1, i + 2],
-                prim[k, 2, i], prim[k, 2, i + 1], inert[k, i] and inert[k, i + 1], gc,
-                order, limiter)
-            gyb[3, i] = a0
-            gyb[4, i] = a1
-            gyb[5, i] = a2
+        oa = 0 if j & 1 else 6  # y faces above the row (and below: ob)
+        ob = 6 - oa
+        # fluxes of the row first (branch-free loops over 1-D views, vectorised): x faces
+        # i | i+1 into gyb[3:6], y faces above the row into gyb[6:9]
+        _faces(q[0, j, s:], q[0, j, s + 1:], q[0, j, s - 1:], q[0, j, s + 2:],
+               prim[k, 0, s:], prim[k, 0, s + 1:], prim[k, 0, s - 1:], prim[k, 0, s + 2:],
+               prim[k, 1, s:], prim[k, 1, s + 1:], prim[k, 1, s - 1:], prim[k, 1, s + 2:],
+               prim[k, 2, s:], prim[k, 2, s + 1:], inert[k, s:], inert[k, s + 1:],
+               gyb[3, s:], gyb[4, s:], gyb[5, s:], nx + 1, gc, order, limiter)
         if inflow:
             gyb[3, NG - 1] = fin0
             gyb[4, NG - 1] = fin1
@@ -478,66 +638,45 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
         f_lo += gyb[3, NG - 1]
         f_hi += gyb[3, NG + nx - 1]
         if two_d:
+            _yfaces(q, prim, inert, gyb, j, nx, gc, order, limiter)
+        # explicit update (vectorised), implicit friction, write (vectorised)
+        _explicit_row(q[0, j, NG:], q[1, j, NG:], q[2, j, NG:], gyb[3, s:], gyb[3, NG:],
+                      gyb[4, s:], gyb[4, NG:], gyb[5, s:], gyb[5, NG:], gyb[ob, NG:],
+                      gyb[ob + 1, NG:], gyb[ob + 2, NG:], gyb[oa, NG:], gyb[oa + 1, NG:],
+                      gyb[oa + 2, NG:], gyb[9, NG:], gyb[10, NG:], gyb[11, NG:], nx, rx, ry,
+                      dtgs, two_d)
+        if kind == 0:
+            _halley_mu_i_row(gyb[9, NG:], gyb[10, NG:], gyb[11, NG:], prim[k, 0, NG:],
+                             prim[k, 1, NG:], chid[j, NG:], gyb[15, NG:], gyb[12, NG:], nx,
+                             h_dry, p0, p1, p2, p3, p4, dt, gc, beta, cd)
+            # the rare cells where the two vectorised steps did not converge: the
+            # safeguarded scalar solve from the same warm start
             for i in range(NG, NG + nx):
-                g0, g2, g1 = _face(q[0, j, i], q[0, j + 1, i], q[0, j - 1, i], q[0, j + 2, i],
-                                   prim[k, 1, i], prim[k1, 1, i], prim[km, 1, i], prim[k2, 1, i],
-                                   prim[k, 0, i], prim[k1, 0, i], prim[km, 0, i], prim[k2, 0, i],
-                                   prim[k, 2, i], prim[k1, 2, i], inert[k, i] and inert[k1, i], gc,
-                                   order, limiter)
-                gyb[6, i] = g0
-                gyb[7, i] = g1
-                gyb[8, i] = g2
-        for i in range(NG, NG + nx):
-            h_old = q[0, j, i]
-            m_old1 = q[1, j, i]
-            m_old2 = q[2, j, i]
-            hn = h_old - rx * (gyb[3, i] - gyb[3, i - 1])
-            mx = m_old1 - rx * (gyb[4, i] - gyb[4, i - 1])
-            my = m_old2 - rx * (gyb[5, i] - gyb[5, i - 1])
-            if two_d:
-                g0 = gyb[6, i]
-                g1 = gyb[7, i]
-                g2 = gyb[8, i]
-                hn -= ry * (g0 - gyb[0, i])
-                mx -= ry * (g1 - gyb[1, i])
-                my -= ry * (g2 - gyb[2, i])
-                gyb[0, i] = g0
-                gyb[1, i] = g1
-                gyb[2, i] = g2
-            mx += dtgs * hn  # gravity with the updated h, consistent with friction
-            nu = 0.0
-            nv = 0.0
-            if hn > h_dry:
-                m = math.sqrt(mx * mx + my * my)
-                if m != 0.0:
-                    # warm start: the speed before the step (0 for a dry cell: no start)
+                if gyb[12, i] == 0.0:
+                    hn = gyb[9, i]
+                    mx = gyb[10, i]
+                    my = gyb[11, i]
+                    m = math.sqrt(mx * mx + my * my)
                     uo = prim[k, 0, i]
                     vo = prim[k, 1, i]
-                    s_old = math.sqrt(uo * uo + vo * vo)
-                    s = _fspeed(kind, p0, p1, p2, p3, p4, hn, m, dt, gc, g, chid[j, i], beta,
-                                cd, s_old)
-                    fac = s * hn / m
-                    nu = mx * fac
-                    nv = my * fac
-            if average:
-                hn = 0.5 * (dst[0, j, i] + hn)
-                if nu == 0.0 and nv == 0.0:
-                    # stopped by friction in the last stage: stays stopped (the Heun
-                    # average alone would only halve the momentum each step)
-                    pass
-                else:
-                    nu = 0.5 * (dst[1, j, i] + nu)
-                    nv = 0.5 * (dst[2, j, i] + nv)
-            dst[0, j, i] = hn
-            dst[1, j, i] = nu
-            dst[2, j, i] = nv
-            if want_rate and hn > h_dry:
-                c = math.sqrt(gc * hn)
-                inv_h = 1.0 / hn
-                a = (abs(nu) * inv_h + c) * rdx
-                if two_d:
-                    a += (abs(nv) * inv_h + c) * rdy
-                if a > rate:
+                    sg = _fspeed_mu_i(p0, p1, p2, hn, m, dt, gc,
+                                      _lfac(0, p0, p1, p2, p3, p4, hn, gc, g), chid[j, i],
+                                      beta, cd, math.sqrt(uo * uo + vo * vo))
+                    gyb[15, i] = sg * hn / m
+        else:
+            _speeds_row(gyb[9, NG:], gyb[10, NG:], gyb[11, NG:], prim[k, 0, NG:],
+                        prim[k, 1, NG:], gyb[12, NG:], gyb[13, NG:], gyb[14, NG:], nx, kind,
+                        p0, p1, p2, p3, p4, gc, g)
+            _friction_row(gyb[9, NG:], gyb[12, NG:], gyb[13, NG:], gyb[14, NG:],
+                          chid[j, NG:], gyb[15, NG:], nx, h_dry, kind, p0, p1, p2, p3, p4, dt,
+                          gc, beta, cd)
+        _write_row(gyb[9, NG:], gyb[10, NG:], gyb[11, NG:], gyb[15, NG:], dst[0, j, NG:],
+                   dst[1, j, NG:], dst[2, j, NG:], gyb[16, NG:], nx, average, want_rate, h_dry,
+                   gc, rdx, rdy, two_d)
+        if want_rate:
+            for i in range(NG, NG + nx):
+                a = gyb[16, i]
+                if a > rate:  # (a NaN rate is ignored, as before)
                     rate = a
     return f_lo, f_hi, rate
 
@@ -625,4 +764,4 @@ def kernel_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
     buffers of fluxes ``gyb`` (y faces below the row, x faces of the row, y faces above)."""
     nxt = shape[1]
     return {"q1": np.zeros((3, *shape)), "prim": np.zeros((4, 3, nxt)),
-            "inert": np.zeros((4, nxt), dtype=np.bool_), "gyb": np.zeros((9, nxt))}
+            "inert": np.zeros((4, nxt), dtype=np.bool_), "gyb": np.zeros((17, nxt))}
