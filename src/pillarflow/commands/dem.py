@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -207,6 +208,16 @@ def run_calibrate(args: argparse.Namespace) -> int:
     if args.json:
         print_json(doc)
         return 0
+    print("run                              θ[°]  χ[cm⁻²]  steady  h/d    φ      U[√gd]  Fr     "
+          "F/ρgh²Dcosθ  u_s/U  budget")
+    for path, r in zip(dirs, results, strict=True):
+        u_red = r.get("U_reduced", math.nan)
+        name = path.name if path.is_dir() or path.name != "result.json" else path.parent.name
+        print(f"{name[-32:]:32s} {r['theta_deg']:5.1f} {r['chi_per_cm2']:6.2f}   "
+              f"{'yes' if r['steady'] else 'no ':3s}   {r['h_over_d']:5.2f} {r['phi']:.3f}  "
+              f"{u_red:6.3f}  {r['Fr']:.3f}  {r.get('F_pillar_normalised', math.nan):9.3f}  "
+              f"{r.get('u_surface_over_U', math.nan):5.2f}  "
+              f"{r['momentum_balance_rel_error']:+.3f}")
     d = doc["drag"]
     if d is None:
         print("beta, C_d: not fitted (needs >= 2 runs with pillars at different Fr)")
