@@ -1,6 +1,8 @@
 """``pillarflow dem`` on the command line."""
 
 import json
+import math
+from pathlib import Path
 
 import pytest
 
@@ -48,3 +50,36 @@ def test_calibrate_plan(capsys):
     assert main(["dem", "calibrate", "--plan", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["estimated_total_wall_s"] > 0 and len(doc["runs"]) >= 4
+
+
+def _synthetic_result(theta_deg, fr, n_pillars):
+    """A result document as ``dem run`` writes it, with the paper's drag law built in."""
+    z = [0.25 + 0.5 * k for k in range(24)]
+    return {"theta_deg": theta_deg, "chi_per_cm2": 1.0 if n_pillars else 0.0,
+            "n_pillars": n_pillars, "steady": True, "h_over_d": 10.0, "phi": 0.58,
+            "U_reduced": fr * math.sqrt(10.0 * math.cos(math.radians(theta_deg))),
+            "U_m_s": 0.1, "Fr": fr, "F_pillar_normalised": 1.5 + 3.0 * fr**2 if n_pillars
+            else None, "u_surface_over_U": 1.66, "momentum_balance_rel_error": 0.01,
+            "basal_shear_stress_Pa": 1.0, "driving_stress_Pa": 1.0,
+            "profile_z_over_d": z, "profile_phi": [0.58] * 24,
+            "profile_vx_over_sqrt_gd": [min(zz, 10.0) / 10.0 for zz in z]}
+
+
+def test_calibrate_fits_runs_and_writes_figures_once(tmp_path, capsys):
+    dirs = []
+    for k, (th, fr) in enumerate([(30.0, 0.2), (33.0, 0.4), (36.0, 0.6)]):
+        d = tmp_path / f"run{k}"
+        d.mkdir()
+        (d / "result.json").write_text(json.dumps(_synthetic_result(th, fr, 1)))
+        dirs.append(str(d))
+    figs = tmp_path / "figs"
+    argv = ["dem", "calibrate", "--runs", *dirs, "--figure-dir", str(figs), "--json"]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["drag"]["beta"] == pytest.approx(1.5, abs=1e-6)
+    assert doc["drag"]["cd"] == pytest.approx(3.0, abs=1e-6)
+    assert doc["mu_of_I"] is None  # no bare runs
+    assert sorted(Path(p).name for p in doc["figures"]) == ["drag.png", "profiles.png"]
+    assert all(Path(p).stat().st_size > 1000 for p in doc["figures"])
+    assert main(argv) == 2  # the figures exist: not overwritten without --force
+    assert "exists" in capsys.readouterr().err

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ParameterError, PillarflowError
-from ._common import add_json_flag, print_json
+from ._common import add_json_flag, check_writable, print_json
 
 RUN_KEYS = ("Q_tilde", "U_m_s", "h_over_d", "Fr", "phi", "F_pillar_N",
             "momentum_balance_rel_error", "steady", "steps", "wall_s")
@@ -49,6 +49,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--speed", type=float, default=2.5e7,
                    help="atom-steps/s assumed by --plan (measured: 1.5e7 on 1 rank, "
                         "2.3-3e7 on 2)")
+    c.add_argument("--figure-dir", type=Path, default=None,
+                   help="write drag.png (F/(ρgh²D cosθ) vs Fr²) and profiles.png (velocity "
+                        "and packing profiles vs Bagnold) there")
+    c.add_argument("--force", action="store_true", help="overwrite existing figures")
     add_json_flag(c)
     c.set_defaults(func=run_calibrate)
 
@@ -205,6 +209,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     if doc["drag"] is None and doc["mu_of_I"] is None and not doc["bare_vs_mu_of_I"]:
         raise ParameterError("dem calibrate: nothing to fit; give >= 2 runs with pillars at "
                              "different Fr (beta, C_d) or >= 3 steady bare runs (mu(I))")
+    if args.figure_dir is not None:
+        doc["figures"] = _figures(args.figure_dir, results, force=args.force)
     if args.json:
         print_json(doc)
         return 0
@@ -233,6 +239,28 @@ def run_calibrate(args: argparse.Namespace) -> int:
               f"{b['mu_dem']:.3f}, paper μ(I_b) = {b['mu_paper']:.3f}"
               f"{'' if b['steady'] else '  (not steady)'}")
     return 0
+
+
+def _figures(figure_dir: Path, results: list[dict], *, force: bool) -> list[str]:
+    """Write the campaign's figures; refuse to overwrite existing files."""
+    from ..dem.calibrate import fit_drag
+    from ..viz.dem_plots import plot_drag, plot_profiles
+
+    figure_dir.mkdir(parents=True, exist_ok=True)
+    paths = [figure_dir / "profiles.png"]
+    figs = [plot_profiles(results)]
+    try:
+        fit = fit_drag(results)
+    except ParameterError:
+        fit = None
+    if any(r.get("n_pillars", 0) for r in results):
+        paths.append(figure_dir / "drag.png")
+        figs.append(plot_drag(results, fit))
+    for path in paths:
+        check_writable(path, force=force, what="--figure-dir file")
+    for path, fig in zip(paths, figs, strict=True):
+        fig.savefig(path, dpi=120)
+    return [str(p) for p in paths]
 
 
 def _optional(fit, results):

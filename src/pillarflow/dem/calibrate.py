@@ -61,10 +61,14 @@ def load_results(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
         if path.is_dir():
             path = path / "result.json"
         try:
-            out.append(json.loads(path.read_text()))
-        except (OSError, json.JSONDecodeError) as exc:
+            doc = json.loads(path.read_text())
+            config = path.parent / "config.json"
+            if "contact" not in doc and config.exists():  # older runs: from their config
+                doc["contact"] = json.loads(config.read_text())["config"]["contact"]
+        except (OSError, json.JSONDecodeError, KeyError) as exc:
             raise DataFormatError(f"cannot read a DEM result from {str(path)!r}: {exc}") \
                 from None
+        out.append(doc)
     return out
 
 

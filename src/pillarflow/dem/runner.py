@@ -488,6 +488,7 @@ def measure(run: DemRun, *, wall_s: float, lammps_s: float, units: ReducedUnits)
         "lammps_s": lammps_s, "driver_share": (1 - lammps_s / wall_s) if wall_s > 0 else None,
         "atom_steps_per_s": (n_atoms_free * steps_run / h.lammps_s if h.lammps_s else None),
         "nprocs": run.nprocs,
+        "contact": cfg.to_dict()["contact"],
     }
     return DemResult({k: _plain(v) for k, v in values.items()})
 
