@@ -50,7 +50,9 @@ from numba import njit
 
 # fast-math without 'nnan'/'ninf': NaN and infinities keep their IEEE meaning
 _FM = {"nsz", "arcp", "contract", "afn"}
-_JIT = {"cache": True, "error_model": "numpy", "fastmath": _FM}
+# no NRT: nothing here allocates, and the row views of the sweep then cost no reference
+# counting calls (about 90 views per row and stage)
+_JIT = {"cache": True, "error_model": "numpy", "fastmath": _FM, "_nrt": False}
 _INL = _JIT  # LLVM inlines these small kernels; numba-IR inlining compiles far slower
 
 # boundary codes (pillarflow.transient.boundaries.BC)
