@@ -420,12 +420,64 @@ def _faces(ha, hb, hm, hp, ua, ub, um, up, va, vb, vm, vp, ca, cb, ia, ib, f0, f
 
 
 @njit(**_INL)
+def _slopes(hm, h0, hp, um, u0, up, vm, v0, vp, sh, su, sv, n, limiter):
+    """Limited slopes of h, u, v of n cells (1-D views of the cells and their two
+    neighbours along the direction). Branch-free (vectorises)."""
+    for t in range(n):
+        sh[t] = _slope(hm[t], h0[t], hp[t], limiter)
+        su[t] = _slope(um[t], u0[t], up[t], limiter)
+        sv[t] = _slope(vm[t], v0[t], vp[t], limiter)
+
+
+@njit(**_INL)
+def _faces2(ha, hb, ua, ub, va, vb, sha, shb, sua, sub, sva, svb, ia, ib, f0, f1, f2, n, gc):
+    """Order 2 form of :func:`_faces`: the MUSCL states from the precomputed limited
+    slopes of the cells (``_slopes``; each slope is computed once, not once per face)."""
+    for t in range(n):
+        h0 = ha[t]
+        h1 = hb[t]
+        hl = h0 + 0.5 * sha[t]
+        hr = h1 - 0.5 * shb[t]
+        ul = ua[t] + 0.5 * sua[t]
+        ur = ub[t] - 0.5 * sub[t]
+        vl = va[t] + 0.5 * sva[t]
+        vr = vb[t] - 0.5 * svb[t]
+        a0, a1, a2 = _hll(hl, ul, vl, math.sqrt(gc * hl), hr, ur, vr, math.sqrt(gc * hr), gc)
+        lock = ia[t] & ib[t]
+        f0[t] = 0.0 if lock else a0
+        f1[t] = 0.25 * gc * (h0 * h0 + h1 * h1) if lock else a1
+        f2[t] = 0.0 if lock else a2
+
+
+@njit(**_INL)
+def _yslopes(q, prim, gyb, r, nx, limiter):
+    """Limited y slopes of h, u, v of the cells of row r into gyb[b:b+3], b = 20 + 3 (r & 1)
+    (a ring of two rows)."""
+    b = 20 + 3 * (r & 1)
+    km, k, kp = (r - 1) & 3, r & 3, (r + 1) & 3
+    s = NG
+    _slopes(q[0, r - 1, s:], q[0, r, s:], q[0, r + 1, s:], prim[km, 0, s:], prim[k, 0, s:],
+            prim[kp, 0, s:], prim[km, 1, s:], prim[k, 1, s:], prim[kp, 1, s:], gyb[b, s:],
+            gyb[b + 1, s:], gyb[b + 2, s:], nx, limiter)
+
+
+@njit(**_INL)
 def _yfaces(q, prim, inert, gyb, j, nx, gc, order, limiter):
     """Fluxes across the y faces above the cells of row j into gyb[o:o+3] (mass, x and y
-    momentum), o = 0 for odd j, 6 for even j (a ring of two rows of y faces)."""
+    momentum), o = 0 for odd j, 6 for even j (a ring of two rows of y faces). Order 2:
+    from the y slopes of rows j and j+1 (``_yslopes``)."""
     o = 0 if j & 1 else 6
     k, k1, km, k2 = j & 3, (j + 1) & 3, (j - 1) & 3, (j + 2) & 3
     s = NG
+    if order == 2:
+        b = 20 + 3 * (j & 1)
+        b1 = 20 + 3 * ((j + 1) & 1)
+        # normal velocity v (slope row b + 2), tangential u (b + 1)
+        _faces2(q[0, j, s:], q[0, j + 1, s:], prim[k, 1, s:], prim[k1, 1, s:],
+                prim[k, 0, s:], prim[k1, 0, s:], gyb[b, s:], gyb[b1, s:], gyb[b + 2, s:],
+                gyb[b1 + 2, s:], gyb[b + 1, s:], gyb[b1 + 1, s:], inert[k, s:], inert[k1, s:],
+                gyb[o, s:], gyb[o + 2, s:], gyb[o + 1, s:], nx, gc)
+        return
     _faces(q[0, j, s:], q[0, j + 1, s:], q[0, j - 1, s:], q[0, j + 2, s:],
            prim[k, 1, s:], prim[k1, 1, s:], prim[km, 1, s:], prim[k2, 1, s:],
            prim[k, 0, s:], prim[k1, 0, s:], prim[km, 0, s:], prim[k2, 0, s:],
@@ -474,7 +526,9 @@ def _halley_mu_i_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, mu1,
     from the same warm start, two unconditional Halley steps, then its convergence test
     on the second step. ``ok_b`` is False where a step left the bracket or the test
     failed (those cells are redone by the safeguarded scalar solve); elsewhere ``fac_b``
-    is the factor s h / |m| (0: dry, at rest or stopped). Branch-free (vectorises)."""
+    is the factor s h / |m| (0: dry, at rest or stopped). Returns the number of cells
+    to redo. Branch-free (vectorises)."""
+    nbad = 0
     for t in range(n):
         h = hn_b[t]
         mx = mx_b[t]
@@ -516,7 +570,10 @@ def _halley_mu_i_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, mu1,
                                      <= 4e-16 * df * df * s2)
         fac_b[t] = s2 * h / m if moving else 0.0
         ok = good & conv
-        ok_b[t] = 1.0 if ok or not moving else 0.0
+        bad = moving & (not ok)
+        ok_b[t] = 0.0 if bad else 1.0
+        nbad += 1 if bad else 0
+    return nbad
 
 
 @njit(**_INL)
@@ -608,6 +665,9 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
             _prep_row(q, prim, inert, r_next, held_lo, held_hi, chid, dx, dy, gc, g_sin,
                       h_dry, kind, p, beta, two_d)
             r_next += 1
+        if order == 2:
+            _yslopes(q, prim, gyb, NG - 1, nx, limiter)
+            _yslopes(q, prim, gyb, NG, nx, limiter)
         _yfaces(q, prim, inert, gyb, NG - 1, nx, gc, order, limiter)
     else:
         _prep_row(q, prim, inert, NG, held_lo, held_hi, chid, dx, dy, gc, g_sin, h_dry,
@@ -628,11 +688,20 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
         ob = 6 - oa
         # fluxes of the row first (branch-free loops over 1-D views, vectorised): x faces
         # i | i+1 into gyb[3:6], y faces above the row into gyb[6:9]
-        _faces(q[0, j, s:], q[0, j, s + 1:], q[0, j, s - 1:], q[0, j, s + 2:],
-               prim[k, 0, s:], prim[k, 0, s + 1:], prim[k, 0, s - 1:], prim[k, 0, s + 2:],
-               prim[k, 1, s:], prim[k, 1, s + 1:], prim[k, 1, s - 1:], prim[k, 1, s + 2:],
-               prim[k, 2, s:], prim[k, 2, s + 1:], inert[k, s:], inert[k, s + 1:],
-               gyb[3, s:], gyb[4, s:], gyb[5, s:], nx + 1, gc, order, limiter)
+        if order == 2:
+            _slopes(q[0, j, s - 1:], q[0, j, s:], q[0, j, s + 1:], prim[k, 0, s - 1:],
+                    prim[k, 0, s:], prim[k, 0, s + 1:], prim[k, 1, s - 1:], prim[k, 1, s:],
+                    prim[k, 1, s + 1:], gyb[17, s:], gyb[18, s:], gyb[19, s:], nx + 2, limiter)
+            _faces2(q[0, j, s:], q[0, j, s + 1:], prim[k, 0, s:], prim[k, 0, s + 1:],
+                    prim[k, 1, s:], prim[k, 1, s + 1:], gyb[17, s:], gyb[17, s + 1:],
+                    gyb[18, s:], gyb[18, s + 1:], gyb[19, s:], gyb[19, s + 1:], inert[k, s:],
+                    inert[k, s + 1:], gyb[3, s:], gyb[4, s:], gyb[5, s:], nx + 1, gc)
+        else:
+            _faces(q[0, j, s:], q[0, j, s + 1:], q[0, j, s - 1:], q[0, j, s + 2:],
+                   prim[k, 0, s:], prim[k, 0, s + 1:], prim[k, 0, s - 1:], prim[k, 0, s + 2:],
+                   prim[k, 1, s:], prim[k, 1, s + 1:], prim[k, 1, s - 1:], prim[k, 1, s + 2:],
+                   prim[k, 2, s:], prim[k, 2, s + 1:], inert[k, s:], inert[k, s + 1:],
+                   gyb[3, s:], gyb[4, s:], gyb[5, s:], nx + 1, gc, order, limiter)
         if inflow:
             gyb[3, NG - 1] = fin0
             gyb[4, NG - 1] = fin1
@@ -640,6 +709,8 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
         f_lo += gyb[3, NG - 1]
         f_hi += gyb[3, NG + nx - 1]
         if two_d:
+            if order == 2:
+                _yslopes(q, prim, gyb, j + 1, nx, limiter)
             _yfaces(q, prim, inert, gyb, j, nx, gc, order, limiter)
         # explicit update (vectorised), implicit friction, write (vectorised)
         _explicit_row(q[0, j, NG:], q[1, j, NG:], q[2, j, NG:], gyb[3, s:], gyb[3, NG:],
@@ -648,12 +719,13 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
                       gyb[oa + 2, NG:], gyb[9, NG:], gyb[10, NG:], gyb[11, NG:], nx, rx, ry,
                       dtgs, two_d)
         if kind == 0:
-            _halley_mu_i_row(gyb[9, NG:], gyb[10, NG:], gyb[11, NG:], prim[k, 0, NG:],
-                             prim[k, 1, NG:], chid[j, NG:], gyb[15, NG:], gyb[12, NG:], nx,
-                             h_dry, p0, p1, p2, p3, p4, dt, gc, beta, cd)
+            nbad = _halley_mu_i_row(gyb[9, NG:], gyb[10, NG:], gyb[11, NG:],
+                                    prim[k, 0, NG:], prim[k, 1, NG:], chid[j, NG:],
+                                    gyb[15, NG:], gyb[12, NG:], nx, h_dry, p0, p1, p2, p3, p4,
+                                    dt, gc, beta, cd)
             # the rare cells where the two vectorised steps did not converge: the
             # safeguarded scalar solve from the same warm start
-            for i in range(NG, NG + nx):
+            for i in range(NG, NG + nx if nbad > 0 else NG):
                 if gyb[12, i] == 0.0:
                     hn = gyb[9, i]
                     mx = gyb[10, i]
@@ -766,4 +838,4 @@ def kernel_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
     buffers of fluxes ``gyb`` (y faces below the row, x faces of the row, y faces above)."""
     nxt = shape[1]
     return {"q1": np.zeros((3, *shape)), "prim": np.zeros((4, 3, nxt)),
-            "inert": np.zeros((4, nxt), dtype=np.bool_), "gyb": np.zeros((17, nxt))}
+            "inert": np.zeros((4, nxt), dtype=np.bool_), "gyb": np.zeros((26, nxt))}
