@@ -26,19 +26,26 @@ The formula of each friction law is the scalar form of the physics functions
 Implementation (for speed, one core): one numba call per time step
 (:data:`STEP_KERNELS`), specialised at compile time on the friction law and the order
 (constant arguments, one compiled variant each), so that the law's formula is inlined
-in the cell loop with no dispatch. Each Euler stage is a single sweep over the rows:
-the primitives (u, v, c) and the held/dry flags of a row are computed once into a ring
-of four row buffers; then two loops free of carried dependences compute the row's
-x-face fluxes and the y-face fluxes above it into row buffers (the HLL flux is written
-branch-free), and a last pass along the row does the explicit update (the y faces below
-were kept from the previous row) and the implicit friction, and writes the new cell,
-together with the CFL rate of the result (returned for the next ``stable_dt``). For μ(I)
-the implicit friction is the positive root of a cubic, found by safeguarded Halley
-iteration (:func:`_fspeed_mu_i`); the other laws use safeguarded Newton. At first order the stage
-is done in place (a cell's old value is read by no later face); at second order stage 1
-writes the work array ``q1`` and stage 2 writes the Heun average straight into ``q``.
-No array is allocated per step. Fast-math flags keep NaN/inf semantics (no
-``nnan``/``ninf``): results agree with the oracle to round-off.
+in the cell loop with no dispatch. Each Euler stage is a single sweep over the rows, and
+every pass along a row is a loop over 1-D contiguous views (row slices, offset views for
+the neighbours, indices from 0, no carried dependence, branches written as selects), so
+that LLVM vectorises it (SIMD). Per row: the primitives (u, v, c) and the dry flags into
+a ring of four row buffers, and the held flags where a cell is at rest; at order 2 the
+limited slopes of h, u, v once per cell (x: the row; y: a ring of two rows); the x-face
+fluxes and the y-face fluxes above the row (HLL, branch-free; the y faces below are
+kept from the previous row in a ring of two rows of y fluxes); the explicit update and
+gravity into row buffers; the implicit friction; the new cells with the Heun average
+(order 2) and their CFL rate (returned for the next ``stable_dt``). For μ(I) the
+implicit friction is the positive root of a cubic: two unconditional Halley steps from
+the previous speed, vectorised over the row, then the stopping test of the safeguarded
+Halley iteration :func:`_fspeed_mu_i`; the rare cells where a step leaves the bracket
+or the test fails are redone by that scalar solve. The other laws use safeguarded
+Newton (scalar). At first order the stage is done in place (a cell's old value is read
+by no later face); at second order stage 1 writes the work array ``q1`` and stage 2
+writes the Heun average straight into ``q``. No array is allocated per step, and the
+kernels are compiled without NRT (the row views then cost no reference counting).
+Fast-math flags keep NaN/inf semantics (no ``nnan``/``ninf``): results agree with the
+oracle to round-off.
 """
 
 from __future__ import annotations
@@ -340,15 +347,21 @@ def _hll(hl, ul, vl, cl, hr, ur, vr, cr, gc):
 
 @njit(**_INL)
 def _prim_row(h, mx, my, u, v, c, ine, n, gc, h_dry):
-    """Primitives u, v, c = √(g cosθ h) of a row and its dry flags (1-D views)."""
+    """Primitives u, v, c = √(g cosθ h) of a row and its dry flags (1-D views); returns
+    the number of wet cells at rest (momentum exactly 0: the candidates to be held)."""
+    n_rest = 0
     for i in range(n):
         hh = h[i]
         dry = hh <= h_dry
+        m1 = mx[i]
+        m2 = my[i]
         inv = 1.0 / hh
-        u[i] = 0.0 if dry else mx[i] * inv
-        v[i] = 0.0 if dry else my[i] * inv
+        u[i] = 0.0 if dry else m1 * inv
+        v[i] = 0.0 if dry else m2 * inv
         c[i] = math.sqrt(gc * hh)
         ine[i] = dry
+        n_rest += 1 if (m1 == 0.0) & (m2 == 0.0) & (not dry) else 0
+    return n_rest
 
 
 @njit(**_INL)
@@ -377,9 +390,9 @@ def _prep_row(q, prim, inert, r, held_lo, held_hi, chid, dx, dy, gc, g_sin, h_dr
     p0, p1, p2, p3, p4 = _unpack(p)
     nxt = q.shape[2]
     k = r & 3
-    _prim_row(q[0, r], q[1, r], q[2, r], prim[k, 0], prim[k, 1], prim[k, 2], inert[k], nxt,
-              gc, h_dry)
-    if held_lo <= r < held_hi:
+    n_rest = _prim_row(q[0, r], q[1, r], q[2, r], prim[k, 0], prim[k, 1], prim[k, 2],
+                       inert[k], nxt, gc, h_dry)
+    if n_rest > 0 and held_lo <= r < held_hi:  # (no cell at rest: none is held)
         rs = r - 1 if two_d else r
         rn = r + 1 if two_d else r
         _held_row(q[0, r, 1:], q[0, r, 0:], q[0, r, 2:], q[0, rs, 1:], q[0, rn, 1:],
@@ -687,7 +700,7 @@ def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, li
         oa = 0 if j & 1 else 6  # y faces above the row (and below: ob)
         ob = 6 - oa
         # fluxes of the row first (branch-free loops over 1-D views, vectorised): x faces
-        # i | i+1 into gyb[3:6], y faces above the row into gyb[6:9]
+        # i | i+1 into gyb[3:6], y faces above the row into gyb[oa:oa+3]
         if order == 2:
             _slopes(q[0, j, s - 1:], q[0, j, s:], q[0, j, s + 1:], prim[k, 0, s - 1:],
                     prim[k, 0, s:], prim[k, 0, s + 1:], prim[k, 1, s - 1:], prim[k, 1, s:],
@@ -835,7 +848,9 @@ def max_rate(q, dx, dy, gc, h_dry, two_d):
 def kernel_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
     """Work arrays of a step for a field shape (with ghosts): the stage-1 state ``q1``,
     the ring of four rows of primitives ``prim`` and inert flags ``inert``, and the row
-    buffers of fluxes ``gyb`` (y faces below the row, x faces of the row, y faces above)."""
+    buffers ``gyb``: rows 0-2 and 6-8 the ring of two rows of y-face fluxes, 3-5 the x-face
+    fluxes of the row, 9-16 the explicit update, friction and rate of the row's cells,
+    17-19 the x slopes and 20-25 the ring of two rows of y slopes (order 2)."""
     nxt = shape[1]
     return {"q1": np.zeros((3, *shape)), "prim": np.zeros((4, 3, nxt)),
             "inert": np.zeros((4, nxt), dtype=np.bool_), "gyb": np.zeros((26, nxt))}
