@@ -16,6 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from ..dem.inputs import GLASS_BEADS
 from ..errors import ParameterError, PillarflowError
 from ._common import add_json_flag, check_writable, print_json
 
@@ -74,9 +75,13 @@ def _add_cell_flags(r: argparse.ArgumentParser) -> None:
     r.add_argument("--pillar-diameter-m", type=float, default=2e-3)
     r.add_argument("--bare-cell-d", type=float, default=20.0,
                    help="cell side for χ = 0 [grain diameters]")
-    r.add_argument("--friction", type=float, default=0.5, help="grain friction μ_p")
-    r.add_argument("--rolling-friction", type=float, default=0.0, help="rolling μ_r")
-    r.add_argument("--restitution", type=float, default=0.9)
+    r.add_argument("--friction", type=float, default=GLASS_BEADS.friction,
+                   help="grain friction μ_p (default %(default)s)")
+    r.add_argument("--rolling-friction", type=float, default=GLASS_BEADS.rolling_friction,
+                   help="rolling resistance μ_r (default %(default)s: calibrated on the bare "
+                        "incline, docs/dem.md; 0 gives Silbert-type grains)")
+    r.add_argument("--restitution", type=float, default=GLASS_BEADS.restitution,
+                   help="restitution coefficient e (default %(default)s)")
 
 
 def _point(args: argparse.Namespace):
@@ -193,8 +198,10 @@ def run_calibrate(args: argparse.Namespace) -> int:
             a = ns(theta_deg=theta, h_over_d=hd, chi_per_cm2=chi, cells=1, np=args.np,
                    max_steps=args.max_steps, seed=1, orientation_deg=0.0,
                    arrangement="lattice", random_pillars=4, grain_diameter_m=450e-6,
-                   pillar_diameter_m=2e-3, bare_cell_d=20.0, friction=0.5,
-                   rolling_friction=0.0, restitution=0.9)
+                   pillar_diameter_m=2e-3, bare_cell_d=20.0,
+                   friction=GLASS_BEADS.friction,
+                   rolling_friction=GLASS_BEADS.rolling_friction,
+                   restitution=GLASS_BEADS.restitution)
             cfg, control, units = _point(a)
             if not (out / "result.json").exists():
                 resume = out.exists() and any(out.glob("restart.*"))

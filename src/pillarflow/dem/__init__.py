@@ -9,8 +9,8 @@ random pillars, base, packing), :mod:`.inputs` (configuration, data file and inp
 """
 
 from .geometry import PillarLayout, bare_layout, random_pillars, square_lattice
-from .inputs import ContactModel, DemConfig, NormalModel
+from .inputs import GLASS_BEADS, ContactModel, DemConfig, NormalModel
 from .units import ReducedUnits
 
-__all__ = ["ContactModel", "DemConfig", "NormalModel", "PillarLayout", "ReducedUnits",
-           "bare_layout", "random_pillars", "square_lattice"]
+__all__ = ["GLASS_BEADS", "ContactModel", "DemConfig", "NormalModel", "PillarLayout",
+           "ReducedUnits", "bare_layout", "random_pillars", "square_lattice"]

@@ -99,6 +99,13 @@ class ContactModel:
         return line
 
 
+#: Contacts calibrated on the bare incline against the paper's glass beads (docs/dem.md,
+#: campaign of December 2026): the Silbert-type defaults with rolling resistance μ_r = 0.1
+#: (``rolling sds``). At h ≈ 10 d their steady U matches the paper's μ(I) within a few
+#: per cent at 27–29°; they stop more readily near 25° and run faster above 30°.
+GLASS_BEADS = ContactModel(rolling_friction=0.1)
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class DemConfig:
     """One DEM cell (reduced units: lengths in d, times in √(d/g)).
