@@ -43,13 +43,37 @@ def _run(backend, law, order, dims, limiter):
 
 @pytest.mark.parametrize("law", sorted(FRICTION_LAWS))
 @pytest.mark.parametrize(("order", "dims", "limiter"),
-                         [(1, 1, "minmod"), (2, 1, "mc"), (1, 2, "minmod"), (2, 2, "minmod")])
+                         [(1, 1, "minmod"), (2, 1, "mc"), (1, 2, "minmod"), (2, 2, "minmod"),
+                          (2, 2, "mc")])
 def test_numba_equals_numpy_oracle(law, order, dims, limiter):
     qa, fa = _run("numba", law, order, dims, limiter)
     qb, fb = _run("numpy", law, order, dims, limiter)
     scale = np.abs(qa).max(axis=(1, 2), keepdims=True)
     assert np.all(np.abs(qa - qb) <= 1e-12 * scale)
     assert np.allclose(fa, fb, rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("law", sorted(FRICTION_LAWS))
+@pytest.mark.parametrize(("order", "limiter"), [(1, "minmod"), (2, "minmod"), (2, "mc")])
+def test_numba_equals_oracle_on_a_flowing_periodic_layer(law, order, limiter):
+    # every cell moving (the vectorised friction path of the kernel, not only the heap's
+    # edge cases), with a forest on half the plane and a perturbed thickness
+    grid = Grid(nx=24, ny=10, length_m=0.12, width_m=0.05, dims=2)
+    x, y = np.meshgrid(grid.x_m, grid.y_m)
+    h = 4.5e-3 * (1 + 0.2 * np.sin(2 * np.pi * x / 0.12) * np.cos(2 * np.pi * y / 0.05))
+    out = []
+    for backend in ("numba", "numpy"):
+        solver = Solver(grid, theta_rad=math.radians(29.5), friction=make_friction(law),
+                        forest=ForestField.region(grid, 5100.0, 2e-3, x_range_m=(0.06, 0.12)),
+                        boundaries=Boundaries.periodic(),
+                        scheme=SchemeOptions(order=order, backend=backend, limiter=limiter))
+        state = State.from_fields(grid, h, 0.15, 0.01)
+        for _ in range(20):
+            solver.step(state, 0.5 * solver.stable_dt(state))
+        out.append(state.q[(slice(None), *grid.interior)])
+    scale = np.abs(out[1]).max(axis=(1, 2), keepdims=True)
+    assert np.abs(out[1][1]).min() > 0  # the layer is flowing everywhere
+    assert np.all(np.abs(out[0] - out[1]) <= 1e-12 * scale)
 
 
 @pytest.mark.parametrize("law", sorted(FRICTION_LAWS))
