@@ -55,8 +55,16 @@ def _control(max_steps):
                       progress_every=0)
 
 
-def test_resume_from_restart_matches_uninterrupted_run(tiny_config, tmp_path):
-    cfg = DemConfig.from_dict({**tiny_config.to_dict(), "theta_deg": 30.0})
+@pytest.mark.parametrize(("pillars", "rolling"), [(True, 0.0), (False, 0.1)])
+def test_resume_from_restart_matches_uninterrupted_run(tiny_config, tmp_path, pillars,
+                                                        rolling):
+    # bare cell with rolling resistance: the case where LAMMPS restarted with no ghost atoms
+    # (contacts across the periodic sides lost) until the pair style was declared again
+    doc = {**tiny_config.to_dict(), "theta_deg": 30.0}
+    if not pillars:
+        doc["pillars_xy"] = []
+    doc["contact"] = {**doc["contact"], "rolling_friction": rolling}
+    cfg = DemConfig.from_dict(doc)
     full = DemRun(cfg, _control(4000), tmp_path / "full", progress=None)
     full.start()
     full.run()
@@ -70,6 +78,7 @@ def test_resume_from_restart_matches_uninterrupted_run(tiny_config, tmp_path):
     second = DemRun(cfg, _control(4000), tmp_path / "cut", progress=None)
     second.resume()
     assert second.steps == 2000
+    assert second.lmp.extract_global("nghost") > 0  # contacts across the periodic sides
     res = second.run()
     x_cut = second.positions()
     second.close()

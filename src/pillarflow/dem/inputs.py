@@ -308,8 +308,12 @@ def system_commands(cfg: DemConfig, system: SystemData, data_file: str, *,
         cmds += [f"group p{k} id {a}:{b}" for k, (a, b) in enumerate(system.pillar_ids)]
         cmds += ["pair_style granular", cfg.contact.pair_coeff()]
     else:
-        # groups, pair style, coefficients and contact history are stored in the restart
-        cmds += [f"read_restart {restart_file}"]
+        # groups, pair coefficients and contact history are stored in the restart; the pair
+        # style is declared again all the same: without it LAMMPS (22 Jul 2025) restarts a
+        # cell with no pillar with a communication cutoff of 0 — no ghost atoms, no contacts
+        # across the periodic sides, grains blown apart within 10³ steps
+        cmds += [f"read_restart {restart_file}", "pair_style granular",
+                 cfg.contact.pair_coeff()]
     return cmds
 
 
