@@ -14,8 +14,10 @@ def test_fit_drag_recovers_a_known_law():
     rng = np.random.default_rng(0)
     fr = np.linspace(0.1, 1.0, 8)
     y = 1.5 + 3.0 * fr**2 + rng.normal(0, 0.02, fr.size)  # the paper's law + noise
-    runs = [{"n_pillars": 1, "Fr": f, "F_pillar_normalised": v} for f, v in zip(fr, y, strict=True)]
-    fit = fit_drag(runs + [{"n_pillars": 0, "Fr": 0.3}])  # bare runs are ignored
+    runs = [{"n_pillars": 1, "Fr": f, "F_pillar_normalised": v, "steady": True}
+            for f, v in zip(fr, y, strict=True)]
+    unsteady = {"n_pillars": 1, "Fr": 0.5, "F_pillar_normalised": 100.0, "steady": False}
+    fit = fit_drag(runs + [{"n_pillars": 0, "Fr": 0.3}, unsteady])  # both are left out
     assert fit.n_runs == 8
     assert fit.beta == pytest.approx(1.5, abs=4 * fit.beta_err)
     assert fit.cd == pytest.approx(3.0, abs=4 * fit.cd_err)

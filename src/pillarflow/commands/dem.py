@@ -210,10 +210,18 @@ def run_calibrate(args: argparse.Namespace) -> int:
     if not dirs:
         raise ParameterError("dem calibrate needs --runs DIR ... or --execute (see --plan)")
     results = load_results(dirs)
-    doc = {"drag": _optional(fit_drag, results), "mu_of_I": _optional(fit_mu_of_i, results),
+    contacts = {json.dumps(r.get("contact"), sort_keys=True) for r in results}
+    mixed = len(contacts) > 1
+    if mixed:
+        print("pillarflow dem calibrate: the runs use different contact parameters; beta, C_d "
+              "and mu(I) are fitted only over runs of one contact model (give them "
+              "separately)", file=sys.stderr)
+    doc = {"drag": None if mixed else _optional(fit_drag, results),
+           "mu_of_I": None if mixed else _optional(fit_mu_of_i, results),
            "bare_vs_mu_of_I": compare_bare(results), "runs": [str(d) for d in dirs],
            "steady": [bool(r["steady"]) for r in results]}
-    if doc["drag"] is None and doc["mu_of_I"] is None and not doc["bare_vs_mu_of_I"]:
+    if not mixed and doc["drag"] is None and doc["mu_of_I"] is None and \
+            not doc["bare_vs_mu_of_I"]:
         raise ParameterError("dem calibrate: nothing to fit; give >= 2 runs with pillars at "
                              "different Fr (beta, C_d) or >= 3 steady bare runs (mu(I))")
     if args.figure_dir is not None:
@@ -221,12 +229,15 @@ def run_calibrate(args: argparse.Namespace) -> int:
     if args.json:
         print_json(doc)
         return 0
-    print("run                              θ[°]  χ[cm⁻²]  steady  h/d    φ      U[√gd]  Fr     "
-          "F/ρgh²Dcosθ  u_s/U  budget")
+    print("run                              μ_r   e     θ[°]  χ[cm⁻²]  steady  h/d    φ      "
+          "U[√gd]  Fr     F/ρgh²Dcosθ  u_s/U  budget")
     for path, r in zip(dirs, results, strict=True):
         u_red = r.get("U_reduced", math.nan)
         name = path.name if path.is_dir() or path.name != "result.json" else path.parent.name
-        print(f"{name[-32:]:32s} {r['theta_deg']:5.1f} {r['chi_per_cm2']:6.2f}   "
+        c = r.get("contact") or {}
+        print(f"{name[-32:]:32s} {c.get('rolling_friction', math.nan):<5.3g} "
+              f"{c.get('restitution', math.nan):<4.2g} {r['theta_deg']:5.1f} "
+              f"{r['chi_per_cm2']:6.2f}   "
               f"{'yes' if r['steady'] else 'no ':3s}   {r['h_over_d']:5.2f} {r['phi']:.3f}  "
               f"{u_red:6.3f}  {r['Fr']:.3f}  {r.get('F_pillar_normalised', math.nan):9.3f}  "
               f"{r.get('u_surface_over_U', math.nan):5.2f}  "

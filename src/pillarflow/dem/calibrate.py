@@ -72,22 +72,26 @@ def load_results(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
     return out
 
 
-def drag_points(results: Iterable[Mapping[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
-    """(Fr², F/(ρ g h² D cos θ)) of the runs with pillars."""
+def drag_points(results: Iterable[Mapping[str, Any]], *, steady_only: bool = True
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """(Fr², F/(ρ g h² D cos θ)) of the runs with pillars (the steady ones by default)."""
     x, y = [], []
     for r in results:
+        if steady_only and not r.get("steady", False):
+            continue
         if r.get("n_pillars", 0) and r.get("F_pillar_normalised") is not None:
             x.append(float(r["Fr"]) ** 2)
             y.append(float(r["F_pillar_normalised"]))
     return np.asarray(x), np.asarray(y)
 
 
-def fit_drag(results: Iterable[Mapping[str, Any]]) -> DragFit:
-    """Straight-line fit of F/(ρ g h² D cos θ) against Fr² (needs >= 2 runs with pillars)."""
-    x, y = drag_points(results)
+def fit_drag(results: Iterable[Mapping[str, Any]], *, steady_only: bool = True) -> DragFit:
+    """Straight-line fit of F/(ρ g h² D cos θ) against Fr² over the steady runs with
+    pillars (needs >= 2 at different Fr; errors need >= 3)."""
+    x, y = drag_points(results, steady_only=steady_only)
     if x.size < 2 or np.ptp(x) == 0:
-        raise ParameterError(f"fit_drag needs >= 2 runs with pillars at different Fr; got "
-                             f"{x.size}")
+        raise ParameterError(f"fit_drag needs >= 2 steady runs with pillars at different Fr; "
+                             f"got {x.size}")
 
     def resid(p: np.ndarray) -> np.ndarray:
         return p[0] + p[1] * x - y

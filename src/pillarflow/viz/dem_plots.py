@@ -26,7 +26,7 @@ def _figure(*size: float) -> Figure:
 def plot_drag(results: Sequence[Mapping[str, Any]], fit: DragFit | None = None) -> Figure:
     """F/(ρ g h² D cos θ) against Fr² of the runs with pillars, the fitted line
     β + C_d Fr² and the paper's (β = 1.5, C_d = 3 for D/d = 4.4; arXiv:2303.01617)."""
-    x, y = drag_points(results)
+    x, y = drag_points(results, steady_only=False)
     steady = [bool(r["steady"]) for r in results
               if r.get("n_pillars", 0) and r.get("F_pillar_normalised") is not None]
     fig = _figure(4.8, 3.6)
