@@ -83,3 +83,19 @@ def test_calibrate_fits_runs_and_writes_figures_once(tmp_path, capsys):
     assert all(Path(p).stat().st_size > 1000 for p in doc["figures"])
     assert main(argv) == 2  # the figures exist: not overwritten without --force
     assert "exists" in capsys.readouterr().err
+
+
+def test_calibrate_leaves_unsteady_runs_out_unless_asked(tmp_path, capsys):
+    dirs = []
+    for k, (th, fr, steady) in enumerate([(30.0, 0.2, True), (33.0, 0.4, False),
+                                          (36.0, 0.6, False)]):
+        d = tmp_path / f"run{k}"
+        d.mkdir()
+        (d / "result.json").write_text(json.dumps({**_synthetic_result(th, fr, 1),
+                                                   "steady": steady}))
+        dirs.append(str(d))
+    assert main(["dem", "calibrate", "--runs", *dirs, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["drag"] is None  # one steady run only
+    assert main(["dem", "calibrate", "--runs", *dirs, "--include-unsteady", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["drag"]["n_runs"] == 3 and doc["include_unsteady"] is True

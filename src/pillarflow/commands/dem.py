@@ -54,6 +54,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write drag.png (F/(ρgh²D cosθ) vs Fr²) and profiles.png (velocity "
                         "and packing profiles vs Bagnold) there")
     c.add_argument("--force", action="store_true", help="overwrite existing figures")
+    c.add_argument("--include-unsteady", action="store_true",
+                   help="fit beta, C_d over unsteady runs too (their last-window averages: the "
+                        "drag law is local in time, the layer's slow acceleration is not)")
     add_json_flag(c)
     c.set_defaults(func=run_calibrate)
 
@@ -216,16 +219,21 @@ def run_calibrate(args: argparse.Namespace) -> int:
         print("pillarflow dem calibrate: the runs use different contact parameters; beta, C_d "
               "and mu(I) are fitted only over runs of one contact model (give them "
               "separately)", file=sys.stderr)
-    doc = {"drag": None if mixed else _optional(fit_drag, results),
+    def drag_fit(runs):
+        return fit_drag(runs, steady_only=not args.include_unsteady)
+
+    doc = {"drag": None if mixed else _optional(drag_fit, results),
            "mu_of_I": None if mixed else _optional(fit_mu_of_i, results),
            "bare_vs_mu_of_I": compare_bare(results), "runs": [str(d) for d in dirs],
+           "include_unsteady": bool(args.include_unsteady),
            "steady": [bool(r["steady"]) for r in results]}
     if not mixed and doc["drag"] is None and doc["mu_of_I"] is None and \
             not doc["bare_vs_mu_of_I"]:
         raise ParameterError("dem calibrate: nothing to fit; give >= 2 runs with pillars at "
                              "different Fr (beta, C_d) or >= 3 steady bare runs (mu(I))")
     if args.figure_dir is not None:
-        doc["figures"] = _figures(args.figure_dir, results, force=args.force)
+        doc["figures"] = _figures(args.figure_dir, results, force=args.force,
+                                  steady_only=not args.include_unsteady)
     if args.json:
         print_json(doc)
         return 0
@@ -244,10 +252,12 @@ def run_calibrate(args: argparse.Namespace) -> int:
               f"{r['momentum_balance_rel_error']:+.3f}")
     d = doc["drag"]
     if d is None:
-        print("beta, C_d: not fitted (needs >= 2 runs with pillars at different Fr)")
+        print("beta, C_d: not fitted (needs >= 2 steady runs with pillars at different Fr; "
+              "see --include-unsteady)")
     else:
         print(f"beta = {d['beta']:.3g} ± {d['beta_err']:.2g}  (paper 1.5 ± 0.1)")
-        print(f"C_d  = {d['cd']:.3g} ± {d['cd_err']:.2g}  (paper 3 ± 1)")
+        print(f"C_d  = {d['cd']:.3g} ± {d['cd_err']:.2g}  (paper 3 ± 1), over {d['n_runs']} "
+              f"{'runs' if args.include_unsteady else 'steady runs'}")
     m = doc["mu_of_I"]
     if m is not None:
         print(f"DEM mu(I): theta1 = {m['theta1_deg']:.2f}°, theta2 = {m['theta2_deg']:.2f}°, "
@@ -259,7 +269,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _figures(figure_dir: Path, results: list[dict], *, force: bool) -> list[str]:
+def _figures(figure_dir: Path, results: list[dict], *, force: bool, steady_only: bool
+             ) -> list[str]:
     """Write the campaign's figures; refuse to overwrite existing files."""
     from ..dem.calibrate import fit_drag
     from ..viz.dem_plots import plot_drag, plot_profiles
@@ -268,7 +279,7 @@ def _figures(figure_dir: Path, results: list[dict], *, force: bool) -> list[str]
     paths = [figure_dir / "profiles.png"]
     figs = [plot_profiles(results)]
     try:
-        fit = fit_drag(results)
+        fit = fit_drag(results, steady_only=steady_only)
     except ParameterError:
         fit = None
     if any(r.get("n_pillars", 0) for r in results):
