@@ -227,10 +227,6 @@ def run_calibrate(args: argparse.Namespace) -> int:
            "bare_vs_mu_of_I": compare_bare(results), "runs": [str(d) for d in dirs],
            "include_unsteady": bool(args.include_unsteady),
            "steady": [bool(r["steady"]) for r in results]}
-    if not mixed and doc["drag"] is None and doc["mu_of_I"] is None and \
-            not doc["bare_vs_mu_of_I"]:
-        raise ParameterError("dem calibrate: nothing to fit; give >= 2 runs with pillars at "
-                             "different Fr (beta, C_d) or >= 3 steady bare runs (mu(I))")
     if args.figure_dir is not None:
         doc["figures"] = _figures(args.figure_dir, results, force=args.force,
                                   steady_only=not args.include_unsteady)
