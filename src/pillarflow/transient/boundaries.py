@@ -73,10 +73,13 @@ def _side_x(a: np.ndarray, kind: int, lo: bool, negate: bool, nx: int) -> None:
     for k in range(NG):
         if lo:
             dst = NG - 1 - k
-            src = {BC.PERIODIC: nx + NG - 1 - k, BC.OUTFLOW: NG}.get(kind, NG + k)
+            # interior cells only, also for nx < NG (mirror / wrap within the interior)
+            src = {BC.PERIODIC: NG + (nx - 1 - k) % nx, BC.OUTFLOW: NG}.get(
+                kind, NG + min(k, nx - 1))
         else:
             dst = nx + NG + k
-            src = {BC.PERIODIC: NG + k, BC.OUTFLOW: nx + NG - 1}.get(kind, nx + NG - 1 - k)
+            src = {BC.PERIODIC: NG + k % nx, BC.OUTFLOW: nx + NG - 1}.get(
+                kind, NG + max(nx - 1 - k, 0))
         sign = -1.0 if (negate and kind in (BC.WALL, BC.INFLOW)) else 1.0
         a[..., dst] = sign * a[..., src]
 

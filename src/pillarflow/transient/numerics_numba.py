@@ -37,7 +37,8 @@ kept from the previous row in a ring of two rows of y fluxes); the explicit upda
 gravity into row buffers; the implicit friction; the new cells with the Heun average
 (order 2) and their CFL rate (returned for the next ``stable_dt``). For μ(I) the
 implicit friction is the positive root of a cubic: two unconditional Halley steps from
-the previous speed, vectorised over the row, then the stopping test of the safeguarded
+the previous speed (or from the bracket bound when that speed is 0 or outside the
+bracket), vectorised over the row, then the stopping test of the safeguarded
 Halley iteration :func:`_fspeed_mu_i`; the rare cells where a step leaves the bracket
 or the test fails are redone by that scalar solve. The other laws use safeguarded
 Newton (scalar). At first order the stage is done in place (a cell's old value is read
@@ -54,12 +55,16 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.core import options as _numba_options
 
 # fast-math without 'nnan'/'ninf': NaN and infinities keep their IEEE meaning
 _FM = {"nsz", "arcp", "contract", "afn"}
 # no NRT: nothing here allocates, and the row views of the sweep then cost no reference
 # counting calls (about 90 views per row and stage)
-_JIT = {"cache": True, "error_model": "numpy", "fastmath": _FM, "_nrt": False}
+# no NRT: nothing in the kernels allocates, and row views then cost no reference counting;
+# ``_nrt`` is a private numba option, so it is only passed where this numba knows it
+_NO_NRT = {"_nrt": False} if "_nrt" in vars(_numba_options.DefaultOptions) else {}
+_JIT = {"cache": True, "error_model": "numpy", "fastmath": _FM, **_NO_NRT}
 _INL = _JIT  # LLVM inlines these small kernels; numba-IR inlining compiles far slower
 
 # boundary codes (pillarflow.transient.boundaries.BC)
@@ -164,7 +169,7 @@ def _fspeed_mu_i(mu1, mu2, i0, h, m, dt, gc, a, chid, beta, cd, s_guess):
         if ac <= 1e-14 * s_new or hi - lo <= 1e-16 * hi:
             return s_new
         # predicted next correction |A| c^3 below 1e-16 s: s_new is the root to round-off
-        if c != 0.0 and abs(d2 * d2 - 4.0 * c3 * df) * (ac * ac * ac) <= 4e-16 * df * df * s_new:
+        if c != 0.0 and (d2 * d2 + 4.0 * c3 * abs(df)) * (ac * ac * ac) <= 4e-16 * df * df * s_new:
             return s_new
         s = s_new
     return s
@@ -263,8 +268,9 @@ def friction_speed(kind, p, h, m, dt, gc, g, chid, beta, cd, s_guess=-1.0):
 
     τ(s) = g cosθ h (μ(h, s) + β χD h) + C_d χD h s² is the friction plus forest drag per
     unit area over ρ. Returns 0 when m ≤ dt τ(0) (the flow stops, never reverses).
-    ``s_guess`` (e.g. the speed before the step) starts the safeguarded Newton iteration
-    when it lies inside the bracket [0, m/h].
+    ``s_guess`` (e.g. the speed before the step) starts the safeguarded iteration (Halley
+    on the cubic for μ(I), bracket [0, (m − dt τ(0))/h]; Newton otherwise, bracket
+    [0, m/h]) when it lies inside the bracket.
     """
     p0, p1, p2, p3, p4 = _unpack(p)
     a = _lfac(kind, p0, p1, p2, p3, p4, h, gc, g)
@@ -273,17 +279,18 @@ def friction_speed(kind, p, h, m, dt, gc, g, chid, beta, cd, s_guess=-1.0):
 
 @njit(**_JIT)
 def _src_index(kind, lo, k, n):
+    # interior cells only, also for n < NG (boundaries._side_x has the same rule)
     if lo:
         if kind == _PERIODIC:
-            return n + NG - 1 - k
+            return NG + (n - 1 - k) % n
         if kind == _OUTFLOW:
             return NG
-        return NG + k
+        return NG + min(k, n - 1)
     if kind == _PERIODIC:
-        return NG + k
+        return NG + k % n
     if kind == _OUTFLOW:
         return n + NG - 1
-    return n + NG - 1 - k
+    return NG + max(n - 1 - k, 0)
 
 
 @njit(**_JIT)
@@ -537,7 +544,7 @@ def _halley_mu_i_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, mu1,
                      p4, dt, gc, beta, cd):
     """μ(I) friction of the cells of a row, vectorised: the cubic of :func:`_fspeed_mu_i`
     from the same warm start, two unconditional Halley steps, then its convergence test
-    on the second step. ``ok_b`` is False where a step left the bracket or the test
+    on the second step. ``ok_b`` is 0.0 (else 1.0) where a step left the bracket or the test
     failed (those cells are redone by the safeguarded scalar solve); elsewhere ``fac_b``
     is the factor s h / |m| (0: dry, at rest or stopped). Returns the number of cells
     to redo. Branch-free (vectorises)."""
@@ -579,7 +586,7 @@ def _halley_mu_i_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, mu1,
         s2 = s1 - 2.0 * f * df / den
         good = good & (df > 0.0) & (den > 0.0) & (0.0 < s2) & (s2 < hi)
         ac = abs(s2 - s1)
-        conv = (ac <= 1e-14 * s2) | (abs(d2 * d2 - 4.0 * c3 * df) * (ac * ac * ac)
+        conv = (ac <= 1e-14 * s2) | ((d2 * d2 + 4.0 * c3 * abs(df)) * (ac * ac * ac)
                                      <= 4e-16 * df * df * s2)
         fac_b[t] = s2 * h / m if moving else 0.0
         ok = good & conv
