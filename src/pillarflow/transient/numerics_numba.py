@@ -116,6 +116,17 @@ def _mus(kind, p0, p1, p2, p3, p4, h, chid):
 
 
 @njit(**_INL)
+def _mu_i_cubic(mu1, mu2, i0, h, m, dt, gc, a, chid, beta, cd):
+    """τ(0) and the coefficients of the μ(I) friction cubic of :func:`_fspeed_mu_i`:
+    (τ0, C0, K, c3, c2, c1, c0·I0) with P(s) = c3 s³ + c2 s² + c1 s + C0 I0."""
+    tau0 = gc * h * (mu1 + beta * chid * h)
+    c0 = dt * tau0 - m
+    k = dt * cd * chid * h
+    d = dt * gc * h * (mu2 - mu1)
+    return tau0, c0, k, k * a, k * i0 + h * a, h * i0 + (c0 + d) * a, c0 * i0
+
+
+@njit(**_INL)
 def _fspeed_mu_i(mu1, mu2, i0, h, m, dt, gc, a, chid, beta, cd, s_guess):
     """Implicit μ(I) friction speed as the positive root of a cubic (Halley).
 
@@ -127,16 +138,9 @@ def _fspeed_mu_i(mu1, mu2, i0, h, m, dt, gc, a, chid, beta, cd, s_guess):
     safeguarded by the sign bracket; it stops when the predicted next correction
     |A| c³ (A = (P''/(2P'))² − P'''/(6P'), c the last step) is below round-off.
     """
-    tau0 = gc * h * (mu1 + beta * chid * h)
+    tau0, c0, k, c3, c2, c1, cc = _mu_i_cubic(mu1, mu2, i0, h, m, dt, gc, a, chid, beta, cd)
     if m <= dt * tau0:
         return 0.0
-    c0 = dt * tau0 - m
-    k = dt * cd * chid * h
-    d = dt * gc * h * (mu2 - mu1)
-    c3 = k * a
-    c2 = k * i0 + h * a
-    c1 = h * i0 + (c0 + d) * a
-    cc = c0 * i0
     lo = 0.0
     hi = -c0 / h
     if 0.0 < s_guess < hi:
@@ -559,15 +563,8 @@ def _halley_mu_i_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, mu1,
         s_guess = math.sqrt(u * u + v * v)
         a = _lfac(0, mu1, mu2, i0, p3, p4, h, gc, 0.0)
         cx = chid[t]
-        tau0 = gc * h * (mu1 + beta * cx * h)
+        tau0, c0, k, c3, c2, c1, cc = _mu_i_cubic(mu1, mu2, i0, h, m, dt, gc, a, cx, beta, cd)
         moving = (h > h_dry) & (m != 0.0) & (m > dt * tau0)
-        c0 = dt * tau0 - m
-        k = dt * cd * cx * h
-        d = dt * gc * h * (mu2 - mu1)
-        c3 = k * a
-        c2 = k * i0 + h * a
-        c1 = h * i0 + (c0 + d) * a
-        cc = c0 * i0
         hi = -c0 / h
         s0 = min(hi, math.sqrt(-c0 / k)) if k > 0.0 else hi
         s = s_guess if (0.0 < s_guess) & (s_guess < hi) else s0
