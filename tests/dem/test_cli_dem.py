@@ -99,3 +99,12 @@ def test_calibrate_leaves_unsteady_runs_out_unless_asked(tmp_path, capsys):
     assert main(["dem", "calibrate", "--runs", *dirs, "--include-unsteady", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["drag"]["n_runs"] == 3 and doc["include_unsteady"] is True
+
+
+def test_calibrate_table_takes_null_values(tmp_path, capsys):
+    # a bare run has no pillar force: null in JSON written by other tools
+    path = tmp_path / "bare.json"
+    path.write_text(json.dumps(_synthetic_result(27.0, 0.5, 0)))
+    assert main(["dem", "calibrate", "--runs", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "bare.json" in out and "nan" in out and "bare θ = 27°" in out

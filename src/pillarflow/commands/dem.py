@@ -219,6 +219,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         print("pillarflow dem calibrate: the runs use different contact parameters; beta, C_d "
               "and mu(I) are fitted only over runs of one contact model (give them "
               "separately)", file=sys.stderr)
+
     def drag_fit(runs):
         return fit_drag(runs, steady_only=not args.include_unsteady)
 
@@ -236,15 +237,19 @@ def run_calibrate(args: argparse.Namespace) -> int:
     print("run                              μ_r   e     θ[°]  χ[cm⁻²]  steady  h/d    φ      "
           "U[√gd]  Fr     F/ρgh²Dcosθ  u_s/U  budget")
     for path, r in zip(dirs, results, strict=True):
-        u_red = r.get("U_reduced", math.nan)
+        def num(key: str, r: dict = r) -> float:
+            v = r.get(key)
+            return math.nan if v is None else float(v)
+
+        u_red = num("U_reduced")
         name = path.name if path.is_dir() or path.name != "result.json" else path.parent.name
         c = r.get("contact") or {}
         print(f"{name[-32:]:32s} {c.get('rolling_friction', math.nan):<5.3g} "
               f"{c.get('restitution', math.nan):<4.2g} {r['theta_deg']:5.1f} "
               f"{r['chi_per_cm2']:6.2f}   "
               f"{'yes' if r['steady'] else 'no ':3s}   {r['h_over_d']:5.2f} {r['phi']:.3f}  "
-              f"{u_red:6.3f}  {r['Fr']:.3f}  {r.get('F_pillar_normalised', math.nan):9.3f}  "
-              f"{r.get('u_surface_over_U', math.nan):5.2f}  "
+              f"{u_red:6.3f}  {r['Fr']:.3f}  {num('F_pillar_normalised'):9.3f}  "
+              f"{num('u_surface_over_U'):5.2f}  "
               f"{r['momentum_balance_rel_error']:+.3f}")
     d = doc["drag"]
     if d is None:
