@@ -9,7 +9,7 @@ import pytest
 
 from pillarflow.dem.geometry import bare_layout
 from pillarflow.dem.inputs import DemConfig
-from pillarflow.dem.runner import DemRun, RunControl
+from pillarflow.dem.runner import DemResult, DemRun, RunControl, steady_label
 
 THETA_DEG = 27.0
 
@@ -46,3 +46,51 @@ def test_slowly_drifting_flow_is_not_steady(tmp_path, accel_over_g_cos):
 def test_arrested_layer_is_steady(tmp_path):
     run = _run_with_history(tmp_path, lambda t: np.full_like(t, 1e-5))
     assert run.check_steady()
+
+
+class _FakeLammps:
+    """Stands in for LAMMPS: only the step counter the driver loop reads."""
+
+    def __init__(self):
+        self.step = 0
+
+    def extract_global(self, name):
+        assert name == "ntimestep"
+        return self.step
+
+
+def _loop_run(tmp_path, *, max_steps, sample_chunks=20):
+    """Drive ``DemRun.run`` over a flat (steady) synthetic record without LAMMPS."""
+    cfg = DemConfig(theta_deg=THETA_DEG, layout=bare_layout(6.0), h_target=4.0)
+    ctl = RunControl(chunk_steps=1000, window_chunks=50, min_chunks=50, settle_steps=0,
+                     sample_chunks=sample_chunks, max_steps=max_steps, checkpoint_every=0,
+                     progress_every=0)
+    run = DemRun(cfg, ctl, tmp_path, progress=None)
+    run.lmp = _FakeLammps()
+    run.history.tilted = True
+    mass = run.system.free_mass
+
+    def chunk():
+        run.lmp.step += ctl.chunk_steps
+        run.history.step.append(run.lmp.step)
+        run.history.avg.append([mass * 2.0, 0.5 * mass * 4.0])
+
+    run.run_chunk = chunk
+    run.result = lambda **kw: DemResult({})
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    run.run()
+    return run
+
+
+def test_a_run_at_its_step_limit_is_not_steady(tmp_path):
+    # steady from chunk 50, 20 sample chunks planned: 60 000 steps end inside the sample
+    run = _loop_run(tmp_path / "cut", max_steps=60_000)
+    assert run.history.steady_at is not None  # a sample had started ...
+    assert run.stop_reason == "max_steps"
+    assert steady_label(run.stop_reason) is False  # ... but the result is not steady
+
+
+def test_a_completed_sample_is_steady(tmp_path):
+    run = _loop_run(tmp_path / "full", max_steps=200_000)
+    assert run.stop_reason == "steady"
+    assert steady_label(run.stop_reason) is True

@@ -70,8 +70,9 @@ class RunControl:
     sample_chunks : int
         Chunks averaged once the flow is steady.
     max_steps : int
-        Hard limit; a run that reaches it is reported with ``steady = False``, averaged
-        over its last window.
+        Hard limit; a run that reaches it before its sample is complete is reported with
+        ``steady = False`` (``stop_reason = "max_steps"``), averaged over what it has: the
+        started sample, else the last window.
     checkpoint_every : int
         Steps between restart files (0: only at the end).
     u_arrest : float
@@ -156,7 +157,8 @@ class DemRun:
 
     def __init__(self, config: DemConfig, control: RunControl, out_dir: str | Path, *,
                  progress: Callable[[str], None] | None = _stderr,
-                 units: ReducedUnits | None = None) -> None:
+                 units: ReducedUnits | None = None,
+                 labels: dict[str, Any] | None = None) -> None:
         self.config = config
         self.units = units or ReducedUnits()
         self.control = control
@@ -169,6 +171,13 @@ class DemRun:
         self.rank = 0
         self.nprocs = 1
         self._n_bins = 0
+        #: descriptive labels copied into the result (e.g. arrangement, orientation_deg)
+        self.labels = dict(labels or {})
+        #: set by :meth:`run`: the sample was completed ("steady"/"arrested") or the run
+        #: hit ``max_steps`` first ("max_steps")
+        self.stop_reason: str | None = None
+        self._wall0 = time.perf_counter()
+        self._steps0 = 0
 
     # ---------------------------------------------------------------- set-up
     def _open(self) -> None:
@@ -230,8 +239,12 @@ class DemRun:
         c = self.control
         t0 = time.perf_counter()
         if c.settle_steps and self.config.gravity > 0:
+            k = 0
             while self.steps < c.settle_steps:
                 self.lmp.command(f"run {c.chunk_steps} pre no post no")
+                k += 1
+                if c.progress_every and k % c.progress_every == 0:
+                    self._say(f"{self._progress_head()}: settling under normal gravity")
                 if self.control.checkpoint_every and \
                         self.steps % self.control.checkpoint_every == 0:
                     self.checkpoint()
@@ -254,6 +267,19 @@ class DemRun:
     def _say(self, msg: str) -> None:
         if self._progress is not None:
             self._progress(msg)
+
+    def _progress_head(self) -> str:
+        """``step N / max M (p %), ETA ...``: the ETA assumes the run goes to ``max_steps``
+        at the speed measured since this process started (an upper bound: a steady run
+        stops earlier)."""
+        n, top = self.steps, self.control.max_steps
+        done = n - self._steps0
+        wall = time.perf_counter() - self._wall0
+        head = f"step {n} / max {top} ({100.0 * n / top:.0f} %)"
+        if done > 0 and wall > 0:
+            eta = (top - n) * wall / done
+            head += f", ≤ {_duration(eta)} left at {done / wall:.3g} steps/s"
+        return head
 
     def run_chunk(self) -> None:
         """Advance one chunk and record its averages."""
@@ -327,7 +353,11 @@ class DemRun:
         """Run chunks until steady + sampled, or ``max_steps``; return the result."""
         c = self.control
         wall0 = time.perf_counter()
+        self._wall0, self._steps0 = wall0, self.steps
         lammps0 = self.history.lammps_s
+        self._say(f"step {self.steps} / max {c.max_steps}: {self.system.n_free} grains, "
+                  f"{len(self.system.pillar_ids)} pillar(s); progress every "
+                  f"{c.progress_every} chunks of {c.chunk_steps} steps")
         self.settle()
         done = False
         while not done and self.steps + c.chunk_steps <= c.max_steps:
@@ -346,11 +376,18 @@ class DemRun:
                     self.history.steady_at = None
             if c.progress_every and k % c.progress_every == 0:
                 u = self.history.avg[-1][0] / self.system.free_mass
-                self._say(f"step {self.steps}: U = {u:.4g} sqrt(gd), "
+                self._say(f"{self._progress_head()}: U = {u:.4g} sqrt(gd), "
                           f"KE = {self.history.avg[-1][1]:.4g} mgd, "
                           f"{'sampling' if self.history.steady_at else 'flowing'}")
             if c.checkpoint_every and self.steps % c.checkpoint_every == 0 and not done:
                 self.checkpoint()
+        if done:
+            u = self.history.avg[-1][0] / self.system.free_mass if self.history.avg else 0.0
+            self.stop_reason = "arrested" if abs(u) < c.u_arrest else "steady"
+        else:
+            self.stop_reason = "max_steps"
+            self._say(f"step {self.steps}: reached --max-steps before a complete steady "
+                      "sample: reported with steady = false")
         if self.control.checkpoint_every:
             self.checkpoint()
         wall = time.perf_counter() - wall0
@@ -381,6 +418,23 @@ class DemRun:
         x = np.array(self.lmp.numpy.extract_atom("x"))[: self.lmp.extract_global("nlocal")]
         ids = np.array(self.lmp.numpy.extract_atom("id"))[: x.shape[0]]
         return x[np.argsort(ids)].copy()
+
+
+def steady_label(stop_reason: str | None) -> bool:
+    """The ``steady`` flag of a result: True only for a run whose whole sample was taken
+    and passed the steadiness tests (``"steady"``, or ``"arrested"`` for a layer that
+    stopped); False for ``"max_steps"`` (the run hit its step limit first) or unknown."""
+    return stop_reason in ("steady", "arrested")
+
+
+def _duration(seconds: float) -> str:
+    """``1 h 05 min``, ``12 min``, ``40 s``."""
+    s = max(0.0, seconds)
+    if s >= 3600:
+        return f"{int(s // 3600)} h {int(s % 3600 // 60):02d} min"
+    if s >= 120:
+        return f"{s / 60:.0f} min"
+    return f"{s:.0f} s"
 
 
 #: checkpoints kept in a run directory (the newest ones)
@@ -467,7 +521,12 @@ def measure(run: DemRun, *, wall_s: float, lammps_s: float, units: ReducedUnits)
         "Q_tilde": q_tilde, "U_m_s": u_si, "h_over_d": thick, "Fr": fr, "phi": phi_bulk,
         "F_pillar_N": f_pillar_si,
         "momentum_balance_rel_error": budget["rel_error"],
-        "steady": h.steady_at is not None, "steps": int(h.step[-1]) if h.step else 0,
+        # steady only when the whole sample was taken and passed the tests (module doc);
+        # a run stopped by max_steps is not steady, whatever it had started
+        "steady": steady_label(run.stop_reason),
+        "stop_reason": run.stop_reason,
+        "sample_chunks_planned": run.control.sample_chunks,
+        "steps": int(h.step[-1]) if h.step else 0,
         "wall_s": wall_s,
         "theta_deg": cfg.theta_deg, "chi_per_cm2": lay.chi / units.length_m**2 / 1e4,
         "n_pillars": n_p, "n_grains": n_atoms_free, "cell_x_over_d": lay.lx,
@@ -489,6 +548,7 @@ def measure(run: DemRun, *, wall_s: float, lammps_s: float, units: ReducedUnits)
         "atom_steps_per_s": (n_atoms_free * steps_run / h.lammps_s if h.lammps_s else None),
         "nprocs": run.nprocs,
         "contact": cfg.to_dict()["contact"],
+        **run.labels,
     }
     return DemResult({k: _plain(v) for k, v in values.items()})
 
