@@ -14,6 +14,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from . import published as _pub
 from ._validate import check_range, scalar
 from .errors import ParameterError
 
@@ -43,9 +44,9 @@ class Grains:
         Packing (volume) fraction φ of the flowing layer, 0 < φ < 1. Paper: 0.60 ± 0.01.
     """
 
-    diameter_m: float = 450e-6
-    rho_grain_kg_m3: float = 2520.0
-    phi: float = 0.60
+    diameter_m: float = _pub.GRAIN_DIAMETER_M.value
+    rho_grain_kg_m3: float = _pub.RHO_GRAIN_KG_M3.value
+    phi: float = _pub.PHI.value
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "diameter_m", _pos("grain_diameter_m", self.diameter_m))
@@ -76,9 +77,9 @@ class MuI:
         Characteristic inertial number I0 (> 0). Paper: 0.35.
     """
 
-    theta1_rad: float = math.radians(22.2)
-    theta2_rad: float = math.radians(36.6)
-    i0: float = 0.35
+    theta1_rad: float = math.radians(_pub.THETA1_DEG[0.0].value)
+    theta2_rad: float = math.radians(_pub.THETA2_DEG.value)
+    i0: float = _pub.I0.value
 
     def __post_init__(self) -> None:
         t1 = float(check_range("theta1_deg", math.degrees(scalar("theta1", self.theta1_rad)),
@@ -139,8 +140,8 @@ class StoppingLaw:
         Slope α of tan θ1 against χDd (≥ 0). Paper: 10.2 (“α ≃ 10”).
     """
 
-    lambda_: float = 1.55
-    alpha: float = 10.2
+    lambda_: float = _pub.LAMBDA.value
+    alpha: float = _pub.ALPHA.value
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "lambda_", _pos("lambda", self.lambda_))
@@ -163,9 +164,9 @@ class PillarDrag:
         Inertial drag coefficient C_d (≥ 0). Paper: 3 ± 1.
     """
 
-    pillar_diameter_m: float = 2e-3
-    beta: float = 1.5
-    cd: float = 3.0
+    pillar_diameter_m: float = _pub.PILLAR_DIAMETER_M.value
+    beta: float = _pub.BETA.value
+    cd: float = _pub.CD.value
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -195,7 +196,7 @@ class Forest:
     """
 
     chi_m2: float = 0.0
-    pillar_diameter_m: float = 2e-3
+    pillar_diameter_m: float = _pub.PILLAR_DIAMETER_M.value
 
     def __post_init__(self) -> None:
         d_p = _pos("pillar_diameter_m", self.pillar_diameter_m)
@@ -205,7 +206,8 @@ class Forest:
         object.__setattr__(self, "chi_m2", chi)
 
     @classmethod
-    def from_per_cm2(cls, chi_per_cm2: float, pillar_diameter_m: float = 2e-3) -> Forest:
+    def from_per_cm2(cls, chi_per_cm2: float,
+                    pillar_diameter_m: float = _pub.PILLAR_DIAMETER_M.value) -> Forest:
         """Build from a density in cm⁻² (the paper's unit)."""
         return cls(chi_m2=scalar("chi_per_cm2", chi_per_cm2) * PER_CM2,
                    pillar_diameter_m=pillar_diameter_m)
@@ -239,8 +241,8 @@ class Setup:
         Gravitational acceleration g [m/s²]. Default 9.81.
     """
 
-    width_m: float = 0.37
-    length_m: float = 0.50
+    width_m: float = _pub.WIDTH_M.value
+    length_m: float = _pub.LENGTH_M.value
     g_m_s2: float = 9.81
 
     def __post_init__(self) -> None:
@@ -290,7 +292,8 @@ class ModelParams:
 PAPER = ModelParams()
 """The laboratory of the paper: d = 450 µm, ρ_g = 2520 kg/m³, φ = 0.60, θ1 = 22.2°,
 θ2 = 36.6°, I0 = 0.35, λ = 1.55, α = 10.2, D = 2 mm, β = 1.5, C_d = 3, W = 0.37 m,
-L = 0.50 m, g = 9.81 m/s² (arXiv:2303.01617, Secs. II–III, Fig. 2)."""
+L = 0.50 m, g = 9.81 m/s² (arXiv:2303.01617, Secs. II–III, Fig. 2), read from
+:mod:`pillarflow.published`."""
 
 # flat override key -> (sub-object field of ModelParams, attribute, converter)
 _OVERRIDES: dict[str, tuple[str, str, object]] = {

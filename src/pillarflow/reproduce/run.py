@@ -12,7 +12,7 @@ import warnings
 from pathlib import Path
 from typing import Any, TextIO
 
-from .. import __version__
+from .. import __version__, published
 from ..errors import ParameterError, PillarflowWarning
 from ..lab import analyse_run
 from ..params import PAPER, ModelParams
@@ -31,13 +31,8 @@ from .virtual import VirtualLabSettings, run_gate
 
 MANIFEST = "pillarflow_reproduce.json"
 
-PUBLISHED = {
-    # arXiv:2303.01617: Fig. 2 caption and Sec. II.B (θ1, θ2, λ, the θ1(χ) line), Sec. III
-    # (I0 = 0.35, β = 1.5 ± 0.1, C_d = 3 ± 1), Sec. II.B/Fig. 5 (b = 0.14, Pouliquen 1999)
-    "theta2_deg": 36.6, "lambda": 1.55, "alpha": 10.2, "tan_theta1_0": 0.404,
-    "I0": 0.35, "beta": 1.5, "cd": 3.0, "b": 0.14,
-    "theta1_deg": {0.0: 22.2, 0.25: 22.4, 0.51: 25.0, 1.0: 26.2},
-}
+PUBLISHED = published.reproduce_table()
+"""The paper's values of the parameter table (from :mod:`pillarflow.published`)."""
 
 
 def plan_hash(plan: Plan) -> str:
