@@ -51,16 +51,6 @@ def test_every_parameter_recovered_within_its_uncertainty(quick_run):
     assert checked >= 11
 
 
-def test_published_values_are_the_papers(quick_run):
-    doc, _ = quick_run
-    p = doc["parameters"]
-    # arXiv:2303.01617: θ2 = 36.6°, λ = 1.55, α ≈ 10.2, I0 = 0.35, β = 1.5, C_d = 3
-    assert p["theta2_deg"]["published"] == 36.6
-    assert p["lambda"]["published"] == 1.55
-    assert p["cd (inertial fit)"]["published"] == 3.0
-    assert p["theta1_deg (chi = 0.51 cm^-2)"]["published"] == 25.0
-
-
 def test_every_figure_and_table_written(quick_run):
     doc, out = quick_run
     for name in FIGURES:

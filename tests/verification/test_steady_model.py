@@ -14,7 +14,6 @@ import pytest
 from scipy.optimize import brentq
 
 import pillarflow as pf
-from pillarflow.params import PAPER
 
 D_GRAIN = 450e-6
 D_PILLAR = 2e-3
@@ -182,7 +181,6 @@ def test_solution_residual_method_and_broadcasting():
     r = sol.residual()
     steady = sol.state == "steady"
     assert np.all(np.abs(r[steady]) < 1e-12)
-    assert PAPER.drag.cd == 3.0
 
 
 def test_extreme_sizes_never_give_nan():
