@@ -29,15 +29,18 @@ import math
 import numba
 import numpy as np
 
+from ._numba_cache import cache_option
+
 STEADY = 0
 ARRESTED = 1
 ACCELERATING = 2
 
 # fast-math without 'nnan'/'ninf': infinities (accelerating states) must survive.
 _FM = {"nsz", "arcp", "contract", "afn"}
+_CACHE = cache_option(__file__)  # numba cache, or a fallback when it cannot write one
 
 
-@numba.njit(cache=True, error_model="numpy", fastmath=_FM)
+@numba.njit(cache=_CACHE, error_model="numpy", fastmath=_FM)
 def _halley_step(x: float, a_: float, b1: float, k: float) -> tuple[float, float]:
     """One safeguarded Halley step on f(x) = k x³ + k x² + b1 x − A; returns (x, step)."""
     f = ((k * x + k) * x + b1) * x - a_
@@ -51,7 +54,7 @@ def _halley_step(x: float, a_: float, b1: float, k: float) -> tuple[float, float
     return x_new, step
 
 
-@numba.njit(cache=True, error_model="numpy", fastmath=_FM)
+@numba.njit(cache=_CACHE, error_model="numpy", fastmath=_FM)
 def positive_root(a_: float, dmu: float, k: float) -> tuple[float, int]:
     """Positive root x of k x³ + k x² + (dmu − A) x − A = 0, and the state code."""
     if not a_ > 0.0:
@@ -89,7 +92,7 @@ def positive_root(a_: float, dmu: float, k: float) -> tuple[float, int]:
     return x, STEADY
 
 
-@numba.njit(cache=True, error_model="numpy", fastmath=_FM)
+@numba.njit(cache=_CACHE, error_model="numpy", fastmath=_FM)
 def solve_steady_kernel(
     theta: np.ndarray,
     h: np.ndarray,

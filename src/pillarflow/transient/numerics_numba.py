@@ -57,6 +57,8 @@ import numpy as np
 from numba import njit
 from numba.core import options as _numba_options
 
+from .._numba_cache import cache_option
+
 # fast-math without 'nnan'/'ninf': NaN and infinities keep their IEEE meaning
 _FM = {"nsz", "arcp", "contract", "afn"}
 # no NRT: nothing here allocates, and the row views of the sweep then cost no reference
@@ -64,7 +66,7 @@ _FM = {"nsz", "arcp", "contract", "afn"}
 # no NRT: nothing in the kernels allocates, and row views then cost no reference counting;
 # ``_nrt`` is a private numba option, so it is only passed where this numba knows it
 _NO_NRT = {"_nrt": False} if "_nrt" in vars(_numba_options.DefaultOptions) else {}
-_JIT = {"cache": True, "error_model": "numpy", "fastmath": _FM, **_NO_NRT}
+_JIT = {"cache": cache_option(__file__), "error_model": "numpy", "fastmath": _FM, **_NO_NRT}
 _INL = _JIT  # LLVM inlines these small kernels; numba-IR inlining compiles far slower
 
 # boundary codes (pillarflow.transient.boundaries.BC)

@@ -1,0 +1,304 @@
+"""Files in and out: atomic writes, output-path checks, directory locks, safe text reads.
+
+The rules (issue 16, DESIGN §4):
+
+* every file is written to a temporary file in its own directory, flushed, and renamed
+  into place with :func:`os.replace` — a killed run leaves the old file or the new one,
+  never half of one (:func:`atomic_write`, :func:`atomic_path`);
+* every output of a command is checked before any work starts (:func:`check_outputs`):
+  it does not exist (or ``--force``), is a regular file if it does, its directory exists
+  and is writable, it is not one of the inputs and no two outputs are the same file;
+  a figure is checked under the name matplotlib will really write (:func:`figure_path`);
+* a directory a run owns is locked (:class:`DirectoryLock`), so a second run is told;
+* a text table is refused at its first bytes if it is binary, and a non-UTF-8 byte is
+  named by its line (:func:`read_text`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import tempfile
+from collections.abc import Iterable, Iterator, Sequence
+from pathlib import Path
+from typing import IO, Any
+
+from .errors import DataFormatError, OutputError, ParameterError
+
+#: figure formats matplotlib writes (its default backends), by file suffix
+FIGURE_FORMATS = ("png", "svg", "svgz", "pdf", "eps", "ps", "jpg", "jpeg", "tif", "tiff",
+                  "webp", "pgf", "raw", "rgba")
+
+#: the largest text table read [bytes]; larger files are refused before reading
+MAX_TEXT_BYTES = 512 * 2**20
+
+
+def _flag(what: str) -> str:
+    return what if what.startswith("-") or " " in what else f"--{what.replace('_', '-')}"
+
+
+def os_error_text(exc: OSError) -> str:
+    """A one-line description of an operating-system error (no errno tuple)."""
+    return exc.strerror or str(exc) or type(exc).__name__
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike, what: str = "--out") -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` (same suffix); rename it onto ``path`` on success.
+
+    For writers that take a file name (xarray, matplotlib, ``numpy.savez``). On an
+    exception the temporary file is removed and ``path`` is untouched. Operating-system
+    failures (read-only directory, disk full) become :class:`OutputError`.
+    """
+    path = Path(path)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}",
+                                   dir=path.parent if str(path.parent) else ".")
+    except OSError as exc:
+        raise OutputError(f"{_flag(what)} = {str(path)!r} cannot be written: "
+                          f"{os_error_text(exc)}") from None
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        with open(tmp_path, "rb+") as fh:
+            os.fsync(fh.fileno())
+        if path.exists():
+            with contextlib.suppress(OSError):
+                os.chmod(tmp_path, path.stat().st_mode & 0o7777)
+        else:
+            with contextlib.suppress(OSError):
+                umask = os.umask(0)
+                os.umask(umask)
+                os.chmod(tmp_path, 0o666 & ~umask)
+        os.replace(tmp_path, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp_path.unlink()
+        raise OutputError(f"{_flag(what)} = {str(path)!r} cannot be written: "
+                          f"{os_error_text(exc)}") from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp_path.unlink()
+        raise
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike, mode: str = "w", *, encoding: str | None = "utf-8",
+                 newline: str | None = None, what: str = "--out") -> Iterator[IO[Any]]:
+    """Open a temporary file beside ``path`` for writing; rename it onto ``path`` on success."""
+    binary = "b" in mode
+    with atomic_path(path, what) as tmp:
+        try:
+            fh = open(tmp, mode, encoding=None if binary else encoding,  # noqa: SIM115
+                      newline=None if binary else newline)
+        except OSError as exc:
+            raise OutputError(f"{_flag(what)} = {str(path)!r} cannot be written: "
+                              f"{os_error_text(exc)}") from None
+        with fh:
+            yield fh
+
+
+def atomic_write_text(path: str | os.PathLike, text: str, *, what: str = "--out",
+                      newline: str | None = None) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically; returns the path."""
+    with atomic_write(path, "w", newline=newline, what=what) as fh:
+        fh.write(text)
+    return Path(path)
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, what: str = "--out") -> Path:
+    """Write ``data`` to ``path`` atomically; returns the path."""
+    with atomic_write(path, "wb", what=what) as fh:
+        fh.write(data)
+    return Path(path)
+
+
+def figure_path(path: str | os.PathLike, what: str = "--plot") -> Path:
+    """The file matplotlib's ``savefig(path)`` really writes.
+
+    A name without a suffix gets ``.png`` appended (matplotlib's default format); a suffix
+    that is not a figure format is refused here rather than after the work.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower().lstrip(".")
+    if not suffix:
+        return path.with_name(path.name + ".png")
+    if suffix not in FIGURE_FORMATS:
+        raise ParameterError(
+            f"{_flag(what)} = {str(path)!r}: {suffix!r} is not a figure format; valid "
+            f"suffixes: {', '.join('.' + f for f in FIGURE_FORMATS[:6])}, ...")
+    return path
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return os.path.abspath(a) == os.path.abspath(b)
+
+
+def _probe_directory(parent: Path, shown: str) -> None:
+    """Create and remove a temporary file in ``parent`` (os.access is blind for root and
+    for read-only file systems)."""
+    try:
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise OutputError(f"{shown}: directory {str(parent)!r} is not writable "
+                          f"({os_error_text(exc)})") from None
+
+
+def check_writable(path: str | os.PathLike, force: bool, what: str = "--out") -> Path:
+    """Check one output path before any work: see :func:`check_outputs`."""
+    return check_outputs([(what, path)], force=force)[0]
+
+
+def check_outputs(outputs: Iterable[tuple[str, str | os.PathLike | None]], *, force: bool,
+                  inputs: Sequence[str | os.PathLike] = ()) -> list[Path]:
+    """Check every output path of a command before any work starts.
+
+    Each output must: not exist, or exist as a regular writable file and ``force`` be given;
+    have an existing, writable parent directory; not be one of ``inputs``; and differ from
+    every other output. ``None`` entries (an output not asked for) are skipped.
+
+    Returns the paths (``None`` entries left out), in order.
+
+    Raises
+    ------
+    OutputError
+        The first path that breaks a rule, named with its flag.
+    """
+    seen: list[tuple[str, Path]] = []
+    for what, raw in outputs:
+        if raw is None:
+            continue
+        path = Path(raw)
+        flag = _flag(what)
+        shown = f"{flag} = {str(path)!r}"
+        if str(raw) == "" or path.name in ("", ".", ".."):
+            raise OutputError(f"{shown} is not a file name")
+        if path.is_dir():
+            raise OutputError(f"{shown} is a directory; give a file name")
+        if path.exists() or path.is_symlink():
+            if not path.is_file():
+                raise OutputError(f"{shown} exists and is not a regular file; refusing to "
+                                  "replace it")
+            if not force:
+                raise OutputError(f"{shown} exists; pass --force to overwrite it")
+        parent = path.parent if str(path.parent) else Path(".")
+        if not parent.is_dir():
+            raise OutputError(f"{shown}: directory {str(parent)!r} does not exist")
+        _probe_directory(parent, shown)
+        for src in inputs:
+            if _same_file(path, Path(src)):
+                raise OutputError(f"{shown} is also an input; choose another output file")
+        for other_flag, other in seen:
+            if _same_file(path, other):
+                raise OutputError(f"{shown} is the same file as {other_flag}; each output "
+                                  "needs its own path")
+        seen.append((flag, path))
+    return [p for _, p in seen]
+
+
+class DirectoryLock:
+    """An exclusive advisory lock on a directory a run writes into (``fcntl.flock``).
+
+    The lock is the open file ``<dir>/.pillarflow.lock``; the operating system releases it
+    when the process ends, even by ``kill -9``, so a stale lock never blocks a resume.
+    A second run on the same directory gets an :class:`OutputError` at once.
+    """
+
+    NAME = ".pillarflow.lock"
+
+    def __init__(self, directory: str | os.PathLike, what: str = "--out") -> None:
+        self.directory = Path(directory)
+        self.what = what
+        self._fh: IO[str] | None = None
+
+    def acquire(self) -> DirectoryLock:
+        import fcntl
+
+        path = self.directory / self.NAME
+        try:
+            fh = open(path, "a+")  # noqa: SIM115
+        except OSError as exc:
+            raise OutputError(f"{_flag(self.what)} = {str(self.directory)!r} cannot be "
+                              f"locked: {os_error_text(exc)}") from None
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            fh.seek(0)
+            holder = fh.read().strip()
+            fh.close()
+            if exc.errno in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                who = f" (pid {holder})" if holder.isdigit() else ""
+                raise OutputError(f"{_flag(self.what)} = {str(self.directory)!r} is in use by "
+                                  f"another pillarflow run{who}; wait for it to finish or "
+                                  "choose another directory") from None
+            raise OutputError(f"{_flag(self.what)} = {str(self.directory)!r} cannot be "
+                              f"locked: {os_error_text(exc)}") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(str(os.getpid()))
+        fh.flush()
+        self._fh = fh
+        return self
+
+    def release(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    def __enter__(self) -> DirectoryLock:
+        return self.acquire()
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
+def read_text(path: str | os.PathLike, what: str = "table", *,
+              max_bytes: int = MAX_TEXT_BYTES) -> str:
+    """Read a UTF-8 text file (a BOM is allowed), refusing binary and oversized files early.
+
+    Raises
+    ------
+    DataFormatError
+        Missing file, a directory, a file over ``max_bytes``, NUL bytes in the first
+        kilobytes (a binary file), or a byte sequence that is not UTF-8 (line named).
+    """
+    path = Path(path)
+    src = str(path)
+    try:
+        if path.is_dir():
+            raise DataFormatError(f"{src}: is a directory, not a {what}")
+        size = path.stat().st_size
+        if size > max_bytes:
+            raise DataFormatError(f"{src}: {size / 2**20:.0f} MiB is larger than a {what} can "
+                                  f"be ({max_bytes / 2**20:.0f} MiB at most)")
+        with open(path, "rb") as fh:
+            head = fh.read(8192)
+            if b"\0" in head:
+                raise DataFormatError(f"{src}: binary file (NUL bytes in the first "
+                                      f"{len(head)} bytes), not a {what}")
+            data = head + fh.read(max_bytes + 1 - len(head))
+    except FileNotFoundError:
+        raise DataFormatError(f"{src}: no such file") from None
+    except PermissionError:
+        raise DataFormatError(f"{src}: permission denied") from None
+    except OSError as exc:
+        raise DataFormatError(f"{src}: cannot be read: {os_error_text(exc)}") from None
+    if len(data) > max_bytes:
+        raise DataFormatError(f"{src}: larger than a {what} can be "
+                              f"({max_bytes / 2**20:.0f} MiB at most)")
+    if b"\0" in data:
+        raise DataFormatError(f"{src}: binary file (NUL bytes), not a {what}")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise DataFormatError(f"{src}:{line}: byte 0x{data[exc.start]:02x} is not UTF-8 text; "
+                              f"save the {what} as UTF-8") from None
