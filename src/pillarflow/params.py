@@ -70,9 +70,11 @@ class MuI:
 
     Parameters
     ----------
-    theta1_rad, theta2_rad : float
-        Friction angles θ1 < θ2 of the bare incline [rad], 0 < θ1 < θ2 < π/2.
-        Paper: 22.2° and 36.6°.
+    theta1_rad : float
+        Friction angle θ1 of the bare incline, μ at I → 0 [rad], 0 < θ1 < θ2.
+        Paper: 22.2°.
+    theta2_rad : float
+        Friction angle θ2, μ at I → ∞ [rad], θ1 < θ2 < π/2. Paper: 36.6°.
     i0 : float
         Characteristic inertial number I0 (> 0). Paper: 0.35.
     """

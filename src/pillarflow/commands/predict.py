@@ -12,33 +12,11 @@ import numpy as np
 
 from ..steady import predict
 from ._common import add_json_flag, check_writable, parse_values, print_json
+from ._paramflags import add_param_flags, param_overrides
 
-#: flag name -> (help text); these are the overrides of pillarflow.predict
-OVERRIDE_FLAGS: dict[str, str] = {
-    "beta": "quasi-static drag coefficient β (paper 1.5)",
-    "cd": "inertial drag coefficient C_d (paper 3)",
-    "i0": "μ(I) parameter I0 (paper 0.35)",
-    "theta1_deg": "friction angle θ1 of the bare incline [deg] (paper 22.2)",
-    "theta2_deg": "friction angle θ2 [deg] (paper 36.6)",
-    "grain_diameter_m": "grain diameter d [m] (paper 450e-6)",
-    "pillar_diameter_m": "pillar diameter D [m] (paper 2e-3)",
-    "phi": "packing fraction φ (paper 0.60)",
-    "rho_grain_kg_m3": "grain density ρ_g [kg/m³] (paper 2520)",
-    "width_m": "flow width W [m] (paper 0.37)",
-    "g_m_s2": "gravity g [m/s²] (9.81)",
-}
-
-
-def add_override_flags(parser: argparse.ArgumentParser) -> None:
-    """Add one ``--name`` float flag per model parameter override."""
-    group = parser.add_argument_group("model parameters (default: the paper's lab)")
-    for name, text in OVERRIDE_FLAGS.items():
-        group.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float,
-                           default=None, help=text)
-
-
-def overrides_from(args: argparse.Namespace) -> dict[str, float]:
-    return {k: getattr(args, k) for k in OVERRIDE_FLAGS if getattr(args, k) is not None}
+#: the model-parameter flags are generated from the parameter objects (see _paramflags)
+add_override_flags = add_param_flags
+overrides_from = param_overrides
 
 
 def register(sub: argparse._SubParsersAction) -> None:
