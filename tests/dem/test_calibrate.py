@@ -71,3 +71,100 @@ def test_fit_mu_of_i_needs_three_slopes():
 
     with pytest.raises(ParameterError, match=">= 3 steady"):
         fit_mu_of_i([_bare_run(25.0, 0.1), _bare_run(27.0, 0.2)])
+
+
+def test_fit_drag_reports_its_degrees_of_freedom_and_says_when_they_are_few():
+    runs = [{"n_pillars": 1, "Fr": f, "F_pillar_normalised": 1.5 + 3.0 * f * f + e,
+             "steady": True} for f, e in [(0.1, 0.01), (0.4, -0.02), (0.8, 0.01)]]
+    fit = fit_drag(runs)
+    assert fit.dof == 1 and fit.n_runs == 3
+    assert "1 degree(s) of freedom" in fit.note  # one residual: said, not hidden
+    doc = fit.to_dict()
+    for key in ("beta", "beta_std", "cd", "cd_std", "dof", "n_runs", "redchi2"):
+        assert key in doc
+    assert math.isnan(fit.beta_ci95[0])  # no bootstrap over 3 runs
+    exact = fit_drag(runs[:2])
+    assert exact.dof == 0 and math.isnan(exact.beta_std) and "exact fit" in exact.note
+
+
+def test_fit_drag_matches_an_independent_line_fit_and_bootstraps_over_runs():
+    rng = np.random.default_rng(3)
+    fr = np.linspace(0.1, 0.8, 10)
+    y = 1.5 + 3.0 * fr**2 + rng.normal(0, 0.05, fr.size)
+    runs = [{"n_pillars": 1, "Fr": f, "F_pillar_normalised": v, "steady": True}
+            for f, v in zip(fr, y, strict=True)]
+    fit = fit_drag(runs, n_boot=400)
+    # numpy.polyfit with cov=True (scaled by the residual variance) is an independent route
+    p, cov = np.polyfit(fr**2, y, 1, cov=True)
+    assert fit.cd == pytest.approx(p[0], rel=1e-10) and fit.beta == pytest.approx(p[1])
+    assert fit.cd_std == pytest.approx(math.sqrt(cov[0, 0]), rel=1e-8)
+    assert fit.beta_std == pytest.approx(math.sqrt(cov[1, 1]), rel=1e-8)
+    assert fit.dof == 8 and fit.note == ""
+    lo, hi = fit.beta_ci95
+    assert lo < fit.beta < hi and 0.5 < (hi - lo) / (2 * 1.96 * fit.beta_std) < 2.0
+
+
+def test_arrangement_table_pools_random_seeds_and_uses_the_pooled_cd():
+    from pillarflow.dem.calibrate import arrangement_table
+
+    base = {"n_pillars": 2, "steady": True, "chi_per_cm2": 1.0, "theta_deg": 33.0,
+            "h_over_d": 8.0}
+    runs = [dict(base, Fr=0.4, F_pillar_normalised=2.0, arrangement="lattice",
+                 orientation_deg=0.0),
+            dict(base, Fr=0.4, F_pillar_normalised=2.2, arrangement="lattice",
+                 orientation_deg=45.0)]
+    runs += [dict(base, Fr=0.4, F_pillar_normalised=v, arrangement="random", seed=s)
+             for s, v in [(1, 2.1), (2, 2.3), (3, 2.5)]]
+    rows = {r["arrangement"]: r for r in arrangement_table(runs, cd=3.0)}
+    assert set(rows) == {"lattice 0°", "lattice 45°", "random"}
+    assert rows["random"]["n_runs"] == 3
+    assert rows["random"]["F_normalised_std"] == pytest.approx(0.2)
+    assert rows["lattice 0°"]["beta_eff_mean"] == pytest.approx(2.0 - 3.0 * 0.16)
+
+
+def test_measured_throughput_constants_are_those_of_the_stored_campaign():
+    from pathlib import Path
+
+    from pillarflow.dem.calibrate import (
+        MEASURED_ATOM_STEPS_PER_S,
+        load_results,
+        measured_throughput,
+    )
+
+    stored = sorted((Path(__file__).parents[2] / "docs/data/dem_campaign").glob("*.json"))
+    if not stored:
+        pytest.skip("stored campaign not in this checkout")
+    got = measured_throughput(load_results(stored))
+    assert set(got) == set(MEASURED_ATOM_STEPS_PER_S)
+    for mu_r, (lo, mid, hi) in MEASURED_ATOM_STEPS_PER_S.items():
+        assert got[mu_r] == pytest.approx((lo, mid, hi), rel=0.01)
+
+
+def test_run_cost_estimate_brackets_the_stored_forest_runs_wall_time():
+    from pathlib import Path
+
+    from pillarflow.dem.calibrate import load_results, run_cost_s
+
+    stored = sorted((Path(__file__).parents[2] / "docs/data/dem_campaign")
+                    .glob("forest_*.json"))
+    if not stored:
+        pytest.skip("stored campaign not in this checkout")
+    for r in load_results(stored):
+        lo, mid, hi = run_cost_s(r["n_grains"], rolling_friction=0.1, max_steps=r["steps"])
+        assert lo <= r["wall_s"] <= hi  # the plan's range holds what was measured
+        assert 0.5 < mid / r["wall_s"] < 2.0
+
+
+def test_plan_prints_measured_costs_and_refuses_a_zero_speed(capsys):
+    import json
+
+    from pillarflow.cli import main
+
+    assert main(["dem", "calibrate", "--plan", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    groups = {r["group"] for r in doc["runs"]}
+    assert groups == {"contacts", "drag", "arrangement"}
+    assert "measured" in doc["basis"]
+    assert all(r["estimated_wall_s_range"][0] <= r["estimated_wall_s"]
+               <= r["estimated_wall_s_range"][1] for r in doc["runs"])
+    assert main(["dem", "calibrate", "--plan", "--speed", "0"]) == 2

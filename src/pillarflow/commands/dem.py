@@ -11,6 +11,7 @@ import argparse
 import json
 import math
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -47,9 +48,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--campaign-dir", type=Path, default=Path("dem_campaign"))
     c.add_argument("--np", type=int, default=1, help="MPI ranks per run")
     c.add_argument("--max-steps", type=int, default=3_000_000)
-    c.add_argument("--speed", type=float, default=2.5e7,
-                   help="atom-steps/s assumed by --plan (measured: 1.5e7 on 1 rank, "
-                        "2.3-3e7 on 2)")
+    c.add_argument("--speed", type=float, default=None,
+                   help="atom-steps/s assumed by --plan (default: the throughput measured in "
+                        "the stored campaign, 1.45-2.93e6 with rolling resistance 0.1, "
+                        "6.5-7.8e6 without, one rank on 2 shared cores; or that of --runs)")
     c.add_argument("--figure-dir", type=Path, default=None,
                    help="write drag.png (F/(ρgh²D cosθ) vs Fr²) and profiles.png (velocity "
                         "and packing profiles vs Bagnold) there")
@@ -87,6 +89,61 @@ def _add_cell_flags(r: argparse.ArgumentParser) -> None:
                    help="restitution coefficient e (default %(default)s)")
 
 
+def _campaign_args(planned, args: argparse.Namespace) -> argparse.Namespace:
+    """The ``dem run`` arguments of a planned campaign run (the run parser's defaults)."""
+    parser = argparse.ArgumentParser(add_help=False)
+    _add_cell_flags(parser)
+    return parser.parse_args([*planned.flags(), "--np", str(args.np),
+                              "--max-steps", str(args.max_steps)])
+
+
+def _labels(arrangement: str, orientation_deg: float) -> dict:
+    """What a result records of its pillar arrangement (``dem calibrate``'s table)."""
+    return {"arrangement": str(arrangement), "orientation_deg": float(orientation_deg)}
+
+
+def _print_plan(args: argparse.Namespace) -> int:
+    """``dem calibrate --plan``: the campaign, each run's cost from measured throughput."""
+    from ..dem.calibrate import load_results, measured_throughput, run_cost_s
+    from ..dem.campaign import DEFAULT_CAMPAIGN
+    from ..dem.inputs import build_system
+
+    basis = measured_throughput(load_results(args.runs)) if args.runs else None
+    if args.speed is not None and not args.speed > 0:
+        raise ParameterError(f"--speed = {args.speed!r} must be > 0 atom-steps/s")
+    rows = []
+    for planned in DEFAULT_CAMPAIGN:
+        cfg, _, _ = _point(_campaign_args(planned, args))
+        n = build_system(cfg).n_free
+        lo, mid, hi = run_cost_s(n, rolling_friction=cfg.contact.rolling_friction,
+                                 max_steps=args.max_steps, throughput=basis,
+                                 atom_steps_per_s=args.speed)
+        rows.append({"group": planned.group, "name": planned.name,
+                     "theta_deg": planned.theta_deg, "h_over_d": planned.h_over_d,
+                     "chi_per_cm2": planned.chi_per_cm2, "n_grains": n,
+                     "max_steps": args.max_steps, "estimated_wall_s": mid,
+                     "estimated_wall_s_range": [lo, hi],
+                     "command": " ".join(["pillarflow dem run", *planned.flags(), "--np",
+                                          str(args.np), "--out",
+                                          f"{args.campaign_dir}/{planned.name}", "--json"])})
+    total = sum(r["estimated_wall_s"] for r in rows)
+    total_range = [sum(r["estimated_wall_s_range"][i] for r in rows) for i in (0, 1)]
+    source = ("--speed" if args.speed is not None else
+              "the throughput of --runs" if basis else
+              "the throughput measured in the stored campaign (docs/dem.md)")
+    if args.json:
+        print_json({"runs": rows, "estimated_total_wall_s": total,
+                    "estimated_total_wall_s_range": total_range, "basis": source})
+        return 0
+    for r in rows:
+        lo, hi = (v / 60 for v in r["estimated_wall_s_range"])
+        print(f"{r['command']}    # {r['n_grains']} grains, "
+              f"~{r['estimated_wall_s'] / 60:.0f} min ({lo:.0f}-{hi:.0f})")
+    print(f"total ~ {total / 3600:.1f} core-hours ({total_range[0] / 3600:.1f}-"
+          f"{total_range[1] / 3600:.1f}), one rank per run, from {source}")
+    return 0
+
+
 def _point(args: argparse.Namespace):
     from ..dem.inputs import ContactModel
     from ..dem.runner import RunControl
@@ -106,7 +163,8 @@ def _point(args: argparse.Namespace):
     return cfg, control, units
 
 
-def execute(cfg, control, units, out: Path, *, nprocs: int, resume: bool) -> dict:
+def execute(cfg, control, units, out: Path, *, nprocs: int, resume: bool,
+            labels: dict | None = None) -> dict:
     """Run one cell in-process (1 rank) or under ``mpiexec`` (several); return its result."""
     from ..dem._lammps_loader import lammps_module
 
@@ -116,7 +174,7 @@ def execute(cfg, control, units, out: Path, *, nprocs: int, resume: bool) -> dic
     if nprocs == 1:
         from ..dem.runner import DemRun
 
-        dem = DemRun(cfg, control, out, units=units)
+        dem = DemRun(cfg, control, out, units=units, labels=labels)
         try:
             dem.resume() if resume else dem.start()
             return dem.run().to_dict()
@@ -124,7 +182,7 @@ def execute(cfg, control, units, out: Path, *, nprocs: int, resume: bool) -> dic
             dem.close()
     from ..dem.worker import write_request
 
-    write_request(out, cfg, control, units, resume=resume)
+    write_request(out, cfg, control, units, resume=resume, labels=labels)
     mpiexec = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or \
         shutil.which("mpiexec")
     if mpiexec is None:
@@ -148,7 +206,20 @@ def run(args: argparse.Namespace) -> int:
     if args.force and not args.resume and out.exists():
         for f in out.glob("restart.*"):
             f.unlink()
-    result = execute(cfg, control, units, out, nprocs=args.np, resume=args.resume)
+    try:
+        result = execute(cfg, control, units, out, nprocs=args.np, resume=args.resume,
+                         labels=_labels(args.arrangement, args.orientation_deg))
+    except KeyboardInterrupt:
+        from ..dem.runner import latest_restart
+
+        last = latest_restart(out) if out.exists() else None
+        again = " ".join(shlex.quote(a) for a in ["pillarflow", *sys.argv[1:]]
+                         if a != "--force")
+        where = (f"the last checkpoint is {last.name}" if last is not None
+                 else "no checkpoint was written yet (the run starts again)")
+        print(f"pillarflow dem run: interrupted; {where}; continue with: {again}"
+              f"{'' if '--resume' in sys.argv else ' --resume'}", file=sys.stderr)
+        return 130
     if args.json:
         doc = {k: result[k] for k in RUN_KEYS}
         doc.update({k: v for k, v in result.items() if k not in RUN_KEYS})
@@ -163,52 +234,26 @@ def run(args: argparse.Namespace) -> int:
 
 def run_calibrate(args: argparse.Namespace) -> int:
     from ..dem.calibrate import (
-        DEFAULT_CAMPAIGN,
+        arrangement_label,
+        arrangement_table,
         compare_bare,
         fit_drag,
         fit_mu_of_i,
         load_results,
     )
-    from ..dem.setup import cell_config
+    from ..dem.campaign import DEFAULT_CAMPAIGN
 
     if args.plan:
-        rows = []
-        for theta, hd, chi in DEFAULT_CAMPAIGN:
-            cfg, _ = cell_config(theta_deg=theta, h_over_d=hd, chi_per_cm2=chi)
-            from ..dem.inputs import build_system
-
-            n = build_system(cfg).n_free
-            rows.append({"theta_deg": theta, "h_over_d": hd, "chi_per_cm2": chi,
-                         "n_grains": n, "steps": args.max_steps,
-                         "estimated_wall_s": n * args.max_steps / args.speed,
-                         "command": f"pillarflow dem run --theta-deg {theta:g} --h-over-d "
-                                    f"{hd:g} --chi-per-cm2 {chi:g} --np {args.np} --out "
-                                    f"{args.campaign_dir}/theta{theta:g}_chi{chi:g} --json"})
-        total = sum(r["estimated_wall_s"] for r in rows)
-        if args.json:
-            print_json({"runs": rows, "estimated_total_wall_s": total})
-        else:
-            for r in rows:
-                minutes = r["estimated_wall_s"] / 60
-                print(f"{r['command']}    # {r['n_grains']} grains, ~{minutes:.0f} min")
-            print(f"total ~ {total / 3600:.1f} h at {args.speed:.3g} atom-steps/s")
-        return 0
+        return _print_plan(args)
     dirs = list(args.runs)
     if args.execute:
-        ns = argparse.Namespace
-        for theta, hd, chi in DEFAULT_CAMPAIGN:
-            out = args.campaign_dir / f"theta{theta:g}_chi{chi:g}"
-            a = ns(theta_deg=theta, h_over_d=hd, chi_per_cm2=chi, cells=1, np=args.np,
-                   max_steps=args.max_steps, seed=1, orientation_deg=0.0,
-                   arrangement="lattice", random_pillars=4, grain_diameter_m=450e-6,
-                   pillar_diameter_m=2e-3, bare_cell_d=20.0,
-                   friction=GLASS_BEADS.friction,
-                   rolling_friction=GLASS_BEADS.rolling_friction,
-                   restitution=GLASS_BEADS.restitution)
-            cfg, control, units = _point(a)
+        for planned in DEFAULT_CAMPAIGN:
+            out = args.campaign_dir / planned.name
+            cfg, control, units = _point(_campaign_args(planned, args))
             if not (out / "result.json").exists():
                 resume = out.exists() and any(out.glob("restart.*"))
-                execute(cfg, control, units, out, nprocs=args.np, resume=resume)
+                execute(cfg, control, units, out, nprocs=args.np, resume=resume,
+                        labels=_labels(planned.arrangement, planned.orientation_deg))
             dirs.append(out)
     if not dirs:
         raise ParameterError("dem calibrate needs --runs DIR ... or --execute (see --plan)")
@@ -228,6 +273,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
            "bare_vs_mu_of_I": compare_bare(results), "runs": [str(d) for d in dirs],
            "include_unsteady": bool(args.include_unsteady),
            "steady": [bool(r["steady"]) for r in results]}
+    labels = {arrangement_label(r).split(" (")[0] for r in results if r.get("n_pillars")}
+    if len(labels) > 1 and not mixed:
+        doc["arrangement"] = arrangement_table(results, steady_only=not args.include_unsteady)
     if args.figure_dir is not None:
         doc["figures"] = _figures(args.figure_dir, results, force=args.force,
                                   steady_only=not args.include_unsteady)
@@ -256,9 +304,23 @@ def run_calibrate(args: argparse.Namespace) -> int:
         print("beta, C_d: not fitted (needs >= 2 steady runs with pillars at different Fr; "
               "see --include-unsteady)")
     else:
-        print(f"beta = {d['beta']:.3g} ± {d['beta_err']:.2g}  (paper 1.5 ± 0.1)")
-        print(f"C_d  = {d['cd']:.3g} ± {d['cd_err']:.2g}  (paper 3 ± 1), over {d['n_runs']} "
-              f"{'runs' if args.include_unsteady else 'steady runs'}")
+        print(f"beta = {d['beta']:.3g} ± {d['beta_std']:.2g}  (paper 1.5 ± 0.1; "
+              f"MoT-Voellmy 1.25)")
+        print(f"C_d  = {d['cd']:.3g} ± {d['cd_std']:.2g}  (paper 3 ± 1; MoT-Voellmy 0.5)")
+        print(f"fit over {d['n_runs']} {'runs' if args.include_unsteady else 'steady runs'}, "
+              f"{d['dof']} degree(s) of freedom, reduced chi2 = {d['redchi2']:.3g}")
+        if d["n_boot"]:
+            print(f"bootstrap over runs (95 %): beta in [{d['beta_ci95'][0]:.3g}, "
+                  f"{d['beta_ci95'][1]:.3g}], C_d in [{d['cd_ci95'][0]:.3g}, "
+                  f"{d['cd_ci95'][1]:.3g}] ({d['n_boot']} resamples)")
+        if d["note"]:
+            print(f"note: {d['note']}")
+    for a in doc.get("arrangement") or []:
+        spread = a["F_normalised_std"]
+        spread_text = "" if math.isnan(spread) else f" ± {spread:.3f} (run-to-run)"
+        print(f"arrangement {a['arrangement']:14s} chi = {a['chi_per_cm2']:g}: {a['n_runs']} "
+              f"run(s), F/(ρgh²D cosθ) = {a['F_normalised_mean']:.3f}{spread_text}"
+              f", beta_eff = {a['beta_eff_mean']:.3f} (C_d = {a['cd_used']:.3g})")
     m = doc["mu_of_I"]
     if m is not None:
         print(f"DEM mu(I): theta1 = {m['theta1_deg']:.2f}°, theta2 = {m['theta2_deg']:.2f}°, "

@@ -26,26 +26,71 @@ from ..physics.rheology import bagnold_inertial_number, mu_of_i
 
 PAPER_BETA = (1.5, 0.1)
 PAPER_CD = (3.0, 1.0)
+#: field values of MoT-Voellmy's forest model (NGI): Δμ = 1.25 cos θ nD h, Δk = 0.5 c_D ...
+#: read as β ≈ 1.25 and C_d ≈ 0.5 (issue #13 of this project quotes them)
+MOT_VOELLMY_BETA, MOT_VOELLMY_CD = 1.25, 0.5
 
 
 @dataclass(frozen=True)
 class DragFit:
-    """β and C_d from F/(ρ g h² D cos θ) = β + C_d Fr², with 1σ errors."""
+    """β and C_d from F/(ρ g h² D cos θ) = β + C_d Fr², with their uncertainties.
+
+    Attributes
+    ----------
+    beta, cd : float
+        Least-squares intercept and slope.
+    beta_std, cd_std : float
+        1σ standard errors from the covariance scaled by the reduced χ² of the residuals
+        (unweighted fit: the run-to-run scatter sets the error). NaN when ``dof = 0``.
+    dof : int
+        Degrees of freedom, ``n_runs − 2``. With ``dof < 4`` the standard errors rest on
+        so few residuals that they are themselves uncertain by ≳ 35 % (the relative
+        error of a standard deviation from k residuals is ≈ 1/√(2k)); ``note`` says so.
+    beta_ci95, cd_ci95 : tuple of float
+        2.5–97.5 % percentiles of a bootstrap over runs (runs resampled with replacement,
+        resamples with fewer than 3 distinct Fr dropped); NaN with fewer than 4 runs.
+    """
 
     beta: float
-    beta_err: float
+    beta_std: float
     cd: float
-    cd_err: float
+    cd_std: float
     n_runs: int
+    dof: int
     redchi2: float
+    beta_ci95: tuple[float, float] = (math.nan, math.nan)
+    cd_ci95: tuple[float, float] = (math.nan, math.nan)
+    n_boot: int = 0
+
+    @property
+    def beta_err(self) -> float:  # older name
+        return self.beta_std
+
+    @property
+    def cd_err(self) -> float:  # older name
+        return self.cd_std
+
+    @property
+    def note(self) -> str:
+        if self.dof == 0:
+            return (f"{self.n_runs} runs for 2 parameters: an exact fit, no standard errors")
+        if self.dof < 4:
+            return (f"{self.dof} degree(s) of freedom: the standard errors rest on "
+                    f"{self.dof} residual(s) and are themselves uncertain by about "
+                    f"{100 / math.sqrt(2 * self.dof):.0f} %")
+        return ""
 
     def to_dict(self) -> dict[str, Any]:
-        return {"beta": self.beta, "beta_err": self.beta_err, "cd": self.cd,
-                "cd_err": self.cd_err, "n_runs": self.n_runs, "redchi2": self.redchi2,
+        return {"beta": self.beta, "beta_std": self.beta_std, "cd": self.cd,
+                "cd_std": self.cd_std, "dof": self.dof, "n_runs": self.n_runs,
+                "redchi2": self.redchi2, "beta_ci95": list(self.beta_ci95),
+                "cd_ci95": list(self.cd_ci95), "n_boot": self.n_boot, "note": self.note,
+                "beta_err": self.beta_std, "cd_err": self.cd_std,
                 "paper_beta": PAPER_BETA[0], "paper_beta_err": PAPER_BETA[1],
                 "paper_cd": PAPER_CD[0], "paper_cd_err": PAPER_CD[1],
-                "beta_sigma_from_paper": _sigma(self.beta, self.beta_err, *PAPER_BETA),
-                "cd_sigma_from_paper": _sigma(self.cd, self.cd_err, *PAPER_CD)}
+                "mot_voellmy_beta": MOT_VOELLMY_BETA, "mot_voellmy_cd": MOT_VOELLMY_CD,
+                "beta_sigma_from_paper": _sigma(self.beta, self.beta_std, *PAPER_BETA),
+                "cd_sigma_from_paper": _sigma(self.cd, self.cd_std, *PAPER_CD)}
 
 
 def _sigma(v: float, e: float, ref: float, ref_e: float) -> float:
@@ -85,35 +130,96 @@ def drag_points(results: Iterable[Mapping[str, Any]], *, steady_only: bool = Tru
     return np.asarray(x), np.asarray(y)
 
 
-def fit_drag(results: Iterable[Mapping[str, Any]], *, steady_only: bool = True) -> DragFit:
-    """Straight-line fit of F/(ρ g h² D cos θ) against Fr² over the steady runs with
-    pillars (needs >= 2 at different Fr; errors need >= 3)."""
+def _line_fit(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Unweighted straight line y = p0 + p1 x: parameters, covariance scaled by the reduced
+    χ² (NaN when there are no residual degrees of freedom), reduced χ²."""
+    a = np.column_stack([np.ones_like(x), x])
+    popt, *_ = np.linalg.lstsq(a, y, rcond=None)
+    r = y - a @ popt
+    dof = x.size - 2
+    redchi2 = float(r @ r) / dof if dof > 0 else math.nan
+    cov = np.linalg.inv(a.T @ a) * redchi2 if dof > 0 else np.full((2, 2), math.nan)
+    return popt, cov, redchi2
+
+
+def fit_drag(results: Iterable[Mapping[str, Any]], *, steady_only: bool = True,
+             n_boot: int = 2000, seed: int = 0) -> DragFit:
+    """Straight-line fit of F/(ρ g h² D cos θ) against Fr² over the runs with pillars
+    (the steady ones by default): intercept β, slope C_d (paper Eq. 6 per pillar).
+
+    Needs ≥ 2 runs at different Fr; standard errors need ≥ 3 (``dof ≥ 1``); the bootstrap
+    over runs needs ≥ 4.
+    """
     x, y = drag_points(results, steady_only=steady_only)
     if x.size < 2 or np.ptp(x) == 0:
         raise ParameterError(f"fit_drag needs >= 2 steady runs with pillars at different Fr; "
                              f"got {x.size}")
-
-    def resid(p: np.ndarray) -> np.ndarray:
-        return p[0] + p[1] * x - y
-
-    try:
-        from ..fitting.core import covariance, solve
-    except ImportError:  # pragma: no cover - the fitting module is part of pillarflow
-        from scipy.optimize import least_squares
-
-        res = least_squares(resid, [1.0, 1.0])
-        jac, chi2, popt = res.jac, float(res.fun @ res.fun), res.x
-        dof = x.size - 2
-        redchi2 = chi2 / dof if dof > 0 else math.nan
-        cov = np.linalg.pinv(jac.T @ jac) * redchi2
-    else:
-        out = solve(resid, [1.0, 1.0], [-np.inf, -np.inf], [np.inf, np.inf], [1.0, 1.0],
-                    what="DEM drag fit")
-        popt = out.x
-        cov, redchi2, _ = covariance(out.jac, out.chi2, x.size, weighted=False)
-    err = np.sqrt(np.diag(cov)) if np.all(np.isfinite(cov)) else np.full(2, math.nan)
+    popt, cov, redchi2 = _line_fit(x, y)
+    err = np.sqrt(np.diag(cov))
+    ci_b, ci_c, kept = (math.nan, math.nan), (math.nan, math.nan), 0
+    if x.size >= 4 and n_boot > 0:
+        rng = np.random.default_rng(seed)
+        draws = []
+        for idx in rng.integers(0, x.size, size=(n_boot, x.size)):
+            if np.unique(x[idx]).size < 3:
+                continue
+            draws.append(_line_fit(x[idx], y[idx])[0])
+        if draws:
+            d = np.asarray(draws)
+            kept = d.shape[0]
+            ci_b = tuple(float(v) for v in np.percentile(d[:, 0], [2.5, 97.5]))
+            ci_c = tuple(float(v) for v in np.percentile(d[:, 1], [2.5, 97.5]))
     return DragFit(float(popt[0]), float(err[0]), float(popt[1]), float(err[1]), int(x.size),
-                   float(redchi2))
+                   int(x.size - 2), float(redchi2), ci_b, ci_c, kept)
+
+
+def arrangement_label(result: Mapping[str, Any]) -> str:
+    """``lattice 0°``, ``lattice 45°`` or ``random`` (with its seed) of a run with pillars;
+    runs stored before these labels existed were aligned lattices (``lattice 0°``)."""
+    kind = str(result.get("arrangement", "lattice"))
+    if kind == "random":
+        return f"random (seed {result.get('seed', '?')})"
+    return f"lattice {float(result.get('orientation_deg', 0.0)):g}°"
+
+
+def arrangement_table(results: Iterable[Mapping[str, Any]], *, steady_only: bool = True,
+                      cd: float | None = None) -> list[dict[str, Any]]:
+    """Per arrangement (at each χ): the normalised pillar force and the quasi-static
+    coefficient it implies, β_eff = F/(ρ g h² D cos θ) − C_d Fr², with C_d from the pooled
+    fit of all runs given (or ``cd``). Random arrangements of different seeds are pooled
+    into one row ``random`` whose spread is the seed-to-seed scatter.
+
+    The question it answers (the paper's discussion): does the arrangement change the
+    drag at matched χ and h, by more than the run-to-run scatter?
+    """
+    runs = [r for r in results if r.get("n_pillars") and r.get("F_pillar_normalised")
+            is not None and (r.get("steady") or not steady_only)]
+    if cd is None:
+        try:
+            cd = fit_drag(runs, steady_only=steady_only, n_boot=0).cd
+        except ParameterError:
+            cd = PAPER_CD[0]
+    groups: dict[tuple[str, float], list[Mapping[str, Any]]] = {}
+    for r in runs:
+        label = arrangement_label(r)
+        key = ("random" if label.startswith("random") else label,
+               round(float(r["chi_per_cm2"]), 2))
+        groups.setdefault(key, []).append(r)
+    rows = []
+    for (label, chi), rs in sorted(groups.items()):
+        f = np.array([float(r["F_pillar_normalised"]) for r in rs])
+        fr2 = np.array([float(r["Fr"]) ** 2 for r in rs])
+        b = f - cd * fr2
+        rows.append({"arrangement": label, "chi_per_cm2": chi, "n_runs": len(rs),
+                     "theta_deg": sorted({float(r["theta_deg"]) for r in rs}),
+                     "h_over_d_mean": float(np.mean([float(r["h_over_d"]) for r in rs])),
+                     "Fr_mean": float(np.mean(np.sqrt(fr2))),
+                     "F_normalised_mean": float(f.mean()),
+                     "F_normalised_std": float(f.std(ddof=1)) if f.size > 1 else math.nan,
+                     "beta_eff_mean": float(b.mean()),
+                     "beta_eff_std": float(b.std(ddof=1)) if b.size > 1 else math.nan,
+                     "cd_used": float(cd)})
+    return rows
 
 
 def compare_bare(results: Iterable[Mapping[str, Any]], params: ModelParams = PAPER
@@ -206,13 +312,44 @@ def fit_mu_of_i(results: Iterable[Mapping[str, Any]], params: ModelParams = PAPE
                   i0, float(err[2]), int(i_b.size), float(redchi2))
 
 
-#: the default campaign: (θ [deg], h/d, χ [cm⁻²]) — Fr spread for the β, C_d regression
-DEFAULT_CAMPAIGN: tuple[tuple[float, float, float], ...] = (
-    (24.0, 10.0, 1.0), (27.0, 10.0, 1.0), (30.0, 10.0, 1.0), (33.0, 10.0, 1.0),
-    (24.0, 10.0, 0.0), (27.0, 10.0, 0.0), (30.0, 10.0, 0.0),
-)
+#: LAMMPS throughput measured in this project's stored campaign (``docs/data/dem_campaign``:
+#: one MPI rank per run, two shared cores), atom-steps/s (lowest, median, highest) by the
+#: grains' rolling resistance μ_r; rolling resistance halves the speed.
+#: ``tests/dem/test_calibrate.py`` recomputes these from the stored results.
+MEASURED_ATOM_STEPS_PER_S: dict[float, tuple[float, float, float]] = {
+    0.1: (1.45e6, 2.29e6, 2.93e6),
+    0.0: (6.54e6, 7.15e6, 7.75e6),
+}
+#: LAMMPS steps (settling included) a run of that campaign needed to settle, reach a steady
+#: state and sample it, or to reach its limit: 1.4–1.5·10⁶ for the flowing runs
+TYPICAL_STEPS = 1_500_000
 
 
-def campaign_cost(*, n_grains: int, steps: int, atom_steps_per_s: float) -> float:
-    """Wall time [s] of one run: grains × steps / speed."""
-    return n_grains * steps / atom_steps_per_s
+def measured_throughput(results: Iterable[Mapping[str, Any]]
+                        ) -> dict[float, tuple[float, float, float]]:
+    """(lowest, median, highest) ``atom_steps_per_s`` of finished runs, by μ_r."""
+    by: dict[float, list[float]] = {}
+    for r in results:
+        v = r.get("atom_steps_per_s")
+        if v:
+            mu_r = float((r.get("contact") or {}).get("rolling_friction", 0.0))
+            by.setdefault(mu_r, []).append(float(v))
+    return {k: (min(v), float(np.median(v)), max(v)) for k, v in sorted(by.items())}
+
+
+def run_cost_s(n_grains: int, *, rolling_friction: float, max_steps: int,
+               throughput: Mapping[float, tuple[float, float, float]] | None = None,
+               atom_steps_per_s: float | None = None) -> tuple[float, float, float]:
+    """Wall time [s] of one run (fastest, median, slowest): grains × steps / throughput,
+    with steps = min(max_steps, :data:`TYPICAL_STEPS`) and the throughput measured for
+    the nearest μ_r (or one given ``atom_steps_per_s``)."""
+    steps = min(int(max_steps), TYPICAL_STEPS)
+    if atom_steps_per_s is not None:
+        if not atom_steps_per_s > 0:
+            raise ParameterError(f"atom_steps_per_s = {atom_steps_per_s!r} must be > 0")
+        t = n_grains * steps / atom_steps_per_s
+        return (t, t, t)
+    table = dict(throughput or MEASURED_ATOM_STEPS_PER_S)
+    key = min(table, key=lambda k: abs(k - rolling_friction))
+    lo, mid, hi = table[key]
+    return (n_grains * steps / hi, n_grains * steps / mid, n_grains * steps / lo)

@@ -17,11 +17,12 @@ from .units import ReducedUnits
 
 
 def write_request(out_dir: Path, config: DemConfig, control: RunControl, units: ReducedUnits,
-                  *, resume: bool) -> Path:
+                  *, resume: bool, labels: dict | None = None) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "request.json"
     path.write_text(json.dumps({
         "config": config.to_dict(), "control": control.to_dict(), "resume": resume,
+        "labels": dict(labels or {}),
         "units": {"grain_diameter_m": units.grain_diameter_m,
                   "rho_grain_kg_m3": units.rho_grain_kg_m3, "g_m_s2": units.g_m_s2}}))
     return path
@@ -31,7 +32,7 @@ def run_request(out_dir: Path) -> DemResult:
     """Run what ``out_dir/request.json`` asks for (on every rank)."""
     req = json.loads((out_dir / "request.json").read_text())
     run = DemRun(DemConfig.from_dict(req["config"]), RunControl(**req["control"]), out_dir,
-                 units=ReducedUnits(**req["units"]))
+                 units=ReducedUnits(**req["units"]), labels=req.get("labels"))
     try:
         if req["resume"]:
             run.resume()
