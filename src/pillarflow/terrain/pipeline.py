@@ -1,0 +1,175 @@
+"""A terrain case from files to products: check, run, write (the engine of the CLI).
+
+:func:`run_case` reads and checks every input first (nothing is written while an input is
+wrong), checks the output folder, writes ``case.toml``, runs the solver with a checkpoint
+in the folder (so ``--resume`` continues a killed run), then writes the rasters, the
+NetCDF, the front position, the maps and ``report.html``, and returns the summary.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import warnings
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import IO, Any
+
+from .._fs import DirectoryLock, atomic_write_text
+from ..errors import OutputError, PillarflowWarning
+from .case import CaseInputs, TerrainCase
+
+CASE_FILE = "case.toml"
+CHECKPOINT_FILE = "checkpoint.npz"
+
+
+@dataclass(frozen=True, slots=True)
+class CaseRun:
+    """What :func:`run_case` produced: the summary, the solver's result and the files."""
+
+    summary: dict[str, Any]
+    result: Any
+    inputs: CaseInputs
+    files: tuple[Path, ...]
+
+
+def load_checked(case: TerrainCase) -> tuple[CaseInputs, list[str]]:
+    """``case.load()`` with its warnings (NODATA read as no forest, ...) collected as notes."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PillarflowWarning)
+        inputs = case.load()
+    notes = ["warning: " + str(w.message) for w in caught
+             if issubclass(w.category, PillarflowWarning)]
+    return inputs, notes
+
+
+def check_out_dir(out: Path, *, force: bool, resume: bool) -> None:
+    """Refuse an output folder that is a file, not writable, or not empty (without --force).
+
+    With ``resume`` a folder holding a run's ``case.toml`` is accepted as it is.
+    """
+    out = Path(out)
+    shown = f"--out = {str(out)!r}"
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{shown} exists and is not a directory")
+    if out.is_dir():
+        entries = [p for p in out.iterdir() if p.name != DirectoryLock.NAME]
+        if entries and not (force or resume):
+            raise OutputError(f"{shown} exists and is not empty; pass --force to write into "
+                              "it (files of the same names are replaced) or --resume")
+        target = out
+    else:
+        target = out.parent if str(out.parent) else Path(".")
+        while not target.exists() and target != target.parent:
+            target = target.parent
+        if not target.is_dir():
+            raise OutputError(f"{shown}: {str(target)!r} is not a directory")
+    if not os.access(target, os.W_OK | os.X_OK):
+        raise OutputError(f"{shown}: directory {str(target)!r} is not writable")
+    try:
+        import tempfile
+
+        with tempfile.TemporaryFile(dir=target):
+            pass
+    except OSError as exc:
+        raise OutputError(f"{shown}: directory {str(target)!r} is not writable "
+                          f"({exc.strerror})") from None
+
+
+def solve(case: TerrainCase, inputs: CaseInputs, *, progress: IO[str] | None,
+          checkpoint_path: Path | None, resume: bool) -> Any:
+    """Call :func:`pillarflow.terrain.solver.run_terrain` with the case's arrays."""
+    from .solver import run_terrain
+
+    forest = inputs.forest
+    kwargs: dict[str, Any] = dict(
+        friction=case.friction, friction_params=dict(case.friction_params),
+        forest_nd_per_m=None if forest is None else forest.nd_per_m,
+        drag=case.forest_drag, density_kg_m3=case.flow_density_kg_m3, t_end_s=case.t_end_s,
+        ke_stop_fraction=case.ke_stop_fraction, mu_raster=inputs.mu, xi_raster=inputs.xi_m_s2,
+        progress=progress, checkpoint_path=checkpoint_path, resume=resume,
+        snapshot_every_s=case.snapshot_every_s)
+    if forest is not None and forest.stems_per_m2 is not None:
+        kwargs["stems_per_m2"] = forest.stems_per_m2
+        kwargs["tree_diameter_m"] = forest.diameter_m
+    if case.breakage_modulus_of_rupture_pa is not None:
+        kwargs["breakage"] = case.breakage_modulus_of_rupture_pa
+    if case.detrainment_k_pa is not None:
+        kwargs["detrainment"] = case.detrainment_k_pa
+    return run_terrain(inputs.elevation_m, inputs.cell_size_m, inputs.release_thickness_m,
+                       **kwargs)
+
+
+def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume: bool = False,
+             progress: IO[str] | None = sys.stderr, maps: bool = True,
+             solver: Any = None) -> CaseRun:
+    """Run ``case`` and write its products into the folder ``out`` (see the module).
+
+    Parameters
+    ----------
+    case : TerrainCase
+        The case (paths absolute or relative to the working folder).
+    out : path
+        Output folder; created; refused when not empty unless ``force`` or ``resume``.
+    force, resume : bool
+        Write into a non-empty folder; continue from its checkpoint.
+    progress : text stream or None
+        Where the solver reports progress (stderr by default).
+    maps : bool
+        Also draw the PNG maps and write ``report.html``.
+    solver : callable, optional
+        Replaces :func:`solve` (same signature); for tests and other back-ends.
+    """
+    from .products import front_table, read_path_line, summary, thalweg, write_products
+
+    out = Path(out)
+    case = case.with_absolute_paths()
+    inputs, notes = load_checked(case)
+    notes = [*notes, *inputs.notes]
+    track = (read_path_line(case.path_line) if case.path_line else
+             thalweg(inputs.elevation_m, inputs.grid, inputs.release_thickness_m))
+    check_out_dir(out, force=force, resume=resume)
+    out.mkdir(parents=True, exist_ok=True)
+    lock = DirectoryLock(out).acquire()
+    try:
+        case_toml = case.to_toml()
+        atomic_write_text(out / CASE_FILE, case_toml)
+        ckpt = out / CHECKPOINT_FILE
+        result = (solver or solve)(case, inputs, progress=progress, checkpoint_path=ckpt,
+                                   resume=resume and ckpt.exists())
+        forest = inputs.forest
+        doc = summary(result, inputs.grid, track, forest,
+                      threshold_kPa=case.pressure_threshold_kPa)
+        files = write_products(out, result, inputs.grid, track, doc)
+        if maps:
+            from .maps import write_maps
+            from .report import write_report
+
+            figs = write_maps(out, result, inputs.grid,
+                              forest_mask=None if forest is None else forest.mask,
+                              path_xy=(track.x_m, track.y_m), summary_doc=doc,
+                              front=front_table(result, inputs.grid, track))
+            files.extend(figs.values())
+            files.append(write_report(out / "report.html", summary_doc=doc,
+                                      case_toml=case_toml, figures=figs,
+                                      files=[out / CASE_FILE, *files], notes=notes))
+        if ckpt.exists():
+            ckpt.unlink()
+    finally:
+        lock.release()
+    doc = {**doc, "out": str(out), "notes": notes}
+    return CaseRun(summary=doc, result=result, inputs=inputs,
+                   files=(out / CASE_FILE, *files))
+
+
+def case_for_resume(out: Path, case: TerrainCase | None) -> TerrainCase:
+    """The case of a run to resume: ``out/case.toml`` unless a case was given."""
+    from .case import read_case
+
+    if case is not None:
+        return case
+    path = Path(out) / CASE_FILE
+    if not path.is_file():
+        raise OutputError(f"--resume: {str(path)!r} does not exist (no run to resume in "
+                          f"{str(out)!r})")
+    return replace(read_case(path))
