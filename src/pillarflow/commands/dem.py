@@ -19,7 +19,9 @@ from pathlib import Path
 
 from ..dem.inputs import GLASS_BEADS
 from ..errors import ParameterError, PillarflowError
+from ..published import GRAIN_DIAMETER_M, PILLAR_DIAMETER_M
 from ._common import add_json_flag, check_writable, print_json
+from ._paramflags import plain_text
 
 RUN_KEYS = ("Q_tilde", "U_m_s", "h_over_d", "Fr", "phi", "F_pillar_N",
             "momentum_balance_rel_error", "steady", "steps", "wall_s")
@@ -27,10 +29,16 @@ RUN_KEYS = ("Q_tilde", "U_m_s", "h_over_d", "Fr", "phi", "F_pillar_N",
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("dem", help="grain-scale DEM of a forest cell (LAMMPS)",
-                       description=__doc__)
+                       description=plain_text(__doc__ or ""))
     dsub = p.add_subparsers(dest="dem_command", metavar="DEM_COMMAND")
     dsub.required = True
-    r = dsub.add_parser("run", help="run one cell to steady state and sample it")
+    r = dsub.add_parser(
+        "run", help="run one cell to steady state and sample it",
+        description="Run one periodic cell of the pillar forest on LAMMPS (rough base, free "
+        "grains, pillars, tilted gravity) until the layer no longer accelerates and its flux "
+        "and kinetic energy level off (or --max-steps), then print Q_tilde, U, h, Fr, phi, "
+        "the force on a pillar and the momentum budget. Progress goes to stderr; restarts "
+        "are written in --out and --resume continues a killed run.")
     _add_cell_flags(r)
     r.add_argument("--out", type=Path, default=None,
                    help="run directory (default dem_runs/<point>)")
@@ -38,16 +46,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--force", action="store_true", help="reuse an existing run directory")
     add_json_flag(r)
     r.set_defaults(func=run)
-    c = dsub.add_parser("calibrate", help="beta and C_d from several runs")
+    c = dsub.add_parser(
+        "calibrate", help="beta and C_d from several runs",
+        description="Fit the pillars' drag law F = beta rho g h^2 D cos(theta) + C_d rho h D "
+        "U^2 (and the grains' own mu(I)) over finished runs given by --runs, or over the "
+        "default campaign (--execute runs it first; --plan only prints it with its "
+        "estimated cost). Fits use runs of one contact model, and steady runs only unless "
+        "--include-unsteady.")
     c.add_argument("--runs", nargs="*", type=Path, default=[],
                    help="run directories (or result.json files) to fit")
     c.add_argument("--execute", action="store_true",
                    help="run the default campaign first (long: see --plan)")
     c.add_argument("--plan", action="store_true",
                    help="print the default campaign and its estimated cost, run nothing")
-    c.add_argument("--campaign-dir", type=Path, default=Path("dem_campaign"))
+    c.add_argument("--campaign-dir", type=Path, default=Path("dem_campaign"),
+                   help="directory of the default campaign's runs (default dem_campaign)")
     c.add_argument("--np", type=int, default=1, help="MPI ranks per run")
-    c.add_argument("--max-steps", type=int, default=3_000_000)
+    c.add_argument("--max-steps", type=int, default=3_000_000,
+                   help="step limit of each campaign run (default 3000000)")
     c.add_argument("--speed", type=float, default=None,
                    help="atom-steps/s assumed by --plan (default: the throughput measured in "
                         "the stored campaign, 1.45-2.93e6 with rolling resistance 0.1, "
@@ -69,15 +85,19 @@ def _add_cell_flags(r: argparse.ArgumentParser) -> None:
     r.add_argument("--chi-per-cm2", type=float, required=True, help="pillar density χ [cm⁻²]")
     r.add_argument("--cells", type=int, default=1, help="lattice cells per side (default 1)")
     r.add_argument("--np", type=int, default=1, help="MPI ranks (default 1)")
-    r.add_argument("--max-steps", type=int, default=3_000_000)
-    r.add_argument("--seed", type=int, default=1)
+    r.add_argument("--max-steps", type=int, default=3_000_000,
+                   help="step limit; a run stopped there is not steady (default 3000000)")
+    r.add_argument("--seed", type=int, default=1,
+                   help="seed of the grains' positions and sizes (default 1)")
     r.add_argument("--orientation-deg", type=float, default=0.0,
                    help="lattice axes vs slope [deg]: 0 (aligned), 45 (centred square), ...")
     r.add_argument("--arrangement", default="lattice", help="lattice | random")
     r.add_argument("--random-pillars", type=int, default=4,
                    help="pillars of a random arrangement (same χ)")
-    r.add_argument("--grain-diameter-m", type=float, default=450e-6)
-    r.add_argument("--pillar-diameter-m", type=float, default=2e-3)
+    r.add_argument("--grain-diameter-m", type=float, default=GRAIN_DIAMETER_M.value,
+                   help=f"mean grain diameter d [m] (paper: {GRAIN_DIAMETER_M.text()})")
+    r.add_argument("--pillar-diameter-m", type=float, default=PILLAR_DIAMETER_M.value,
+                   help=f"pillar diameter D [m] (paper: {PILLAR_DIAMETER_M.text()})")
     r.add_argument("--bare-cell-d", type=float, default=20.0,
                    help="cell side for χ = 0 [grain diameters]")
     r.add_argument("--friction", type=float, default=GLASS_BEADS.friction,

@@ -14,7 +14,9 @@ import sys
 from pathlib import Path
 
 from ..params import PAPER
+from ..published import help_text
 from ._common import add_json_flag, check_writable, print_json
+from ._paramflags import plain_text
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -29,7 +31,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("fit", help="fit h_stop, I0, beta, C_d, Pouliquen's b to data",
-                       description=__doc__)
+                       description=plain_text(__doc__ or ""))
     fsub = p.add_subparsers(dest="fit_kind", metavar="KIND")
     fsub.required = True
 
@@ -62,10 +64,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                         description="Columns as for 'fit flow'. Uses the h_stop law given by "
                         "--theta1-deg --theta2-deg --lambda --alpha (default: the paper's).")
     _common(s)
-    s.add_argument("--theta1-deg", type=float, default=None)
-    s.add_argument("--theta2-deg", type=float, default=None)
-    s.add_argument("--lambda", dest="lambda_", type=float, default=None)
-    s.add_argument("--alpha", type=float, default=None)
+    s.add_argument("--theta1-deg", type=float, default=None,
+                   help=f"theta1 of h_stop's law at chi = 0 [deg] {help_text('theta1_deg')}")
+    s.add_argument("--theta2-deg", type=float, default=None,
+                   help=f"theta2 of h_stop's law [deg] {help_text('theta2_deg')}")
+    s.add_argument("--lambda", dest="lambda_", type=float, default=None,
+                   help=f"prefactor lambda of h_stop's law {help_text('lambda')}")
+    s.add_argument("--alpha", type=float, default=None,
+                   help=f"slope alpha of tan theta1 against chi D d {help_text('alpha')}")
     s.add_argument("--residuals", default="log", help="log (default), relative or absolute")
     s.set_defaults(func=run_scaling)
 

@@ -34,29 +34,36 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--theta-deg", type=float, required=True, help="slope θ [deg]")
     p.add_argument("--chi-per-cm2", type=float, default=0.0, help="pillar density [cm⁻²]")
     p.add_argument("--gate-mm", type=float, default=5.5, help="gate aperture H [mm]")
-    p.add_argument("--reservoir-kg", type=float, default=5.0, help="mass in the reservoir")
+    p.add_argument("--reservoir-kg", type=float, default=5.0,
+                   help="mass in the reservoir [kg] (default 5)")
     p.add_argument("--t-end-s", type=float, default=None,
                    help="end time [s] (default: reservoir empty + 5 s)")
-    p.add_argument("--dims", type=int, choices=[1, 2], default=1)
+    p.add_argument("--dims", type=int, choices=[1, 2], default=1,
+                   help="1: along the slope only (default); 2: across the plane too")
     p.add_argument("--nx", type=int, default=100, help="cells along the slope")
     p.add_argument("--ny", type=int, default=None, help="cells across (2D)")
-    p.add_argument("--order", type=int, choices=[1, 2], default=2)
+    p.add_argument("--order", type=int, choices=[1, 2], default=2,
+                   help="spatial order: 2 = MUSCL + SSP-RK2 (default), 1 = first order")
     p.add_argument("--friction", default="mu_i",
                    help=f"basal friction law: {'|'.join(m.value for m in FrictionName)}")
     p.add_argument("--discharge-coefficient", type=float, default=0.35,
-                   help="C of the gate law q = C ρ √g (H − k d)^{3/2}")
+                   help="C of the gate law q = C ρ √g (H − k d)^(3/2) (default 0.35)")
     p.add_argument("--inflow-thickness-mm", type=float, default=None,
                    help="prescribe the inflow thickness instead of the gate law")
     p.add_argument("--inflow-velocity-m-s", type=float, default=None,
                    help="velocity of the prescribed inflow (default: steady model's U)")
     p.add_argument("--forest-x-m", type=float, nargs=2, default=None, metavar=("X0", "X1"),
                    help="forest only on X0 <= x <= X1 [m] (default: whole plane)")
-    p.add_argument("--sample-hz", type=float, default=50.0, help="scale sampling rate")
+    p.add_argument("--sample-hz", type=float, default=50.0,
+                   help="scale sampling rate [Hz] (default 50)")
     p.add_argument("--noise-kg", type=float, default=0.0, help="scale noise σ [kg]")
-    p.add_argument("--spike-probability", type=float, default=0.0)
-    p.add_argument("--spike-kg", type=float, default=0.0)
+    p.add_argument("--spike-probability", type=float, default=0.0,
+                   help="probability of a spike per scale sample (default 0)")
+    p.add_argument("--spike-kg", type=float, default=0.0,
+                   help="size of a scale spike [kg] (default 0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the scale noise")
-    p.add_argument("--run-id", default="virtual")
+    p.add_argument("--run-id", default="virtual",
+                   help="run_id written into the scale record's metadata (default virtual)")
     p.add_argument("--out", type=Path, help="write the run as NetCDF (xarray, h5netcdf)")
     p.add_argument("--scale-csv", type=Path, help="write the scale record M(t) as CSV")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
