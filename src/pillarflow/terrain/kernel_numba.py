@@ -1,0 +1,543 @@
+"""numba kernels of the terrain solver: first-order finite volumes in the horizontal
+projection, parallel over rows, restricted to the cells where the flow is.
+
+State per cell (volume per unit map area and horizontal momentum per unit map area):
+H = h / cos θ, (M_x, M_y) = H (u_x, u_y), with h the bed-normal thickness and (u_x, u_y)
+the horizontal projection of the bed-tangent velocity. Equations (``docs/terrain.md``):
+
+.. math::
+    \\partial_t H + \\nabla\\cdot(H \\mathbf u_H) = 0
+
+    \\partial_t (H\\mathbf u_H) + \\nabla\\cdot(H \\mathbf u_H\\otimes\\mathbf u_H
+        + T P) = -g c^2 H \\nabla z - \\frac{\\tau}{\\rho c}\\frac{\\mathbf u_H}{|\\mathbf u|}
+
+with c = cos θ, P = ½ g c h² · c² ... written per cell as P = ½ g c³ H², T the metric
+tensor of :mod:`~pillarflow.terrain.geometry`, |u| the tangent speed
+|u|² = |u_H|² + (∇z·u_H)², and τ the basal friction plus forest drag per bed area.
+
+One step (:func:`step`), four passes over the active rows (``prange``; each pass writes
+only its own rows' cells or faces, so the result does not depend on the thread count):
+
+1. primitives u_x, u_y and P of the cells that faces will read;
+2. *inert* flags: dry (H ≤ h_dry) or *held*: at rest (momentum exactly 0) and, with all
+   its faces locked, the explicit momentum M* of one step would be stopped by the implicit
+   friction (c k |M*| ≤ dt τ(0), k = |u|/|u_H| along M*);
+3. face fluxes: a face between two inert cells is *locked* (no mass flux, the centred
+   pressure T ½(P_L + P_R)); every other face gets the HLL flux (Davis/Einfeldt speeds
+   u ∓ √(g c³ T_nn H)); the domain edge lets mass out, never in;
+4. update: a held cell whose four faces are locked keeps its state bitwise; every other
+   cell takes the explicit flux update, gravity −g c² H ∇z with the new H, then the
+   implicit friction and drag (backward Euler on the tangent speed: stops, never
+   reverses), detrainment and breakage, and its peaks, arrival time, energies and CFL rate.
+
+Per-row sums (kinetic energy, dissipated energies, outflow, CFL rate, wet bounds) are
+reduced serially in row order.
+
+Friction laws enter as the compiled scalar pieces of the friction-law registry
+(``docs/architecture.md``: ``prefactor``, ``mu_dmu``, ``mu_static``, ``solve``), passed as
+arguments so numba specialises the kernel per law; with rasters of μ and ξ
+(``use_raster``) the Voellmy law is solved per cell in closed form instead.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+_FM = {"nsz", "arcp", "contract", "afn"}
+_JIT = {"cache": True, "error_model": "numpy", "fastmath": _FM}
+
+# slots of the float parameter vector
+(F_DT, F_DX, F_G, F_HDRY, F_BETA, F_CD, F_HCAP, F_RHO, F_MOR, F_KDET, F_HARR, F_T,
+ F_CFL) = range(13)
+N_FPAR = 13
+
+# rows of the per-row reduction array
+R_RATE, R_KE, R_EBED, R_EFOR, R_OUT, R_WLO, R_WHI, R_DET = range(8)
+N_ROWRED = 8
+
+
+@njit(inline="always", **_JIT)
+def _hll(hl, ul, vl, pl, cl, hr, ur, vr, pr, cr, tnn, ttn):
+    """HLL flux (mass, normal, tangential momentum) across a face with normal velocities u,
+    tangential v, pressures P = ½ g c³ H², celerities c and the face tensor components
+    T_nn, T_tn."""
+    sl = min(min(ul - cl, ur - cr), 0.0)
+    sr = max(max(ul + cl, ur + cr), 0.0)
+    f0l = hl * ul
+    f0r = hr * ur
+    f1l = f0l * ul + tnn * pl
+    f1r = f0r * ur + tnn * pr
+    f2l = f0l * vl + ttn * pl
+    f2r = f0r * vr + ttn * pr
+    den = sr - sl
+    inv = 1.0 / den if den > 0.0 else 0.0
+    ss = sl * sr
+    return ((sr * f0l - sl * f0r + ss * (hr - hl)) * inv,
+            (sr * f1l - sl * f1r + ss * (f0r - f0l)) * inv,
+            (sr * f2l - sl * f2r + ss * (hr * vr - hl * vl)) * inv)
+
+
+@njit(inline="always", **_JIT)
+def _edge_flux(h, un, vt, p, tnn, ttn, outward, inert):
+    """Flux through a domain-edge face from its one cell: the physical flux if the cell
+    moves out through it (``outward`` = +1 for the high edge, −1 for the low edge), a wall
+    (pressure only) otherwise."""
+    if (not inert) and un * outward > 0.0:
+        f0 = h * un
+        return f0, f0 * un + tnn * p, f0 * vt + ttn * p
+    return 0.0, tnn * p, ttn * p
+
+
+@njit(parallel=True, **_JIT)
+def _prims(H, MX, MY, U, V, P, gc3, r0, r1, plo, phi, h_dry):
+    for r in prange(r0, r1):
+        for i in range(plo[r], phi[r]):
+            hh = H[r, i]
+            if hh > h_dry:
+                inv = 1.0 / hh
+                U[r, i] = MX[r, i] * inv
+                V[r, i] = MY[r, i] * inv
+            else:
+                U[r, i] = 0.0
+                V[r, i] = 0.0
+            P[r, i] = 0.5 * gc3[r, i] * hh * hh
+
+
+@njit(inline="always", **_JIT)
+def _tau0(mu_static, p, use_raster, mu_r, h, gc, chid, beta):
+    mus = mu_r if use_raster else mu_static(p, h, chid)
+    return gc * h * (mus + beta * chid * h)
+
+
+@njit(parallel=True, **_JIT)
+def _inert(H, MX, MY, P, INERT, geo_c, px, py, fx_txx, fx_txy, fy_tyy, fy_txy, nbd, mu_r,
+           r0, r1, plo, phi, fp, mu_static, p, use_raster):
+    ny, nx = H.shape
+    dt = fp[F_DT]
+    dx = fp[F_DX]
+    g = fp[F_G]
+    h_dry = fp[F_HDRY]
+    beta = fp[F_BETA]
+    k = dt / dx
+    for r in prange(r0, r1):
+        for i in range(plo[r], phi[r]):
+            hh = H[r, i]
+            if hh <= h_dry:
+                INERT[r, i] = 1
+                continue
+            if MX[r, i] != 0.0 or MY[r, i] != 0.0:
+                INERT[r, i] = 0
+                continue
+            pc = P[r, i]
+            pw = 0.5 * (P[r, i - 1] + pc) if i > 0 else pc
+            pe = 0.5 * (P[r, i + 1] + pc) if i < nx - 1 else pc
+            pn = 0.5 * (P[r - 1, i] + pc) if r > 0 else pc
+            ps = 0.5 * (P[r + 1, i] + pc) if r < ny - 1 else pc
+            c = geo_c[r, i]
+            gc2h = g * c * c * hh
+            mx = -k * ((fx_txx[r, i + 1] * pe - fx_txx[r, i] * pw)
+                       + (fy_txy[r + 1, i] * ps - fy_txy[r, i] * pn)) - dt * gc2h * px[r, i]
+            my = -k * ((fx_txy[r, i + 1] * pe - fx_txy[r, i] * pw)
+                       + (fy_tyy[r + 1, i] * ps - fy_tyy[r, i] * pn)) - dt * gc2h * py[r, i]
+            m = math.sqrt(mx * mx + my * my)
+            held = True
+            if m > 0.0:
+                slope = (px[r, i] * mx + py[r, i] * my) / m
+                kk = math.sqrt(1.0 + slope * slope)
+                h = c * hh
+                tau0 = _tau0(mu_static, p, use_raster, mu_r[r, i], h, g * c, nbd[r, i], beta)
+                held = c * kk * m <= dt * tau0
+            INERT[r, i] = 1 if held else 0
+
+
+@njit(parallel=True, **_JIT)
+def _fluxes(H, U, V, P, INERT, gc3, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
+            rowred):
+    """x-faces of rows r0..r1−1 (faces lo[r]..hi[r]) and y-faces r0..r1 (face j between
+    rows j−1 and j over the union of both rows' bounds); edge outflow into rowred[R_OUT]."""
+    ny, nx = H.shape
+    for j in prange(r0, r1 + 1):
+        out = 0.0
+        if j < r1:
+            r = j
+            a = lo[r]
+            b = hi[r]
+            if b > a:
+                for f in range(a, b + 1):
+                    if f == 0:
+                        i = 0
+                        f0, f1, f2 = _edge_flux(H[r, i], U[r, i], V[r, i], P[r, i],
+                                                fx_txx[r, 0], fx_txy[r, 0], -1.0,
+                                                INERT[r, i] == 1)
+                        out -= f0
+                    elif f == nx:
+                        i = nx - 1
+                        f0, f1, f2 = _edge_flux(H[r, i], U[r, i], V[r, i], P[r, i],
+                                                fx_txx[r, f], fx_txy[r, f], 1.0,
+                                                INERT[r, i] == 1)
+                        out += f0
+                    elif INERT[r, f - 1] == 1 and INERT[r, f] == 1:
+                        pm = 0.5 * (P[r, f - 1] + P[r, f])
+                        f0, f1, f2 = 0.0, fx_txx[r, f] * pm, fx_txy[r, f] * pm
+                    else:
+                        tnn = fx_txx[r, f]
+                        hl = H[r, f - 1]
+                        hr = H[r, f]
+                        cl = math.sqrt(tnn * gc3[r, f - 1] * hl)
+                        cr = math.sqrt(tnn * gc3[r, f] * hr)
+                        f0, f1, f2 = _hll(hl, U[r, f - 1], V[r, f - 1], P[r, f - 1], cl,
+                                          hr, U[r, f], V[r, f], P[r, f], cr, tnn,
+                                          fx_txy[r, f])
+                    FX[0, r, f] = f0
+                    FX[1, r, f] = f1
+                    FX[2, r, f] = f2
+        # y-faces of row j: between rows j-1 (north) and j (south)
+        a = nx
+        b = 0
+        if j > r0 and hi[j - 1] > lo[j - 1]:
+            a = min(a, lo[j - 1])
+            b = max(b, hi[j - 1])
+        if j < r1 and hi[j] > lo[j]:
+            a = min(a, lo[j])
+            b = max(b, hi[j])
+        for i in range(a, b):
+            if j == 0:
+                f0, f2, f1 = _edge_flux(H[0, i], V[0, i], U[0, i], P[0, i], fy_tyy[0, i],
+                                        fy_txy[0, i], -1.0, INERT[0, i] == 1)
+                out -= f0
+            elif j == ny:
+                f0, f2, f1 = _edge_flux(H[ny - 1, i], V[ny - 1, i], U[ny - 1, i],
+                                        P[ny - 1, i], fy_tyy[ny, i], fy_txy[ny, i], 1.0,
+                                        INERT[ny - 1, i] == 1)
+                out += f0
+            elif INERT[j - 1, i] == 1 and INERT[j, i] == 1:
+                pm = 0.5 * (P[j - 1, i] + P[j, i])
+                f0, f1, f2 = 0.0, fy_txy[j, i] * pm, fy_tyy[j, i] * pm
+            else:
+                tnn = fy_tyy[j, i]
+                hl = H[j - 1, i]
+                hr = H[j, i]
+                cl = math.sqrt(tnn * gc3[j - 1, i] * hl)
+                cr = math.sqrt(tnn * gc3[j, i] * hr)
+                f0, f2, f1 = _hll(hl, V[j - 1, i], U[j - 1, i], P[j - 1, i], cl,
+                                  hr, V[j, i], U[j, i], P[j, i], cr, tnn, fy_txy[j, i])
+            FY[0, j, i] = f0
+            FY[1, j, i] = f1
+            FY[2, j, i] = f2
+        rowred[R_OUT, j] = out
+
+
+@njit(inline="always", **_JIT)
+def _raster_voellmy_speed(h, m, dt, gc, g, mu_c, xi_c, chid, beta, cde):
+    """Closed-form implicit Voellmy speed with per-cell μ, ξ: h s + dt (τ0 + Q s²) = m,
+    τ0 = gc h (μ + β χD h), Q = g/ξ + C_d,e χD h; 0 when m ≤ dt τ0."""
+    tau0 = gc * h * (mu_c + beta * chid * h)
+    r = m - dt * tau0
+    if r <= 0.0:
+        return 0.0
+    q = g / xi_c + cde * chid * h
+    return 2.0 * r / (h + math.sqrt(h * h + 4.0 * dt * q * r))
+
+
+@njit(parallel=True, **_JIT)
+def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, diam, mu_r,
+            xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
+            prefactor, mu_dmu, solve, p, use_raster):
+    ny, nx = H.shape
+    dt = fp[F_DT]
+    dx = fp[F_DX]
+    g = fp[F_G]
+    h_dry = fp[F_HDRY]
+    beta = fp[F_BETA]
+    cd = fp[F_CD]
+    hcap = fp[F_HCAP]
+    rho = fp[F_RHO]
+    mor = fp[F_MOR]
+    kdet = fp[F_KDET]
+    harr = fp[F_HARR]
+    t_new = fp[F_T] + dt
+    k = dt / dx
+    area0 = dx * dx
+    for r in prange(r0, r1):
+        rate = 0.0
+        ke = 0.0
+        ebed = 0.0
+        efor = 0.0
+        vdet = 0.0
+        wlo = nx
+        whi = 0
+        for i in range(lo[r], hi[r]):
+            if INERT[r, i] == 1:
+                locked = ((i == 0 or INERT[r, i - 1] == 1)
+                          and (i == nx - 1 or INERT[r, i + 1] == 1)
+                          and (r == 0 or INERT[r - 1, i] == 1)
+                          and (r == ny - 1 or INERT[r + 1, i] == 1))
+                if locked:
+                    hh = H[r, i]
+                    if hh > h_dry:
+                        wlo = min(wlo, i)
+                        whi = i + 1
+                        c = geo_c[r, i]
+                        cx = math.sqrt(txx[r, i] * gc3[r, i] * hh)
+                        cy = math.sqrt(tyy[r, i] * gc3[r, i] * hh)
+                        rate = max(rate, (cx + cy) / dx)
+                    continue
+            c = geo_c[r, i]
+            hn = H[r, i] - k * ((FX[0, r, i + 1] - FX[0, r, i]) + (FY[0, r + 1, i] - FY[0, r, i]))
+            if hn < 0.0:
+                hn = 0.0
+            mx = MX[r, i] - k * ((FX[1, r, i + 1] - FX[1, r, i]) + (FY[1, r + 1, i] - FY[1, r, i]))
+            my = MY[r, i] - k * ((FX[2, r, i + 1] - FX[2, r, i]) + (FY[2, r + 1, i] - FY[2, r, i]))
+            H[r, i] = hn
+            if hn <= h_dry:
+                MX[r, i] = 0.0
+                MY[r, i] = 0.0
+                continue
+            gc2h = g * c * c * hn
+            mx -= dt * gc2h * px[r, i]
+            my -= dt * gc2h * py[r, i]
+            m = math.sqrt(mx * mx + my * my)
+            h = c * hn
+            gc = g * c
+            chid = nbd[r, i]
+            s = 0.0
+            kk = 1.0
+            if m > 0.0:
+                slope = (px[r, i] * mx + py[r, i] * my) / m
+                kk = math.sqrt(1.0 + slope * slope)
+                mt = c * kk * m
+                s_old = mt / h  # the pre-friction tangent speed
+                cde = cd * min(h, hcap) / h
+                if use_raster:
+                    s = _raster_voellmy_speed(h, mt, dt, gc, g, mu_r[r, i], xi_r[r, i], chid,
+                                              beta, cde)
+                    mu_b = mu_r[r, i] + (g * s * s / xi_r[r, i]) / (gc * h)
+                else:
+                    a = prefactor(p, h, gc, g)
+                    s = solve(p, h, mt, dt, gc, a, chid, beta, cde, -1.0)
+                    mu_b = mu_dmu(p, h, s, a, chid)[0]
+                # kinetic energy removed by friction + drag, split by their stresses at s
+                tb = gc * h * mu_b
+                tf = gc * h * beta * chid * h + cde * chid * h * s * s
+                de = 0.5 * h * (s_old * s_old - s * s) * area0 / c
+                tt = tb + tf
+                if tt > 0.0:
+                    ebed += de * tb / tt
+                    efor += de * tf / tt
+                if s > 0.0 and kdet > 0.0 and chid > 0.0:
+                    dh = min(dt * kdet / (rho * s), h)
+                    vdet += dh * area0 / c
+                    efor += 0.5 * dh * s * s * area0 / c
+                    detr[r, i] += dh
+                    h -= dh
+                    hn = h / c
+                    H[r, i] = hn
+                if hn <= h_dry:
+                    s = 0.0
+                scale = (hn * s / kk) / m
+                MX[r, i] = mx * scale
+                MY[r, i] = my * scale
+            else:
+                MX[r, i] = 0.0
+                MY[r, i] = 0.0
+            if mor > 0.0 and chid > 0.0 and not broken[r, i]:
+                d = diam[r, i]
+                if d > 0.0 and 0.5 * rho * s * s * d * h * h > mor * math.pi * d * d * d / 32.0:
+                    broken[r, i] = True
+                    nbd[r, i] = 0.0
+            if hn > h_dry:
+                wlo = min(wlo, i)
+                whi = i + 1
+                ke += hn * s * s
+                if h > hmax[r, i]:
+                    hmax[r, i] = h
+                if s > smax[r, i]:
+                    smax[r, i] = s
+                if h > harr and math.isnan(tarr[r, i]):
+                    tarr[r, i] = t_new
+                ux = MX[r, i] / hn
+                uy = MY[r, i] / hn
+                cx = math.sqrt(txx[r, i] * gc3[r, i] * hn)
+                cy = math.sqrt(tyy[r, i] * gc3[r, i] * hn)
+                rate = max(rate, (abs(ux) + cx + abs(uy) + cy) / dx)
+        rowred[R_RATE, r] = rate
+        rowred[R_KE, r] = ke
+        rowred[R_EBED, r] = ebed
+        rowred[R_EFOR, r] = efor
+        rowred[R_DET, r] = vdet
+        rowred[R_WLO, r] = wlo
+        rowred[R_WHI, r] = whi
+
+
+@njit(**_JIT)
+def active_bounds(rowred, lo, hi, plo, phi, nx):
+    """Active column bounds of each row for the next step: the wet bounds of rows r−1..r+1
+    widened by one cell (material moves at most one cell per step at CFL ≤ 0.5), and the
+    primitive bounds (one more cell around). Returns (r0, r1, p0, p1): the active rows and
+    the rows whose primitives are needed."""
+    ny = lo.shape[0]
+    r0 = ny
+    r1 = 0
+    for r in range(ny):
+        a = nx
+        b = 0
+        for q in range(max(r - 1, 0), min(r + 2, ny)):
+            wl = int(rowred[R_WLO, q])
+            wh = int(rowred[R_WHI, q])
+            if wh > wl:
+                a = min(a, wl)
+                b = max(b, wh)
+        if b > a:
+            lo[r] = max(a - 1, 0)
+            hi[r] = min(b + 1, nx)
+            r0 = min(r0, r)
+            r1 = r + 1
+        else:
+            lo[r] = 0
+            hi[r] = 0
+    p0 = max(r0 - 1, 0)
+    p1 = min(r1 + 1, ny)
+    for r in range(ny):
+        a = nx
+        b = 0
+        for q in range(max(r - 1, 0), min(r + 2, ny)):
+            if hi[q] > lo[q]:
+                a = min(a, lo[q])
+                b = max(b, hi[q])
+        if b > a:
+            plo[r] = max(a - 1, 0)
+            phi[r] = min(b + 1, nx)
+        else:
+            plo[r] = 0
+            phi[r] = 0
+    return r0, r1, p0, p1
+
+
+@njit(**_JIT)
+def wet_bounds(H, h_dry, rowred):
+    """Wet column bounds of every row (for the first step)."""
+    ny, nx = H.shape
+    for r in range(ny):
+        wlo = nx
+        whi = 0
+        for i in range(nx):
+            if H[r, i] > h_dry:
+                wlo = min(wlo, i)
+                whi = i + 1
+        rowred[R_WLO, r] = wlo
+        rowred[R_WHI, r] = whi
+
+
+@njit(**_JIT)
+def initial_rate(H, MX, MY, txx, tyy, gc3, dx, h_dry):
+    """CFL rate max((|u_x| + c_x + |u_y| + c_y)/dx) of a state."""
+    ny, nx = H.shape
+    rate = 0.0
+    for r in range(ny):
+        for i in range(nx):
+            hh = H[r, i]
+            if hh > h_dry:
+                cx = math.sqrt(txx[r, i] * gc3[r, i] * hh)
+                cy = math.sqrt(tyy[r, i] * gc3[r, i] * hh)
+                rate = max(rate, (abs(MX[r, i] / hh) + cx + abs(MY[r, i] / hh) + cy) / dx)
+    return rate
+
+
+@njit(**_JIT)
+def advance(H, MX, MY, U, V, P, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, fx_txx, fx_txy,
+            fy_tyy, fy_txy, gc3, nbd, diam, mu_r, xi_r, hmax, smax, tarr, detr, broken, lo,
+            hi, plo, phi, rowred, fp, acc, rec, t_chunk, t_end, ke_frac, max_steps,
+            prefactor, mu_dmu, mu_static, solve, p, use_raster):
+    """Steps until the time passes ``t_chunk`` (the step is not shortened for it), reaches
+    ``t_end``, the kinetic energy falls below ``ke_frac`` of its peak, the grid empties, or
+    ``max_steps`` (the record buffer) is full.
+
+    ``acc`` (float64[8]): t, rate, ke_peak, e_bed, e_forest, v_out, v_det, cell_updates;
+    ``rec`` (5, max_steps): t, ke (Σ H s², times ½ρ dx² outside), v_out, v_det, n_active.
+    Returns (n_steps, code): 0 running, 1 kinetic-energy stop, 2 t_end, 3 empty.
+    """
+    ny, nx = H.shape
+    dx = fp[F_DX]
+    cfl = fp[F_CFL]
+    n = 0
+    code = 0
+    while n < max_steps:
+        t = acc[0]
+        rate = acc[1]
+        r0, r1, p0, p1 = active_bounds(rowred, lo, hi, plo, phi, nx)
+        if r1 <= r0 or rate <= 0.0:
+            code = 3
+            break
+        dt = cfl / rate
+        if t + dt >= t_end:
+            dt = t_end - t
+        fp[F_DT] = dt
+        fp[F_T] = t
+        _prims(H, MX, MY, U, V, P, gc3, p0, p1, plo, phi, fp[F_HDRY])
+        _inert(H, MX, MY, P, INERT, geo_c, px, py, fx_txx, fx_txy, fy_tyy, fy_txy, nbd, mu_r,
+               p0, p1, plo, phi, fp, mu_static, p, use_raster)
+        _fluxes(H, U, V, P, INERT, gc3, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
+                rowred)
+        vout = 0.0
+        for j in range(r0, r1 + 1):
+            vout += rowred[R_OUT, j]
+        for j in range(ny):
+            rowred[R_WLO, j] = nx
+            rowred[R_WHI, j] = 0
+        _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, diam, mu_r,
+                xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
+                prefactor, mu_dmu, solve, p, use_raster)
+        rate = 0.0
+        ke = 0.0
+        eb = 0.0
+        ef = 0.0
+        vd = 0.0
+        ncell = 0
+        for r in range(r0, r1):
+            rate = max(rate, rowred[R_RATE, r])
+            ke += rowred[R_KE, r]
+            eb += rowred[R_EBED, r]
+            ef += rowred[R_EFOR, r]
+            vd += rowred[R_DET, r]
+            ncell += hi[r] - lo[r]
+        t = t + dt if dt < t_end - t else t_end
+        acc[0] = t
+        acc[1] = rate
+        acc[3] += eb
+        acc[4] += ef
+        acc[5] += vout * dt * dx
+        acc[6] += vd
+        acc[7] += ncell
+        rec[0, n] = t
+        rec[1, n] = ke
+        rec[2, n] = acc[5]
+        rec[3, n] = acc[6]
+        rec[4, n] = ncell
+        n += 1
+        if ke > acc[2]:
+            acc[2] = ke
+        if acc[2] > 0.0 and ke < ke_frac * acc[2]:
+            code = 1
+            break
+        if t >= t_end:
+            code = 2
+            break
+        if t >= t_chunk:
+            break
+    return n, code
+
+
+def work_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
+    """Work arrays of :func:`advance` for a grid of ``shape`` = (ny, nx)."""
+    ny, nx = shape
+    return {
+        "U": np.zeros(shape), "V": np.zeros(shape), "P": np.zeros(shape),
+        "INERT": np.ones(shape, dtype=np.int8),
+        "FX": np.zeros((3, ny, nx + 1)), "FY": np.zeros((3, ny + 1, nx)),
+        "lo": np.zeros(ny, dtype=np.int64), "hi": np.zeros(ny, dtype=np.int64),
+        "plo": np.zeros(ny, dtype=np.int64), "phi": np.zeros(ny, dtype=np.int64),
+        "rowred": np.zeros((N_ROWRED, ny + 1)),
+    }
