@@ -136,6 +136,21 @@ def _merge(segs: list[tuple[int, int]], max_gap: int) -> list[tuple[int, int]]:
     return out
 
 
+def q_noise_sigma(q: np.ndarray, lag: int) -> float:
+    """Robust σ of the noise of a smoothed Q(t), blind to its trends.
+
+    Second differences at a lag of one smoothing window, Q(t+L) − 2 Q(t) + Q(t−L), cancel
+    any locally linear trend (a start-up ramp, a draining reservoir); for noise uncorrelated
+    beyond L their variance is 6 σ². The spread of the values of Q itself is not a noise
+    level: on a ramp it is the ramp's extent, and a band built on it swallows the ramp.
+    """
+    lag = max(int(lag), 1)
+    if q.size <= 2 * lag + 2:
+        return robust_sigma(q)
+    d2 = q[2 * lag:] - 2 * q[lag:-lag] + q[:-2 * lag]
+    return robust_sigma(d2) / np.sqrt(6.0)
+
+
 def detect_steady_window(series: FlowRateSeries,
                          options: PlateauOptions | None = None) -> SteadyWindow:
     """Find the steady window of Q(t) (see the module docstring for the method).
@@ -156,8 +171,14 @@ def detect_steady_window(series: FlowRateSeries,
     t, q = series.time_s, series.q_kg_s
     nan = float("nan")
     q_hi = float(np.percentile(q, 95))
+    noise = q_noise_sigma(q, series.window)
+    moved = float(series.mass_kg[-1] - series.mass_kg[0])
     if not q_hi > 0:
         return SteadyWindow(nan, nan, nan, nan, nan, False, "no flow: M(t) never rises")
+    if not q_hi > 5 * noise:
+        return SteadyWindow(nan, nan, nan, noise, nan, False,
+                            f"no flow: Q(t) stays within noise (95th percentile {q_hi:.3g} "
+                            f"kg/s, sigma_Q = {noise:.3g} kg/s)")
     high = q > 0.5 * q_hi
     ref = float(np.median(q[high]))
     sigma = robust_sigma(q[high] - ref)
@@ -183,7 +204,8 @@ def detect_steady_window(series: FlowRateSeries,
     i1 = b - trim if b < q.size - 1 else b
     if i1 <= i0:
         return SteadyWindow(nan, nan, ref, sigma, nan, False,
-                            "no plateau: Q(t) never holds a steady value")
+                            f"no plateau: Q(t) never holds a steady value (peak "
+                            f"{q_hi:.3g} kg/s, {moved:.3g} kg moved)")
     t0, t1 = float(t[i0]), float(t[i1])
     part = q[i0:i1 + 1]
     ref = float(np.median(part))
@@ -191,15 +213,18 @@ def detect_steady_window(series: FlowRateSeries,
     slope = np.polyfit(t[i0:i1 + 1] - t0, part, 1)[0] if i1 - i0 >= 2 else 0.0
     drift = float(slope * (t1 - t0) / ref) if ref != 0 else nan
     reason = ""
-    if not ref > 0 or ref < 5 * sigma:
-        reason = (f"no flow: plateau level {ref:.3g} kg/s is within noise "
-                  f"(sigma_Q = {sigma:.3g} kg/s)")
+    if not ref > 5 * noise:
+        reason = (f"no plateau: the flow (peak {q_hi:.3g} kg/s, {moved:.3g} kg moved) never "
+                  f"holds a level above noise (steadiest stretch at {ref:.3g} kg/s, "
+                  f"sigma_Q = {noise:.3g} kg/s)")
     elif t1 - t0 < opt.min_plateau_s:
         reason = (f"no plateau: the steadiest stretch lasts {t1 - t0:.3g} s, less than "
-                  f"min_plateau_s = {opt.min_plateau_s:g} s")
+                  f"min_plateau_s = {opt.min_plateau_s:g} s (peak {q_hi:.3g} kg/s, "
+                  f"{moved:.3g} kg moved)")
     elif abs(drift) > opt.max_drift:
         reason = (f"no plateau: Q drifts by {100 * drift:+.1f} % across the window "
-                  f"(max_drift = {100 * opt.max_drift:g} %)")
+                  f"(max_drift = {100 * opt.max_drift:g} %; peak {q_hi:.3g} kg/s, "
+                  f"{moved:.3g} kg moved)")
     return SteadyWindow(t0, t1, ref, sigma, drift, reason == "", reason)
 
 
