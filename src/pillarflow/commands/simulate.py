@@ -23,14 +23,24 @@ JSON_KEYS = ("Q_plateau_kg_s", "Q_tilde", "h_center_over_d", "Fr", "mass_balance
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    top = sub.add_parser(
         "simulate",
-        help="transient depth-averaged simulation (the lab experiment run virtually)",
+        help="transient depth-averaged simulation (the lab chute, or terrain)",
+        description="Transient depth-averaged runs: 'lab' (the paper's chute, run "
+        "virtually) or 'terrain' (a flow over a terrain raster through a forest map).",
+    )
+    scenarios = top.add_subparsers(dest="scenario", metavar="SCENARIO")
+    scenarios.required = True
+    p = scenarios.add_parser(
+        "lab",
+        help="the lab experiment run virtually",
         description="Run the paper's experiment virtually: a reservoir releases grains "
         "through a gate onto the rough plane with a forest; a scale at the foot records "
         "M(t). Progress goes to stderr.",
     )
-    p.add_argument("scenario", choices=["lab"], help="scenario to run")
+    from .terrain import add_terrain_parser
+
+    add_terrain_parser(scenarios)
     p.add_argument("--theta-deg", type=float, required=True, help="slope θ [deg]")
     p.add_argument("--chi-per-cm2", type=float, default=0.0, help="pillar density [cm⁻²]")
     p.add_argument("--gate-mm", type=float, default=5.5, help="gate aperture H [mm]")

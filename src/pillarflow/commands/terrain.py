@@ -114,9 +114,9 @@ def add_terrain_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentPars
                    "--stems-per-ha N and --tree-diameter-m D")
     f.add_argument("--stems-per-ha", type=float, default=None,
                    help="stem density of a --forest-mask [stems/ha]")
-    drags = forest_drags()
     f.add_argument("--forest-drag", default=None,
-                   help=f"forest-drag coefficients: {'|'.join(drags)} (default paper)")
+                   help=f"forest-drag coefficients: {'|'.join(_FALLBACK_DRAGS)} (default paper; "
+                   "see docs/terrain.md)")
     f.add_argument("--breakage-modulus-of-rupture-pa", type=float, default=None,
                    help="tree breakage on, with this modulus of rupture [Pa] (default off)")
     f.add_argument("--detrainment-k-pa", type=float, default=None,

@@ -76,26 +76,59 @@ def check_out_dir(out: Path, *, force: bool, resume: bool) -> None:
                           f"({exc.strerror})") from None
 
 
+VOELLMY_SNOW_DEFAULTS = {"mu": 0.155, "xi_m_s2": 4000.0}
+"""Voellmy parameters when none are given: AvaFrame com1DFA's defaults for snow (μ = 0.155,
+ξ = 4000 m/s², its ``com1DFACfg.ini``), the values of issue #13's example."""
+
+
+def friction_params_with_defaults(case: TerrainCase) -> dict[str, float]:
+    """The case's friction parameters, with the snow defaults of Voellmy filled in."""
+    params = dict(case.friction_params)
+    if case.friction == "voellmy":
+        for k, v in VOELLMY_SNOW_DEFAULTS.items():
+            params.setdefault(k, v)
+    return params
+
+
+def make_friction_law(name: str, params: dict[str, float]) -> Any:
+    """The friction-law object of ``name``: from the registry (``pillarflow.laws``) when it
+    is there, else from :func:`pillarflow.transient.friction.make_friction`."""
+    from ..params import PAPER
+
+    try:
+        from ..laws import make_law
+    except ImportError:
+        make_law = None
+    if make_law is not None:
+        return make_law(name, params=PAPER, **params)
+    from ..transient.friction import make_friction
+
+    mapping = {"mu": "voellmy_mu_coulomb", "xi_m_s2": "voellmy_xi_m_s2",
+               "delta_deg": "coulomb_delta_deg"}
+    return make_friction(name, PAPER, **{mapping[k]: v for k, v in params.items()})
+
+
 def solve(case: TerrainCase, inputs: CaseInputs, *, progress: IO[str] | None,
           checkpoint_path: Path | None, resume: bool) -> Any:
-    """Call :func:`pillarflow.terrain.solver.run_terrain` with the case's arrays."""
+    """Call :func:`pillarflow.terrain.run_terrain` with the case's arrays."""
+    from .forest import Breakage, Detrainment
     from .solver import run_terrain
 
     forest = inputs.forest
     kwargs: dict[str, Any] = dict(
-        friction=case.friction, friction_params=dict(case.friction_params),
-        forest_nd_per_m=None if forest is None else forest.nd_per_m,
+        friction=make_friction_law(case.friction, friction_params_with_defaults(case)),
         drag=case.forest_drag, density_kg_m3=case.flow_density_kg_m3, t_end_s=case.t_end_s,
         ke_stop_fraction=case.ke_stop_fraction, mu_raster=inputs.mu, xi_raster=inputs.xi_m_s2,
-        progress=progress, checkpoint_path=checkpoint_path, resume=resume,
+        progress=progress is not None, checkpoint_path=checkpoint_path, resume=resume,
         snapshot_every_s=case.snapshot_every_s)
-    if forest is not None and forest.stems_per_m2 is not None:
-        kwargs["stems_per_m2"] = forest.stems_per_m2
-        kwargs["tree_diameter_m"] = forest.diameter_m
+    if forest is not None:
+        kwargs["forest_nd_per_m"] = forest.nd_per_m
+        if forest.diameter_m is not None:
+            kwargs["tree_diameter_m"] = forest.diameter_m
     if case.breakage_modulus_of_rupture_pa is not None:
-        kwargs["breakage"] = case.breakage_modulus_of_rupture_pa
+        kwargs["breakage"] = Breakage(modulus_of_rupture_pa=case.breakage_modulus_of_rupture_pa)
     if case.detrainment_k_pa is not None:
-        kwargs["detrainment"] = case.detrainment_k_pa
+        kwargs["detrainment"] = Detrainment(k_pa=case.detrainment_k_pa)
     return run_terrain(inputs.elevation_m, inputs.cell_size_m, inputs.release_thickness_m,
                        **kwargs)
 
@@ -123,7 +156,8 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
     from .products import front_table, read_path_line, summary, thalweg, write_products
 
     out = Path(out)
-    case = case.with_absolute_paths()
+    case = replace(case.with_absolute_paths(),
+                   friction_params=friction_params_with_defaults(case))
     inputs, notes = load_checked(case)
     notes = [*notes, *inputs.notes]
     track = (read_path_line(case.path_line) if case.path_line else

@@ -327,9 +327,25 @@ def rasterize_polygons(path: str | Path, grid: Grid, value: float, what: str) ->
         shapes = _geojson_polygons(path, what)
     if not shapes:
         raise ParameterError(f"{what} = {str(path)!r} holds no polygon")
+    xy = np.concatenate([np.asarray(ring, float).reshape(-1, 2)[:, :2]
+                         for g in shapes for ring in _rings(g)])
+    gx0, gy0 = grid.x_south_west_m
+    gx1, gy1 = gx0 + grid.ncols * grid.cell_size_m, grid.y_north_m
+    if (xy[:, 0].max() <= gx0 or xy[:, 0].min() >= gx1 or xy[:, 1].max() <= gy0
+            or xy[:, 1].min() >= gy1):
+        raise ParameterError(
+            f"{what} = {str(path)!r} lies outside the terrain: polygons span x "
+            f"{xy[:, 0].min():g}..{xy[:, 0].max():g}, y {xy[:, 1].min():g}..{xy[:, 1].max():g}; "
+            f"the terrain x {gx0:g}..{gx1:g}, y {gy0:g}..{gy1:g}")
     mask = rasterize([(g, 1) for g in shapes], out_shape=grid.shape, transform=grid.transform,
                      fill=0, all_touched=False, dtype="uint8")
     return np.where(mask == 1, float(value), 0.0)
+
+
+def _rings(geom: dict) -> list:
+    if geom["type"] == "Polygon":
+        return list(geom["coordinates"])
+    return [ring for poly in geom["coordinates"] for ring in poly]
 
 
 def _geojson_polygons(path: Path, what: str) -> list[dict]:
