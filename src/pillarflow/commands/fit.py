@@ -58,6 +58,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"theta2 [deg] (default {PAPER.friction.theta2_deg:g})")
     f.add_argument("--i0", type=float, default=None, help="fix I0 at this value (no I0 fit)")
     f.add_argument("--residuals", default="log", help="log (default), relative or absolute")
+    f.add_argument("--stopping", type=Path, default=None, metavar="STOP.csv",
+                   help="stopping table: theta1, theta2 are taken from its fit (as 'fit "
+                   "hstop' does it, same --n-boot/--seed) and their uncertainty is "
+                   "propagated into I0, beta, cd (the numbers of 'pillarflow reproduce')")
+    f.add_argument("--theta1-std-deg", type=float, default=0.0,
+                   help="standard deviation of --theta1-deg [deg], propagated (default 0)")
+    f.add_argument("--theta2-std-deg", type=float, default=0.0,
+                   help="standard deviation of --theta2-deg [deg], propagated (default 0)")
     f.set_defaults(func=run_flow)
 
     s = fsub.add_parser("scaling", help="slope b of Pouliquen's Q = b (h/d)^1.5 h/h_stop",
@@ -73,6 +81,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--alpha", type=float, default=None,
                    help=f"slope alpha of tan theta1 against chi D d {help_text('alpha')}")
     s.add_argument("--residuals", default="log", help="log (default), relative or absolute")
+    s.add_argument("--stopping", type=Path, default=None, metavar="STOP.csv",
+                   help="stopping table: the h_stop law (theta1, theta2, lambda, alpha) is "
+                   "taken from its fit instead of the flags")
     s.set_defaults(func=run_scaling)
 
 
@@ -111,11 +122,10 @@ def run_flow(args: argparse.Namespace) -> int:
     from ..fitting import fit_flow_sequence, read_flow_csv
     plot = _plot_target(args)
     data = read_flow_csv(args.file)
-    params = PAPER.replace(theta1_deg=args.theta1_deg, theta2_deg=args.theta2_deg,
-                           i0=args.i0)
+    params, angles = _flow_angles(args)
     res = fit_flow_sequence(data, inertial=args.inertial, params=params,
                             fit_i0=args.i0 is None, residuals=args.residuals,
-                            n_boot=args.n_boot, seed=args.seed)
+                            n_boot=args.n_boot, seed=args.seed, angles=angles)
     doc = res.to_dict()
     if plot is not None:
         from ..viz.fit_plots import plot_flow_fit
@@ -123,7 +133,7 @@ def run_flow(args: argparse.Namespace) -> int:
         if args.inertial:  # the C_d = 0 fit for the dashed lines of Fig. 6
             other = fit_flow_sequence(data, inertial=False, params=params,
                                       fit_i0=args.i0 is None, residuals=args.residuals,
-                                      n_boot=0)
+                                      n_boot=0, angles=angles)
         _save(plot_flow_fit(data, inertial=res if args.inertial else None,
                             noninertial=other if args.inertial else res), plot)
         doc["plot"] = str(plot)
@@ -131,22 +141,67 @@ def run_flow(args: argparse.Namespace) -> int:
     return 0
 
 
+def _stopping_fit(args: argparse.Namespace, flags: tuple[str, ...]):
+    """The stopping fit of ``--stopping`` (None without it); refuses conflicting flags."""
+    from ..errors import ParameterError
+    from ..fitting import fit_hstop, read_stopping_csv
+    if args.stopping is None:
+        return None
+    given = [f for f in flags if getattr(args, f.lstrip("-").replace("-", "_").replace(
+        "lambda", "lambda_"), None) not in (None, 0.0)]
+    if given:
+        raise ParameterError(f"--stopping = {str(args.stopping)!r} gives the angles; it "
+                             f"cannot be combined with {', '.join(given)}")
+    return fit_hstop(read_stopping_csv(args.stopping), params=PAPER, n_boot=args.n_boot,
+                     seed=args.seed)
+
+
+def _flow_angles(args: argparse.Namespace):
+    """(params, angles) of ``fit flow``: from --stopping, or the flags with their std."""
+    from ..fitting.angles import FrictionAngles
+    stop = _stopping_fit(args, ("--theta1-deg", "--theta2-deg", "--theta1-std-deg",
+                                "--theta2-std-deg"))
+    if stop is not None:
+        return stop.params.replace(i0=args.i0), FrictionAngles.from_stopping_fit(stop)
+    params = PAPER.replace(theta1_deg=args.theta1_deg, theta2_deg=args.theta2_deg,
+                           i0=args.i0)
+    angles = FrictionAngles.from_std(params.friction.theta1_deg, params.friction.theta2_deg,
+                                     args.theta1_std_deg, args.theta2_std_deg)
+    return params, angles
+
+
 def run_scaling(args: argparse.Namespace) -> int:
+    from ..errors import DataFormatError
     from ..fitting import fit_scaling, read_flow_csv
     plot = _plot_target(args)
     data = read_flow_csv(args.file)
-    params = PAPER.replace(theta1_deg=args.theta1_deg, theta2_deg=args.theta2_deg,
-                           lambda_=args.lambda_, alpha=args.alpha)
-    chis = sorted({float(c) for c in data.chi_per_cm2})
+    stop = _stopping_fit(args, ("--theta1-deg", "--theta2-deg", "--lambda", "--alpha"))
+    params = stop.params if stop is not None else PAPER.replace(
+        theta1_deg=args.theta1_deg, theta2_deg=args.theta2_deg, lambda_=args.lambda_,
+        alpha=args.alpha)
+    chis = [float(c) for c in data.densities]
     main = fit_scaling(data, params=params, densities=[0.0] if 0.0 in chis else None,
                        residuals=args.residuals, n_boot=args.n_boot, seed=args.seed)
-    per = [fit_scaling(data, params=params, densities=[c], residuals=args.residuals,
-                       n_boot=args.n_boot, seed=args.seed) for c in chis]
+    per, notes = [], []
+    for c in chis:
+        try:
+            per.append(fit_scaling(data, params=params, densities=[c],
+                                   residuals=args.residuals, n_boot=args.n_boot,
+                                   seed=args.seed))
+        except DataFormatError as exc:  # too few usable points at this density
+            per.append(None)
+            notes.append(f"chi_per_cm2 = {c:g}: no slope ({exc})")
     doc = main.to_dict()
-    doc["per_density"] = [{"chi_per_cm2": c, "b": r.value("b"), "b_std": r["b"].std,
+    doc["per_density"] = [{"chi_per_cm2": c, "b": None, "b_std": None, "b_ci95": None,
+                           "n_points": 0, "redchi2": None} if r is None else
+                          {"chi_per_cm2": c, "b": r.value("b"), "b_std": r["b"].std,
                            "b_ci95": None if r["b"].ci95 is None else list(r["b"].ci95),
-                           "n_points": r.n_points, "redchi2": r.redchi2}
+                           "n_points": r.n_points, "redchi2": r.redchi2,
+                           "weights": r.weights, "warnings": list(r.warnings)}
                           for c, r in zip(chis, per, strict=True)]
+    doc["warnings"] = list(doc.get("warnings", [])) + notes
+    chis = [c for c, r in zip(chis, per, strict=True) if r is not None]
+    per = [r for r in per if r is not None]
     if plot is not None:
         from ..viz.fit_plots import plot_scaling_fit
         _save(plot_scaling_fit(data, main, per, params=params), plot)

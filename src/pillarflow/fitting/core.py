@@ -1,18 +1,32 @@
-"""Bounded least squares, covariance and bootstrap shared by every fit.
+r"""Bounded least squares, covariance, the weights test and the bootstrap of every fit.
 
 A fit is a residual function r(x) of the free parameters x (already divided by the data's
 standard deviations when they are given), with box bounds. The optimum comes from
 :func:`scipy.optimize.least_squares` (trust-region reflective, ``x_scale`` for parameters
-of different magnitudes). Standard errors come from the Gauss–Newton covariance
+of different magnitudes). One treatment of uncertainty serves every fit (``docs/fitting.md``):
 
-.. math:: C = (J^T J)^{-1}\\,s^2, \\qquad s^2 = \\begin{cases}\\chi^2/(n-p) & \\text{unweighted}
-          \\\\ 1 & \\text{weighted by } 1/\\sigma\\end{cases}
+* **Weights.** Given standard deviations σᵢ are used only if the weighted χ² is consistent
+  with them: χ² inside the central 1 − :data:`WEIGHTS_P_VALUE` of the χ²(n − p)
+  distribution (:func:`weights_inconsistency`). Otherwise they are refused: the fit is
+  redone unweighted and a warning says so, with the weighted reduced χ².
+* **Covariance.** Gauss–Newton
 
-(pseudo-inverse through the SVD of J, so an unidentifiable direction gives NaN errors and a
-warning rather than a huge number). Confidence intervals come from a seeded, stratified
-case bootstrap (:func:`bootstrap`): rows are resampled with replacement within each stratum
-(pillar density), every resample is refitted from the full-data optimum, and the 2.5 and
-97.5 percentiles of the refitted parameters give the 95 % interval.
+  .. math:: C = (J^T J)^{-1}\,s^2, \qquad s^2 = \begin{cases}\chi^2/(n-p) & \text{unweighted}
+            \\ 1 & \text{weights accepted}\end{cases}
+
+  (lmfit's ``scale_covar`` for unweighted fits, the stated σ for accepted weights;
+  pseudo-inverse through the SVD of J, so an unidentifiable direction gives NaN errors and
+  a warning rather than a huge number).
+* **Bootstrap.** Residual bootstrap (:func:`residual_draws`): the centred residuals at the
+  optimum, rescaled to the variance s² the covariance uses (factor √(n/(n − p)) unweighted),
+  are resampled with replacement and added to the fitted model; every resample is refitted
+  from the optimum; the 2.5 and 97.5 percentiles give the 95 % interval. It carries the same
+  error as the covariance, so for a near-linear fit the interval is ≈ ±1.96 σ, while a
+  curved or bounded fit shows its asymmetry. Inputs held fixed with a known uncertainty
+  (θ1, θ2 in the flow fits) are drawn afresh for every resample (:mod:`.angles`).
+
+Source: Davison & Hinkley, *Bootstrap Methods and their Application* (1997), Sec. 6.2.3
+(residual resampling in regression, the √(n/(n − p)) leverage-free rescaling).
 """
 
 from __future__ import annotations
@@ -21,6 +35,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import stats
 from scipy.optimize import least_squares
 
 from ..errors import ConvergenceError, ParameterError
@@ -103,7 +118,8 @@ def correlation(cov: np.ndarray) -> np.ndarray:
 
 
 def resample_rows(strata: np.ndarray, n_boot: int, rng: np.random.Generator) -> np.ndarray:
-    """Row indices of ``n_boot`` stratified case resamples, shape (n_boot, n).
+    """Row indices of ``n_boot`` stratified case resamples, shape (n_boot, n) (no longer
+    used by the fits, which use the residual bootstrap; kept for callers).
 
     Each stratum (e.g. one pillar density) keeps its number of rows; rows are drawn with
     replacement inside it.
@@ -127,17 +143,76 @@ def check_n_boot(n_boot: int) -> int:
     return int(n_boot)
 
 
-def bootstrap(make_fun: Callable[[np.ndarray], ResidualFn], strata: np.ndarray,
-              x_opt: np.ndarray, lower: Sequence[float], upper: Sequence[float],
-              x_scale: Sequence[float], n_boot: int, seed: int | None) -> np.ndarray:
-    """Refit ``n_boot`` stratified case resamples; returns samples (n_boot, p), NaN rows
-    for resamples whose fit failed."""
+WEIGHTS_P_VALUE = 1e-3
+"""Two-sided level of the χ² test of given weights: refused when P(χ²) < 0.0005 or > 0.9995."""
+
+
+def weights_inconsistency(chi2: float, dof: int) -> str | None:
+    """Why the given σ are inconsistent with the scatter, or None when they are consistent.
+
+    The weighted χ² of a correct model with correct σ follows χ²(dof); the weights are
+    refused when χ² falls outside its central 1 − :data:`WEIGHTS_P_VALUE` (e.g. for 20 dof,
+    reduced χ² outside [0.31, 2.4]). With dof ≤ 0 there is no test (None).
+    """
+    if dof <= 0 or not np.isfinite(chi2):
+        return None
+    lo = stats.chi2.ppf(WEIGHTS_P_VALUE / 2, dof)
+    hi = stats.chi2.isf(WEIGHTS_P_VALUE / 2, dof)
+    if lo <= chi2 <= hi:
+        return None
+    return (f"weighted reduced chi2 = {chi2 / dof:.3g} over {dof} dof, outside "
+            f"[{lo / dof:.3g}, {hi / dof:.3g}] (chi2 test at p = {WEIGHTS_P_VALUE:g})")
+
+
+def refused_weights_warning(what: str, column: str, reason: str, redchi2: float) -> str:
+    """The warning of a fit whose weights were refused (one wording for every fit)."""
+    return (f"{what}: the weights 1/{column} are inconsistent with the scatter ({reason}); "
+            f"they were refused: the fit is unweighted, its covariance scaled by its "
+            f"reduced chi2 = {redchi2:.3g}")
+
+
+def residual_draws(resid: np.ndarray, n_params: int, n_boot: int, rng: np.random.Generator,
+                   weighted: bool) -> np.ndarray:
+    """Resampled residuals (n_boot, n) for the residual bootstrap (module docstring).
+
+    The residuals at the optimum are centred and rescaled to the variance the covariance
+    assumes: s² = χ²/(n − p) unweighted (factor √(n/(n − p))), 1 with accepted weights.
+    """
+    r = np.asarray(resid, dtype=float)
+    n = r.size
+    u = r - r.mean()
+    if weighted:
+        rms = float(np.sqrt(np.mean(u**2)))
+        u = u / rms if rms > 0 else u
+    elif n > n_params:
+        u = u * np.sqrt(n / (n - n_params))
+    return u[rng.integers(0, n, size=(n_boot, n))]
+
+
+def perturbed(fun: ResidualFn, resid: np.ndarray, draw: np.ndarray) -> ResidualFn:
+    """Residuals of a resampled data set: r*(x) = r(x) − r̂ + ε*.
+
+    Exact for residuals linear in the data, (m(x) − y)/σ or ln(m(x)/y)/s: the resample is
+    y* = m(x̂) + σ ε* (ε* from :func:`residual_draws`).
+    """
+    shift = np.asarray(draw, dtype=float) - np.asarray(resid, dtype=float)
+
+    def fun_b(x: np.ndarray) -> np.ndarray:
+        return fun(x) + shift
+    return fun_b
+
+
+def bootstrap(fun: ResidualFn, resid: np.ndarray, x_opt: np.ndarray,
+              lower: Sequence[float], upper: Sequence[float], x_scale: Sequence[float],
+              n_boot: int, seed: int | None, *, weighted: bool) -> np.ndarray:
+    """Residual bootstrap of one fit: samples (n_boot, p), NaN rows where a refit failed."""
     rng = np.random.default_rng(seed)
-    rows = resample_rows(strata, n_boot, rng)
+    draws = residual_draws(resid, x_opt.size, n_boot, rng, weighted)
     samples = np.full((n_boot, x_opt.size), np.nan)
     for b in range(n_boot):
         try:
-            samples[b] = solve(make_fun(rows[b]), x_opt, lower, upper, x_scale, fast=True).x
+            samples[b] = solve(perturbed(fun, resid, draws[b]), x_opt, lower, upper, x_scale,
+                               fast=True).x
         except (ConvergenceError, ParameterError, ValueError, np.linalg.LinAlgError):
             continue
     return samples

@@ -10,9 +10,12 @@ be free (:func:`fit_flow`); :func:`fit_flow_sequence` does what the paper does:
 2. β (C_d = 0), or β and C_d together (inertial), from the points with pillars, with θ1,
    θ2 and the I0 of step 1 fixed.
 
-The uncertainty of I0 is carried into step 2: the standard errors of β and C_d add the
+The uncertainty of I0 is carried into step 2: the covariance of β and C_d adds the
 delta-method term (∂(β, C_d)/∂I0)² σ²(I0), and every bootstrap resample refits I0 on its
-χ = 0 rows before refitting β and C_d on its χ > 0 rows.
+resampled χ = 0 points before refitting β and C_d. The uncertainty of the fixed θ1, θ2
+(``angles``, a :class:`~pillarflow.fitting.angles.FrictionAngles` or a stopping fit) is
+carried the same way into both the covariance and the bootstrap (module :mod:`.angles`).
+Weights, covariance and bootstrap follow :mod:`.core` (one rule for every fit).
 
 Residuals (:class:`Residuals`): ``log`` (default) — ln Q̃_model − ln Q̃, divided by
 σ(Q̃)/Q̃ when ``Q_tilde_std`` is given; the scatter of repeated runs is relative (a few
@@ -35,8 +38,9 @@ from ..params import PAPER, PER_CM2, ModelParams
 from ..steady import solve_steady
 from . import core
 from ._build import estimates
+from .angles import FrictionAngles
 from .io import FlowData
-from .results import Estimate, FitResult
+from .results import Estimate, FitResult, StoppingFitResult
 
 
 class Residuals(enum.Enum):
@@ -88,6 +92,10 @@ class _Problem:
         std = None if data.Q_tilde_std is None else data.Q_tilde_std[rows]
         return cls(rows, np.radians(data.theta_deg[rows]), data.h_over_d[rows] * d,
                    data.chi_per_cm2[rows] * PER_CM2, data.Q_tilde[rows], std, kind)
+
+    def unweighted(self) -> _Problem:
+        return _Problem(self.rows, self.theta_rad, self.h_m, self.chi_m2, self.q, None,
+                        self.kind)
 
     def take(self, idx: np.ndarray) -> _Problem:
         s = None if self.sigma is None else self.sigma[idx]
@@ -166,6 +174,16 @@ class _Stage:
     base: ModelParams
     excluded: tuple[int, ...]
     warnings: tuple[str, ...]
+    weights: str = "none"
+
+    @property
+    def dof(self) -> int:
+        return int(self.prob.q.size - len(self.keys))
+
+    def cov(self) -> tuple[np.ndarray, float]:
+        c, r, _ = core.covariance(self.out.jac, self.out.chi2, self.prob.q.size,
+                                  self.prob.weighted)
+        return c, r
 
     def fun_on(self, prob: _Problem, base: ModelParams | None = None):
         return _residual_fn(prob, _make_params(self.base if base is None else base,
@@ -215,6 +233,55 @@ def _fit_stage(prob: _Problem, keys: tuple[str, ...], base: ModelParams, what: s
     return _Stage(keys, prob, out, lo, hi, sc, base, tuple(excluded), tuple(warns))
 
 
+def _fit_stage_checked(prob: _Problem, keys: tuple[str, ...], base: ModelParams,
+                       what: str) -> _Stage:
+    """:func:`_fit_stage` with the weights test of :func:`core.weights_inconsistency`."""
+    st = _fit_stage(prob, keys, base, what)
+    if not prob.weighted:
+        return st
+    reason = core.weights_inconsistency(st.out.chi2, st.dof)
+    if reason is None:
+        return _Stage(*(getattr(st, f) for f in _STAGE_FIELDS), weights="used")
+    un = _fit_stage(prob.unweighted(), keys, base, what)
+    _, red = un.cov()
+    w = core.refused_weights_warning(what, "Q_tilde_std", reason, red)
+    return _Stage(*(getattr(un, f) for f in _STAGE_FIELDS[:-1]), un.warnings + (w,),
+                  weights="refused")
+
+
+_STAGE_FIELDS = ("keys", "prob", "out", "lower", "upper", "scale", "base", "excluded",
+                 "warnings")
+
+
+def _input_sensitivity(st: _Stage, base: ModelParams, names: Sequence[str]) -> np.ndarray:
+    """dx/du of a stage's optimum for fixed inputs u (``theta1_deg``, ``i0``...), (k, m).
+
+    Implicit function theorem on the normal equations: dx/du = −(JᵀJ)⁻¹ Jᵀ ∂r/∂u, with
+    ∂r/∂u by central differences at the optimum.
+    """
+    cols = []
+    for name in names:
+        u = getattr_flat(base, name)
+        h = 1e-4 * max(abs(u), 1e-2)
+        fp = st.fun_on(st.prob, base.replace(**{name: u + h}))(st.out.x)
+        fm = st.fun_on(st.prob, base.replace(**{name: u - h}))(st.out.x)
+        cols.append((fp - fm) / (2 * h))
+    dr = np.column_stack(cols)
+    return -np.linalg.lstsq(st.out.jac, dr, rcond=None)[0]
+
+
+def _as_angles(angles: FrictionAngles | StoppingFitResult | None) -> FrictionAngles | None:
+    if angles is None or isinstance(angles, FrictionAngles):
+        return angles
+    if isinstance(angles, StoppingFitResult):
+        return FrictionAngles.from_stopping_fit(angles)
+    raise ParameterError(f"angles = {angles!r} must be a FrictionAngles, a stopping fit "
+                         "result or None")
+
+
+_ANGLES = ("theta1_deg", "theta2_deg")
+
+
 def getattr_flat(params: ModelParams, key: str) -> float:
     """Value of a flat override key of :meth:`ModelParams.replace` (``beta``, ``i0``...)."""
     return float(params.to_dict()[key])
@@ -224,10 +291,27 @@ def _strata(prob: _Problem) -> np.ndarray:
     return np.unique(prob.chi_m2, return_inverse=True)[1]
 
 
+def _angle_warning(angles: FrictionAngles | None, keys: Sequence[str]) -> list[str]:
+    fixed = [a for a in _ANGLES if a not in keys]
+    if fixed and (angles is None or angles.is_exact):
+        return [f"{' and '.join(fixed)} held fixed without an uncertainty: the errors of the "
+                "fitted parameters leave it out (pass angles=... / --stopping or "
+                "--theta1-std-deg, --theta2-std-deg to propagate it)"]
+    return []
+
+
+def _with_angles(params: ModelParams, angles: FrictionAngles | None,
+                 keys: Sequence[str] = ()) -> ModelParams:
+    if angles is None:
+        return params
+    over = {a: getattr(angles, a) for a in _ANGLES if a not in keys}
+    return params.replace(**over)
+
+
 def fit_flow(data: FlowData, *, free: Sequence[str] = ("beta", "cd"),
              params: ModelParams = PAPER, residuals: Residuals | str = Residuals.LOG,
-             n_boot: int = 1000, seed: int | None = 0, rows: np.ndarray | None = None
-             ) -> FitResult:
+             n_boot: int = 1000, seed: int | None = 0, rows: np.ndarray | None = None,
+             angles: FrictionAngles | StoppingFitResult | None = None) -> FitResult:
     """Fit any of θ1, θ2, I0, β, C_d to flow rates, the others fixed at ``params``.
 
     Parameters
@@ -242,9 +326,12 @@ def fit_flow(data: FlowData, *, free: Sequence[str] = ("beta", "cd"),
     residuals : Residuals or str
         ``log`` (default), ``relative`` or ``absolute``.
     n_boot, seed : int
-        Stratified (per density) case bootstrap for the 95 % intervals (0: none).
+        Residual bootstrap for the 95 % intervals (0: none), see :mod:`.core`.
     rows : array of int, optional
         Use only these rows of ``data``.
+    angles : FrictionAngles or StoppingFitResult, optional
+        θ1, θ2 (those not free) and their uncertainty, propagated into the covariance and
+        the bootstrap; they replace the angles of ``params``.
 
     Returns
     -------
@@ -254,24 +341,45 @@ def fit_flow(data: FlowData, *, free: Sequence[str] = ("beta", "cd"),
     keys = _check_free(free)
     n_boot = core.check_n_boot(n_boot)
     kind = Residuals.parse(residuals)
+    ang = _as_angles(angles)
+    params = _with_angles(params, ang, keys)
     rows = np.arange(len(data)) if rows is None else np.asarray(rows, dtype=np.intp)
     prob = _Problem.of(data, rows, params, kind)
-    st = _fit_stage(prob, keys, params, "fit_flow")
-    cov, redchi2, _ = core.covariance(st.out.jac, st.out.chi2, st.prob.q.size, prob.weighted)
+    st = _fit_stage_checked(prob, keys, params, "fit_flow")
+    cov, redchi2 = st.cov()
+    prop = [a for a in _ANGLES if a not in keys]
+    sens = None
+    if ang is not None and not ang.is_exact and prop:
+        sub = [_ANGLES.index(a) for a in prop]
+        sens = _input_sensitivity(st, st.base, prop)
+        cov = cov + sens @ ang.cov_deg2[np.ix_(sub, sub)] @ sens.T
     samples = None
     if n_boot:
-        samples = core.bootstrap(lambda r: st.fun_on(st.prob.take(r)), _strata(st.prob),
-                                 st.out.x, st.lower, st.upper, st.scale, n_boot, seed)
+        rng = np.random.default_rng(seed)
+        draws = core.residual_draws(st.out.residuals, len(keys), n_boot, rng,
+                                    st.prob.weighted)
+        th = None if sens is None else ang.draws(n_boot, rng)
+        samples = np.full((n_boot, len(keys)), np.nan)
+        for b in range(n_boot):
+            base = st.base if th is None else st.base.replace(
+                **{a: float(th[b, _ANGLES.index(a)]) for a in prop})
+            try:
+                samples[b] = core.solve(core.perturbed(st.fun_on(st.prob, base),
+                                                       st.out.residuals, draws[b]),
+                                        st.out.x, st.lower, st.upper, st.scale, fast=True).x
+            except (ConvergenceError, ParameterError, ValueError, np.linalg.LinAlgError):
+                continue
     names = [FLOW_PARAMETERS[k][0] for k in keys]
     ests, warns = estimates(names, st.out.x, cov, st.out.at_bound, samples,
                             [FLOW_PARAMETERS[k][4] for k in keys])
     fixed = tuple(Estimate(FLOW_PARAMETERS[k][0], getattr_flat(params, k), free=False)
                   for k in FLOW_PARAMETERS if k not in keys)
     extra = _flow_extra(st.params, names, cov)
+    extra["angles"] = None if ang is None else ang.to_dict()
     return FitResult("flow", ests + fixed, st.params, st.prob.q.size, st.out.chi2, redchi2,
-                     prob.weighted, st.out.residuals, kind.value, st.excluded,
-                     st.warnings + tuple(warns), core.correlation(cov), n_boot, seed,
-                     samples, extra)
+                     st.prob.weighted, st.out.residuals, kind.value, st.excluded,
+                     st.warnings + tuple(warns) + tuple(_angle_warning(ang, keys)),
+                     core.correlation(cov), n_boot, seed, samples, extra, cov, st.weights)
 
 
 def _flow_extra(p: ModelParams, names: Sequence[str], cov: np.ndarray) -> dict:
@@ -286,37 +394,49 @@ def _flow_extra(p: ModelParams, names: Sequence[str], cov: np.ndarray) -> dict:
 
 def fit_flow_sequence(data: FlowData, *, inertial: bool = True, params: ModelParams = PAPER,
                       fit_i0: bool = True, residuals: Residuals | str = Residuals.LOG,
-                      n_boot: int = 1000, seed: int | None = 0) -> FitResult:
+                      n_boot: int = 1000, seed: int | None = 0,
+                      angles: FrictionAngles | StoppingFitResult | None = None) -> FitResult:
     """The paper's flow fits: I0 on χ = 0, then β (and C_d if ``inertial``) on χ > 0.
 
-    θ1 and θ2 are fixed at ``params`` (e.g. a stopping fit's ``.params``). Without χ = 0
+    θ1 and θ2 are fixed at ``angles`` (a :class:`~pillarflow.fitting.angles.FrictionAngles`
+    or a stopping fit, whose uncertainty is then propagated) or, without ``angles``, at
+    ``params`` (with a warning that their uncertainty is left out). Without χ = 0
     points, or with ``fit_i0=False``, I0 is held at ``params.friction.i0``. With
-    ``inertial=False`` C_d is fixed at 0 (the paper's Eq. 7). See the module docstring for
-    how the I0 uncertainty is carried into β and C_d.
+    ``inertial=False`` C_d is fixed at 0 (the paper's Eq. 7).
+
+    Uncertainty (one treatment, :mod:`.core`): the covariance of (I0, β, C_d) is the
+    stages' Gauss–Newton covariances plus the delta-method terms of I0 (into β, C_d) and of
+    (θ1, θ2) (into all three); each residual-bootstrap resample refits I0 and then β, C_d
+    with its own (θ1, θ2) draw, so the σ and the 95 % interval carry the same errors.
 
     Returns
     -------
     FitResult
         Estimates ``I0``, ``beta``, ``cd`` (free or fixed), ``redchi2`` and ``n_points``
-        over both stages; ``extra`` has ``corr_beta_cd`` (inertial), per-stage χ².
+        over both stages; ``covariance`` with every term; ``extra`` has ``corr_beta_cd``
+        (inertial), per-stage χ², ``angles`` and ``joint`` (the covariance of θ1, θ2 and
+        the free parameters together).
     """
     n_boot = core.check_n_boot(n_boot)
     kind = Residuals.parse(residuals)
+    ang = _as_angles(angles)
+    params = _with_angles(params, ang)
     base = params if inertial else params.replace(cd=0.0)
     rows0 = np.flatnonzero(data.chi_per_cm2 == 0)
     rows1 = np.flatnonzero(data.chi_per_cm2 > 0)
     warns: list[str] = []
     stage1 = stage2 = None
     if fit_i0 and rows0.size:
-        stage1 = _fit_stage(_Problem.of(data, rows0, base, kind), ("i0",), base,
-                            "fit_flow_sequence (I0, chi = 0)")
+        stage1 = _fit_stage_checked(_Problem.of(data, rows0, base, kind), ("i0",), base,
+                                    "fit_flow_sequence (I0, chi = 0)")
         base = stage1.params
     elif fit_i0:
         warns.append(f"no chi = 0 points: I0 held at {base.friction.i0:g}")
     keys2: tuple[str, ...] = ("beta", "cd") if inertial else ("beta",)
     if rows1.size:
-        stage2 = _fit_stage(_Problem.of(data, rows1, base, kind), keys2, base,
-                            "fit_flow_sequence (beta" + (", cd" if inertial else "") + ")")
+        stage2 = _fit_stage_checked(_Problem.of(data, rows1, base, kind), keys2, base,
+                                    "fit_flow_sequence (beta" + (", cd" if inertial else "")
+                                    + ")")
     else:
         warns.append("no chi > 0 points: beta and cd are not fitted")
     if stage1 is None and stage2 is None:
@@ -330,42 +450,88 @@ def fit_flow_sequence(data: FlowData, *, inertial: bool = True, params: ModelPar
     redchis = {}
     for s in stages:
         idx = [keys.index(k) for k in s.keys]
-        c, r, _ = core.covariance(s.out.jac, s.out.chi2, s.prob.q.size, s.prob.weighted)
+        c, r = s.cov()
         cov[np.ix_(idx, idx)] = c
         redchis["i0" if s is stage1 else "drag"] = r
     if stage1 is not None and stage2 is not None:
         cov = _propagate_i0(stage2, cov, keys)
+    propagate = ang is not None and not ang.is_exact
+    sens = _angles_sensitivity(stage1, stage2, keys) if propagate else None
+    if sens is not None:
+        cov = cov + sens @ ang.cov_deg2 @ sens.T
     samples = None
     if n_boot:
-        samples = _sequence_bootstrap(stage1, stage2, x, n_boot, seed)
+        samples = _sequence_bootstrap(stage1, stage2, x, n_boot, seed,
+                                      ang if propagate else None)
     names = [FLOW_PARAMETERS[k][0] for k in keys]
     ests, more = estimates(names, x, cov, at_bound, samples)
-    warns += more
+    warns += more + _angle_warning(ang, ())
     final = stages[-1].params
     fixed = tuple(Estimate(FLOW_PARAMETERS[k][0], getattr_flat(final, k), free=False)
                   for k in ("i0", "beta", "cd") if k not in keys)
     order = {"I0": 0, "beta": 1, "cd": 2}
+    perm = sorted(range(len(ests)), key=lambda i: order.get(ests[i].name, 9))
     all_est = tuple(sorted(ests + fixed, key=lambda e: order.get(e.name, 9)))
     n = sum(s.prob.q.size for s in stages)
     chi2 = sum(s.out.chi2 for s in stages)
     dof = n - len(keys)
-    weighted = stages[0].prob.weighted
+    weighted = all(s.prob.weighted for s in stages)
+    used = {s.weights for s in stages}
+    weights = "refused" if "refused" in used else ("used" if "used" in used else "none")
     excluded = tuple(i for s in stages for i in s.excluded)
     warns = [w for s in stages for w in s.warnings] + warns
     extra = _flow_extra(final, names, cov)
     extra.update({"stages": {"i0": None if stage1 is None else
                              {"n_points": int(stage1.prob.q.size),
-                              "redchi2": _finite(redchis.get("i0"))},
+                              "redchi2": _finite(redchis.get("i0")),
+                              "weights": stage1.weights},
                              "drag": None if stage2 is None else
                              {"n_points": int(stage2.prob.q.size),
                               "redchi2": _finite(redchis.get("drag")),
-                              "free": list(keys2)}},
+                              "free": list(keys2), "weights": stage2.weights}},
                   "sequence": "I0 on chi = 0 points, then beta" +
-                  (" and cd" if inertial else " (cd = 0)") + " on chi > 0 points"})
+                  (" and cd" if inertial else " (cd = 0)") + " on chi > 0 points",
+                  "angles": None if ang is None else ang.to_dict(),
+                  "joint": _joint(ang if propagate else None, sens, cov, names)})
     resid = np.concatenate([s.out.residuals for s in stages])
+    # estimates, covariance and samples in the order of the free estimates (I0, beta, cd)
+    cov = cov[np.ix_(perm, perm)]
+    if samples is not None:
+        samples = samples[:, perm]
     return FitResult("flow", all_est, final, n, chi2, chi2 / dof if dof > 0 else np.nan,
                      weighted, resid, kind.value, excluded, tuple(warns),
-                     core.correlation(cov), n_boot, seed, samples, extra)
+                     core.correlation(cov), n_boot, seed, samples, extra, cov, weights)
+
+
+def _joint(ang: FrictionAngles | None, sens: np.ndarray | None, cov: np.ndarray,
+           names: Sequence[str]) -> dict | None:
+    """Covariance of (θ1, θ2, free parameters) together: [[Σθ, Σθ Sᵀ], [S Σθ, C]]."""
+    if ang is None or sens is None:
+        return None
+    a = ang.cov_deg2
+    top = np.hstack([a, a @ sens.T])
+    bottom = np.hstack([sens @ a, cov])
+    m = np.vstack([top, bottom])
+    return {"param_names": list(_ANGLES) + list(names),
+            "values": [ang.theta1_deg, ang.theta2_deg],
+            "covariance": [[_finite(v) for v in row] for row in m]}
+
+
+def _angles_sensitivity(stage1: _Stage | None, stage2: _Stage | None,
+                        keys: tuple[str, ...]) -> np.ndarray:
+    """d(free parameters)/d(θ1, θ2) through the sequence, shape (len(keys), 2)."""
+    out = np.zeros((len(keys), 2))
+    s1 = None
+    if stage1 is not None:
+        s1 = _input_sensitivity(stage1, stage1.base, _ANGLES)  # (1, 2)
+        out[keys.index("i0")] = s1[0]
+    if stage2 is not None:
+        names = _ANGLES + (("i0",) if stage1 is not None else ())
+        s2 = _input_sensitivity(stage2, stage2.base, names)
+        total = s2[:, :2] + (s2[:, 2:3] @ s1 if s1 is not None else 0.0)
+        for j, k in enumerate(stage2.keys):
+            out[keys.index(k)] = total[j]
+    return out
 
 
 def _finite(v: float | None) -> float | None:
@@ -377,13 +543,7 @@ def _propagate_i0(stage2: _Stage, cov: np.ndarray, keys: tuple[str, ...]) -> np.
 
     dx/dI0 = −(J^T J)^{-1} J^T ∂r/∂I0 (implicit function theorem at the optimum).
     """
-    i0 = stage2.base.friction.i0
-    h = 1e-5 * i0
-    fp = stage2.fun_on(stage2.prob, stage2.base.replace(i0=i0 + h))(stage2.out.x)
-    fm = stage2.fun_on(stage2.prob, stage2.base.replace(i0=i0 - h))(stage2.out.x)
-    dr = (fp - fm) / (2 * h)
-    jac = stage2.out.jac
-    sens = -np.linalg.lstsq(jac, dr, rcond=None)[0]
+    sens = _input_sensitivity(stage2, stage2.base, ("i0",))[:, 0]
     k0 = keys.index("i0")
     idx = [keys.index(k) for k in stage2.keys]
     var_i0 = cov[k0, k0]
@@ -394,24 +554,36 @@ def _propagate_i0(stage2: _Stage, cov: np.ndarray, keys: tuple[str, ...]) -> np.
 
 
 def _sequence_bootstrap(stage1: _Stage | None, stage2: _Stage | None, x: np.ndarray,
-                        n_boot: int, seed: int | None) -> np.ndarray:
+                        n_boot: int, seed: int | None,
+                        angles: FrictionAngles | None) -> np.ndarray:
+    """Residual bootstrap of the sequence: per resample, (θ1, θ2) drawn, I0 refitted on
+    the resampled χ = 0 points, then β (, C_d) on the resampled χ > 0 points."""
     rng = np.random.default_rng(seed)
-    r1 = None if stage1 is None else core.resample_rows(_strata(stage1.prob), n_boot, rng)
-    r2 = None if stage2 is None else core.resample_rows(_strata(stage2.prob), n_boot, rng)
+    e1 = None if stage1 is None else core.residual_draws(
+        stage1.out.residuals, 1, n_boot, rng, stage1.prob.weighted)
+    e2 = None if stage2 is None else core.residual_draws(
+        stage2.out.residuals, len(stage2.keys), n_boot, rng, stage2.prob.weighted)
+    th = None if angles is None else angles.draws(n_boot, rng)
     out = np.full((n_boot, x.size), np.nan)
     for b in range(n_boot):
+        over = {} if th is None else {"theta1_deg": float(th[b, 0]),
+                                      "theta2_deg": float(th[b, 1])}
         try:
             vals = []
-            base2 = None if stage2 is None else stage2.base
+            base2 = None if stage2 is None else stage2.base.replace(**over)
             if stage1 is not None:
-                o1 = core.solve(stage1.fun_on(stage1.prob.take(r1[b])), stage1.out.x,
-                                stage1.lower, stage1.upper, stage1.scale, fast=True)
+                f1 = stage1.fun_on(stage1.prob, stage1.base.replace(**over))
+                o1 = core.solve(core.perturbed(f1, stage1.out.residuals, e1[b]),
+                                stage1.out.x, stage1.lower, stage1.upper, stage1.scale,
+                                fast=True)
                 vals.append(o1.x)
                 if stage2 is not None:
-                    base2 = stage2.base.replace(i0=float(o1.x[0]))
+                    base2 = base2.replace(i0=float(o1.x[0]))
             if stage2 is not None:
-                o2 = core.solve(stage2.fun_on(stage2.prob.take(r2[b]), base2), stage2.out.x,
-                                stage2.lower, stage2.upper, stage2.scale, fast=True)
+                f2 = stage2.fun_on(stage2.prob, base2)
+                o2 = core.solve(core.perturbed(f2, stage2.out.residuals, e2[b]),
+                                stage2.out.x, stage2.lower, stage2.upper, stage2.scale,
+                                fast=True)
                 vals.append(o2.x)
             out[b] = np.concatenate(vals)
         except (ConvergenceError, ParameterError, ValueError, np.linalg.LinAlgError):

@@ -45,6 +45,30 @@ def _weights(data: StoppingData) -> tuple[np.ndarray, bool]:
     return 1.0 / data.hstop_std_over_d, True
 
 
+def _unweighted(data: StoppingData) -> StoppingData:
+    return StoppingData(data.chi_per_cm2, data.theta_deg, data.hstop_over_d, None)
+
+
+def _solve_checked(make_fun, data: StoppingData, n_free: int, x0, lower, upper, scale,
+                   what: str) -> tuple[core.LsqOutcome, StoppingData, str, list[str]]:
+    """Solve; if the σ are inconsistent with the scatter, refuse them (:mod:`.core`).
+
+    ``make_fun(data)`` builds the residual function of a table. Returns the optimum, the
+    table actually fitted, the weights state (``none``/``used``/``refused``) and warnings.
+    """
+    out = core.solve(make_fun(data), x0, lower, upper, scale, what=what)
+    if data.hstop_std_over_d is None:
+        return out, data, "none", []
+    reason = core.weights_inconsistency(out.chi2, len(data) - n_free)
+    if reason is None:
+        return out, data, "used", []
+    plain = _unweighted(data)
+    out = core.solve(make_fun(plain), out.x, lower, upper, scale, what=what)
+    red = out.chi2 / (len(data) - n_free)
+    return out, plain, "refused", [core.refused_weights_warning(what, "hstop_std_over_d",
+                                                                reason, red)]
+
+
 def _cap(data: StoppingData) -> float:
     return 10.0 * float(np.max(data.hstop_over_d)) + 100.0
 
@@ -108,26 +132,27 @@ def fit_hstop_per_density(data: StoppingData, *, params: ModelParams = PAPER,
     x_scale = np.r_[1.0, 0.1, np.ones(k)]
     cap = _cap(data)
 
-    def make_fun(rows: np.ndarray | None):
-        sub = data if rows is None else data.take(rows)
-        g = group if rows is None else group[rows]
+    def make_fun(sub: StoppingData):
         w, _ = _weights(sub)
 
         def fun(x: np.ndarray) -> np.ndarray:
-            tan1 = np.tan(np.radians(x[2:]))[g]
+            tan1 = np.tan(np.radians(x[2:]))[group]
             model = hstop_over_d_model(sub.theta_deg, tan1, x[0], x[1], params)
             return (np.minimum(model, cap) - sub.hstop_over_d) * w
         return fun
 
-    out = core.solve(make_fun(None), x0, lower, upper, x_scale, what="fit_hstop_per_density")
+    out, data, wstate, wwarn = _solve_checked(make_fun, data, 2 + k, x0, lower, upper,
+                                              x_scale, "fit_hstop_per_density")
     _, weighted = _weights(data)
     cov, redchi2, _ = core.covariance(out.jac, out.chi2, len(data), weighted)
     samples = None
     if n_boot:
-        samples = core.bootstrap(make_fun, group, out.x, lower, upper, x_scale, n_boot, seed)
+        samples = core.bootstrap(make_fun(data), out.residuals, out.x, lower, upper, x_scale,
+                                 n_boot, seed, weighted=weighted)
     names = ["theta2_deg", "lambda"] + [theta1_name(c) for c in chis]
     units = ["deg", ""] + ["deg"] * k
     ests, warns = estimates(names, out.x, cov, out.at_bound, samples, units)
+    warns = wwarn + warns
     counts = np.bincount(group, minlength=k)
     for c, m in zip(chis, counts, strict=True):
         if m < 3:
@@ -139,7 +164,8 @@ def fit_hstop_per_density(data: StoppingData, *, params: ModelParams = PAPER,
                      weighted, out.residuals, "absolute", warnings=tuple(warns),
                      correlation=core.correlation(cov), n_boot=n_boot, seed=seed,
                      boot_samples=samples,
-                     extra={"chi_per_cm2": [float(c) for c in chis]})
+                     extra={"chi_per_cm2": [float(c) for c in chis]}, covariance=cov,
+                     weights=wstate)
 
 
 def _chi_dd(chi_per_cm2: np.ndarray, params: ModelParams) -> np.ndarray:
@@ -148,19 +174,23 @@ def _chi_dd(chi_per_cm2: np.ndarray, params: ModelParams) -> np.ndarray:
             * params.grains.diameter_m)
 
 
-def _wls_line(x: np.ndarray, y: np.ndarray, w2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Weighted least-squares line through the rows of y (closed form, vectorised)."""
-    sw = w2.sum()
-    xm = (w2 * x).sum() / sw
-    ym = (y * w2).sum(axis=-1) / sw
-    slope = ((y - ym[..., None]) * (w2 * (x - xm))).sum(axis=-1) / (w2 * (x - xm) ** 2).sum()
-    return ym - slope * xm, slope
+def _gls_line(x: np.ndarray, y: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Generalised least-squares line(s) y = a + s x with weight matrix W = Σ⁻¹.
+
+    ``y`` is (n,) or (m, n) (one line per row); returns (..., 2) = (a, s), closed form
+    (XᵀWX)⁻¹XᵀW y.
+    """
+    design = np.column_stack([np.ones_like(x), x])
+    a = design.T @ w @ design
+    return np.linalg.solve(a, design.T @ w @ np.asarray(y).T).T
 
 
 def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
                    theta1_std_deg: np.ndarray | None = None, *,
                    params: ModelParams = PAPER,
-                   theta1_samples_deg: np.ndarray | None = None) -> FitResult:
+                   theta1_samples_deg: np.ndarray | None = None,
+                   theta1_cov_deg2: np.ndarray | None = None, n_boot: int = 1000,
+                   seed: int | None = 0) -> FitResult:
     """Fit tan θ1(χ) = tan θ1(0) + α χ D d (paper Fig. 2 inset).
 
     Parameters
@@ -168,20 +198,29 @@ def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
     chi_per_cm2, theta1_deg : array_like
         Densities [cm⁻²] and their θ1 [deg] (at least two densities).
     theta1_std_deg : array_like, optional
-        Standard errors of θ1 [deg]; if all finite and > 0 the fit is weighted by
-        1/σ(tan θ1) = cos²θ1/σ(θ1), else unweighted (errors from the scatter).
+        Standard errors of θ1 [deg] (used when ``theta1_cov_deg2`` is not given).
     params : ModelParams
         Gives D and d (and the base of ``result.params``).
     theta1_samples_deg : ndarray, optional
         Bootstrap samples of θ1, shape (n_boot, n_densities), e.g. from
         :func:`fit_hstop_per_density`; the line refitted to each gives the 95 % intervals.
-        Without them the intervals are Student-t intervals of the linear fit.
+    theta1_cov_deg2 : ndarray, optional
+        Full covariance of the θ1 [deg²] (the per-density fit's θ1 share θ2 and λ, so
+        they are correlated); the fit is then generalised least squares.
+    n_boot, seed : int
+        Residual bootstrap of the line when no samples are given or the weights are
+        refused (closed form, vectorised).
+
+    The fit is weighted by the θ1 covariance (tan θ1 errors through d tan θ/dθ = 1/cos²θ)
+    when it is consistent with the scatter about the line (:mod:`.core`), else unweighted
+    with the covariance scaled by the reduced χ² and a warning.
 
     Returns
     -------
     FitResult
         Estimates ``tan_theta1_0`` and ``alpha``.
     """
+    n_boot = core.check_n_boot(n_boot)
     chi = np.asarray(chi_per_cm2, dtype=float)
     th1 = np.asarray(theta1_deg, dtype=float)
     if np.unique(chi).size < 2:
@@ -193,36 +232,67 @@ def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
                               "values")
     x = _chi_dd(chi, params)
     y = np.tan(np.radians(th1))
+    n = y.size
     warns: list[str] = []
-    weighted = False
-    w = np.ones_like(y)
-    if theta1_std_deg is not None:
-        s = np.asarray(theta1_std_deg, dtype=float)
-        if np.all(np.isfinite(s) & (s > 0)):
-            w = np.cos(np.radians(th1)) ** 2 / np.radians(s)
-            weighted = True
-        else:
-            warns.append("some theta1 standard errors are missing: the linear law is fitted "
-                         "unweighted")
+    jac_t = np.radians(1.0) / np.cos(np.radians(th1)) ** 2   # d tan θ1 / dθ1 [1/deg]
+    sigma_t = None
+    if theta1_cov_deg2 is not None:
+        c = np.asarray(theta1_cov_deg2, dtype=float)
+        if c.shape == (n, n) and np.all(np.isfinite(c)):
+            sigma_t = c * np.outer(jac_t, jac_t)
+    elif theta1_std_deg is not None:
+        sd = np.asarray(theta1_std_deg, dtype=float)
+        if np.all(np.isfinite(sd) & (sd > 0)):
+            sigma_t = np.diag((sd * jac_t) ** 2)
+    if sigma_t is not None:
+        try:
+            chol = np.linalg.cholesky(sigma_t)
+        except np.linalg.LinAlgError:
+            chol = None
+        if chol is None:
+            sigma_t = None
+    if sigma_t is None and (theta1_std_deg is not None or theta1_cov_deg2 is not None):
+        warns.append("some theta1 standard errors are missing: the linear law is fitted "
+                     "unweighted")
+    whiten = np.eye(n) if sigma_t is None else np.linalg.inv(chol)
+    weights = "none" if sigma_t is None else "used"
 
-    def fun(p: np.ndarray) -> np.ndarray:
-        t1 = tan_theta1_of_chi(chi * PER_CM2, tan_theta1_0=p[0], alpha=p[1],
-                               pillar_diameter_m=params.drag.pillar_diameter_m,
-                               grain_diameter_m=params.grains.diameter_m)
-        return (t1 - y) * w
+    def design_fit(w_mat: np.ndarray, yy: np.ndarray) -> np.ndarray:
+        return _gls_line(x, yy, w_mat.T @ w_mat)
 
-    lower, upper, scale = [1e-6, -1e5], [10.0, 1e5], [0.01, 1.0]
-    a0, s0 = _wls_line(x, y, w**2)
-    out = core.solve(fun, [float(a0), float(s0)], lower, upper, scale, what="fit_linear_law")
-    cov, redchi2, _ = core.covariance(out.jac, out.chi2, y.size, weighted)
-    dof = y.size - 2
-    if theta1_samples_deg is not None:
+    p_hat = design_fit(whiten, y)
+    design = np.column_stack([np.ones_like(x), x])
+    resid = whiten @ (design @ p_hat - y)
+    chi2 = float(resid @ resid)
+    dof = n - 2
+    if weights == "used":
+        reason = core.weights_inconsistency(chi2, dof)
+        if reason is not None:
+            whiten = np.eye(n)
+            weights = "refused"
+            p_hat = design_fit(whiten, y)
+            resid = design @ p_hat - y
+            chi2 = float(resid @ resid)
+            warns.append(core.refused_weights_warning(
+                "fit_linear_law", "theta1 covariance", reason,
+                chi2 / dof if dof > 0 else float("nan")))
+    weighted = weights == "used"
+    jac = whiten @ design
+    cov, redchi2, _ = core.covariance(jac, chi2, n, weighted)
+    samples = None
+    if weighted and theta1_samples_deg is not None:
         ts = np.tan(np.radians(np.asarray(theta1_samples_deg, dtype=float)))
-        a_b, s_b = _wls_line(x, ts, w**2)
-        samples = np.column_stack([a_b, s_b])
-    else:
-        samples = None
-    ests, more = estimates(["tan_theta1_0", "alpha"], out.x, cov, out.at_bound, samples)
+        ts = ts[np.all(np.isfinite(ts), axis=1)]
+        samples = design_fit(whiten, ts)
+    elif n_boot and dof > 0:
+        rng = np.random.default_rng(seed)
+        e = core.residual_draws(resid, 2, n_boot, rng, weighted)
+        # y* = model + Σ^{1/2} e*, refitted in closed form
+        chol_w = np.linalg.inv(whiten)
+        ys = (design @ p_hat)[None, :] - e @ chol_w.T
+        samples = design_fit(whiten, ys)
+    at_bound = np.zeros(2, dtype=bool)
+    ests, more = estimates(["tan_theta1_0", "alpha"], p_hat, cov, at_bound, samples)
     warns += more
     if samples is None:
         tq = stats.t.ppf(0.975, dof) if dof > 0 else np.nan
@@ -231,16 +301,17 @@ def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
         ests = tuple(Estimate(e.name, e.value, e.std,
                               (e.value - tq * e.std, e.value + tq * e.std), True, e.at_bound)
                      for e in ests)
-    if out.x[1] < 0:
-        warns.append(f"alpha = {out.x[1]:.4g} < 0: the pillars lower theta1; "
+    if p_hat[1] < 0:
+        warns.append(f"alpha = {p_hat[1]:.4g} < 0: the pillars lower theta1; "
                      "result.params keeps alpha = 0")
-    theta1_0 = th1[chi == 0][0] if np.any(chi == 0) else math.degrees(math.atan(out.x[0]))
-    fitted = params.replace(theta1_deg=float(theta1_0), alpha=max(float(out.x[1]), 0.0))
-    extra = {"theta1_0_deg": math.degrees(math.atan(out.x[0]))}
-    return FitResult("linear_law", ests, fitted, y.size, out.chi2, redchi2, weighted,
-                     out.residuals, "absolute", warnings=tuple(warns),
+    theta1_0 = th1[chi == 0][0] if np.any(chi == 0) else math.degrees(math.atan(p_hat[0]))
+    fitted = params.replace(theta1_deg=float(theta1_0), alpha=max(float(p_hat[1]), 0.0))
+    extra = {"theta1_0_deg": math.degrees(math.atan(p_hat[0]))}
+    return FitResult("linear_law", ests, fitted, n, chi2, redchi2, weighted,
+                     resid, "absolute", warnings=tuple(warns),
                      correlation=core.correlation(cov), n_boot=0 if samples is None
-                     else samples.shape[0], boot_samples=samples, extra=extra)
+                     else samples.shape[0], seed=seed, boot_samples=samples, extra=extra,
+                     covariance=cov, weights=weights)
 
 
 def fit_hstop_alpha(data: StoppingData, *, params: ModelParams = PAPER,
@@ -267,10 +338,8 @@ def fit_hstop_alpha(data: StoppingData, *, params: ModelParams = PAPER,
     x0 = [min(s.friction.theta1_deg, t_min0 - 0.5), s.stopping.alpha,
           max(s.friction.theta2_deg, data.theta_deg.max() + 0.5), s.stopping.lambda_]
     cap = _cap(data)
-    group = np.searchsorted(chis, data.chi_per_cm2)
 
-    def make_fun(rows: np.ndarray | None):
-        sub = data if rows is None else data.take(rows)
+    def make_fun(sub: StoppingData):
         w, _ = _weights(sub)
         chi_m2 = sub.chi_per_cm2 * PER_CM2
 
@@ -282,30 +351,35 @@ def fit_hstop_alpha(data: StoppingData, *, params: ModelParams = PAPER,
         return fun
 
     scale = [1.0, 1.0, 1.0, 0.1]
-    out = core.solve(make_fun(None), x0, lower, upper, scale, what="fit_hstop_alpha")
+    out, data, wstate, wwarn = _solve_checked(make_fun, data, 4, x0, lower, upper, scale,
+                                              "fit_hstop_alpha")
     _, weighted = _weights(data)
     cov, redchi2, _ = core.covariance(out.jac, out.chi2, len(data), weighted)
     samples = None
     if n_boot:
-        samples = core.bootstrap(make_fun, group, out.x, lower, upper, scale, n_boot, seed)
+        samples = core.bootstrap(make_fun(data), out.residuals, out.x, lower, upper, scale,
+                                 n_boot, seed, weighted=weighted)
     ests, warns = estimates(["theta1_0_deg", "alpha", "theta2_deg", "lambda"], out.x, cov,
                             out.at_bound, samples, ["deg", "", "deg", ""])
+    warns = wwarn + warns
     fitted = params.replace(theta1_deg=out.x[0], alpha=out.x[1], theta2_deg=out.x[2],
                             lambda_=out.x[3])
     return FitResult("hstop_alpha", ests, fitted, len(data), out.chi2, redchi2, weighted,
                      out.residuals, "absolute", warnings=tuple(warns),
                      correlation=core.correlation(cov), n_boot=n_boot, seed=seed,
                      boot_samples=samples,
-                     extra={"tan_theta1_0": math.tan(math.radians(out.x[0]))})
+                     extra={"tan_theta1_0": math.tan(math.radians(out.x[0]))},
+                     covariance=cov, weights=wstate)
 
 
 def fit_hstop(data: StoppingData, *, params: ModelParams = PAPER, n_boot: int = 1000,
               seed: int | None = 0, global_alpha: bool = True) -> StoppingFitResult:
     """The paper's stopping fits in order: per-density θ1, the linear law, global α.
 
-    The linear law is weighted by the per-density θ1 standard errors and its 95 %
-    intervals come from refitting the line to every bootstrap resample of the
-    per-density fit, so they carry the scatter of the stopping data. With a single
+    The linear law is fitted by generalised least squares with the per-density fit's θ1
+    covariance (the θ1 share θ2 and λ) and its 95 % intervals come from refitting the
+    same line to every bootstrap resample of the per-density fit, so σ and interval carry
+    the same errors. With a single
     density there is no α: the result says so in ``warnings`` (``linear_law`` and
     ``global_alpha`` are None).
     """
@@ -324,7 +398,9 @@ def fit_hstop(data: StoppingData, *, params: ModelParams = PAPER, n_boot: int = 
         if samples is not None:
             samples = samples[np.all(np.isfinite(samples), axis=1)]
         law = fit_linear_law(np.array(chis), th1, sd, params=per.params,
-                             theta1_samples_deg=samples)
+                             theta1_samples_deg=samples,
+                             theta1_cov_deg2=per.covariance[2:, 2:], n_boot=n_boot,
+                             seed=seed)
         fitted = law.params
         if global_alpha and len(data) > 4:
             glob = fit_hstop_alpha(data, params=params, start=law.params, n_boot=n_boot,

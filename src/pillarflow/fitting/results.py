@@ -2,8 +2,10 @@
 
 Every fit returns a :class:`FitResult` (the stopping fit a :class:`StoppingFitResult`
 grouping three of them). A result prints a readable table (``print(result)``), converts to
-a JSON-friendly dictionary (:meth:`FitResult.to_dict`, flat keys ``<name>``,
-``<name>_std``, ``<name>_ci95``) and gives the fitted model as ``result.params``, a
+a JSON-friendly dictionary (:meth:`FitResult.to_dict`: flat keys ``<name>``,
+``<name>_std``, ``<name>_ci95``, and the arrays ``param_names``, ``values``, ``std``,
+``ci95``, ``covariance`` in ``param_names`` order; schema in ``docs/fitting.md``) and
+gives the fitted model as ``result.params``, a
 :class:`~pillarflow.params.ModelParams` that :func:`pillarflow.predict` accepts.
 """
 
@@ -108,6 +110,12 @@ class FitResult:
         Refitted free parameters, shape (n_boot, n_free).
     extra : mapping
         Fit-specific entries added to :meth:`to_dict` (e.g. per-density values).
+    covariance : ndarray
+        Covariance of the free parameters (order of :attr:`free_names`), every error
+        source included (for the flow fits: the propagated θ1, θ2 and I0 terms).
+    weights : str
+        ``none`` (no σ given), ``used`` (σ given and consistent with the scatter) or
+        ``refused`` (σ given but inconsistent: the fit is unweighted; see ``warnings``).
     """
 
     kind: str
@@ -126,6 +134,18 @@ class FitResult:
     seed: int | None = None
     boot_samples: np.ndarray | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
+    covariance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    weights: str = "none"
+
+    def __post_init__(self) -> None:
+        p = sum(1 for e in self.estimates if e.free)
+        cov = np.asarray(self.covariance, dtype=float)
+        if cov.shape != (p, p):
+            # callers that give only the correlation: rebuild C from it and the std
+            sd = np.array([e.std for e in self.estimates if e.free], dtype=float)
+            corr = np.asarray(self.correlation, dtype=float)
+            cov = corr * np.outer(sd, sd) if corr.shape == (p, p) else np.diag(sd**2)
+            object.__setattr__(self, "covariance", cov)
 
     @property
     def free_names(self) -> tuple[str, ...]:
@@ -158,10 +178,26 @@ class FitResult:
         return float(self.correlation[names.index(a), names.index(b)])
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly dictionary (non-finite numbers become ``None``)."""
+        """JSON-friendly dictionary (non-finite numbers become ``None``).
+
+        Besides the flat keys, ``param_names`` (free parameters), ``values``, ``std``,
+        ``ci95`` and ``covariance`` (a p × p list of lists) in that order: what a
+        correlated posterior draw N(values, covariance) needs (``docs/fitting.md``).
+        """
         out: dict[str, Any] = {"kind": self.kind}
         for e in self.estimates:
             out.update(e.to_dict())
+        free = [e for e in self.estimates if e.free]
+        out.update({
+            "param_names": [e.name for e in free],
+            "units": [e.unit for e in free],
+            "values": [_num(e.value) for e in free],
+            "std": [_num(e.std) for e in free],
+            "ci95": [None if e.ci95 is None else [_num(e.ci95[0]), _num(e.ci95[1])]
+                     for e in free],
+            "covariance": [[_num(v) for v in row] for row in np.asarray(self.covariance)],
+            "weights": self.weights,
+        })
         out.update({
             "redchi2": _num(self.redchi2), "chi2": _num(self.chi2),
             "n_points": int(self.n_points), "n_free": self.n_free, "dof": self.dof,
@@ -192,8 +228,10 @@ class FitResult:
         return "\n".join(lines)
 
     def __str__(self) -> str:
+        wtext = {"used": "weighted", "refused": "unweighted (weights refused)"}.get(
+            self.weights, "weighted" if self.weighted else "unweighted")
         head = (f"{self.kind} fit: {self.n_points} points, {self.n_free} free, "
-                f"{'weighted' if self.weighted else 'unweighted'} {self.residual_kind} "
+                f"{wtext} {self.residual_kind} "
                 f"residuals, reduced chi2 = {_fmt(self.redchi2)}")
         if self.n_boot:
             head += f", bootstrap {self.n_boot} (seed {self.seed})"
@@ -269,6 +307,9 @@ class StoppingFitResult:
         out["redchi2"] = _num(pd.redchi2)
         out["n_points"] = pd.n_points
         out["weighted"] = pd.weighted
+        pdd = pd.to_dict()
+        for key in ("param_names", "units", "values", "std", "ci95", "covariance", "weights"):
+            out[key] = pdd[key]
         out["warnings"] = list(self.warnings)
         out["per_density"] = pd.to_dict()
         out["linear_law"] = None if law is None else law.to_dict()

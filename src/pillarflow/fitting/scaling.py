@@ -12,6 +12,12 @@ linear in b, so the least-squares optimum is closed-form and the bootstrap is ve
 Pouliquen (1999) found b ≈ 0.14 for glass beads without pillars; the paper finds that the
 data with pillars fall below it. Points with h ≤ h_stop or θ ≤ θ1(χ) (X = 0) are excluded
 with a warning.
+
+Uncertainty follows :mod:`.core`: ``Q_tilde_std`` weights are refused (with a warning)
+when the weighted χ² is inconsistent with them; the covariance is scaled by the reduced χ²
+when unweighted; the 95 % interval is a residual bootstrap (closed form, vectorised). The
+h_stop law's own uncertainty is not propagated into b (neither into σ nor into the
+interval).
 """
 
 from __future__ import annotations
@@ -94,7 +100,9 @@ def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
     kind = Residuals.parse(residuals)
     rows = np.arange(len(data))
     if densities is not None:
-        rows = rows[np.isin(data.chi_per_cm2, np.asarray(densities, dtype=float))]
+        dens = np.asarray(densities, dtype=float)
+        near = np.isclose(data.chi_per_cm2[:, None], dens[None, :], rtol=1e-6, atol=1e-9)
+        rows = rows[np.any(near, axis=1)]
     x_all = pouliquen_abscissa(data, params)
     warns: list[str] = []
     bad = rows[x_all[rows] <= 0]
@@ -106,22 +114,24 @@ def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
         raise DataFormatError(f"fit_scaling: {rows.size} usable flow point(s); need at least 2")
     x, q = x_all[rows], data.Q_tilde[rows]
     s = None if data.Q_tilde_std is None else data.Q_tilde_std[rows]
-    b = float(_estimate(x, q, s, kind, np.arange(rows.size)))
-    r = _residuals(b, x, q, s, kind)
-    # Jacobian of the residuals with respect to b (analytic: the model is b·X)
-    jac = (np.full(rows.size, 1.0 / b) if kind is Residuals.LOG else x)
+    b, r, jac, chi2 = _solve(x, q, s, kind)
+    weights = "none" if s is None else "used"
     if s is not None:
-        jac = jac * (q / s if kind is Residuals.LOG else 1.0 / s)
-    elif kind is Residuals.RELATIVE:
-        jac = jac / q
-    chi2 = float(r @ r)
+        reason = core.weights_inconsistency(chi2, rows.size - 1)
+        if reason is not None:
+            s = None
+            weights = "refused"
+            b, r, jac, chi2 = _solve(x, q, s, kind)
+            warns.append(core.refused_weights_warning("fit_scaling", "Q_tilde_std", reason,
+                                                      chi2 / (rows.size - 1)))
     cov, redchi2, _ = core.covariance(jac[:, None], chi2, rows.size, s is not None)
     ci = None
     samples = None
     if n_boot:
-        strata = np.unique(data.chi_per_cm2[rows], return_inverse=True)[1]
-        idx = core.resample_rows(strata, n_boot, np.random.default_rng(seed))
-        samples = _estimate(x, q, s, kind, idx)[:, None]
+        rng = np.random.default_rng(seed)
+        e = core.residual_draws(r, 1, n_boot, rng, s is not None)
+        q_star = _resampled(b, x, q, s, kind, e)
+        samples = _estimate_rows(x, q_star, s, kind)[:, None]
         lo, hi = np.percentile(samples[:, 0], [2.5, 97.5])
         ci = (float(lo), float(hi))
     est = Estimate("b", b, float(np.sqrt(cov[0, 0])), ci)
@@ -129,4 +139,42 @@ def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
              "rows": rows.tolist()}
     return FitResult("scaling", (est,), params, rows.size, chi2, redchi2, s is not None, r,
                      kind.value, tuple(int(i) for i in bad), tuple(warns),
-                     np.ones((1, 1)), n_boot, seed, samples, extra)
+                     np.ones((1, 1)), n_boot, seed, samples, extra, cov, weights)
+
+
+def _solve(x: np.ndarray, q: np.ndarray, s: np.ndarray | None, kind: Residuals
+           ) -> tuple[float, np.ndarray, np.ndarray, float]:
+    """Closed-form b, residuals, the Jacobian dr/db and χ²."""
+    b = float(_estimate(x, q, s, kind, np.arange(x.size)))
+    r = _residuals(b, x, q, s, kind)
+    # Jacobian of the residuals with respect to b (analytic: the model is b·X)
+    jac = (np.full(x.size, 1.0 / b) if kind is Residuals.LOG else x)
+    if s is not None:
+        jac = jac * (q / s if kind is Residuals.LOG else 1.0 / s)
+    elif kind is Residuals.RELATIVE:
+        jac = jac / q
+    return b, r, jac, float(r @ r)
+
+
+def _resampled(b: float, x: np.ndarray, q: np.ndarray, s: np.ndarray | None,
+               kind: Residuals, e: np.ndarray) -> np.ndarray:
+    """Q̃* (n_boot, n) with residuals e* about the fit (the inverse of :func:`_residuals`)."""
+    m = b * x
+    if kind is Residuals.LOG:
+        scale = 1.0 if s is None else s / q
+        return m * np.exp(-e * scale)
+    scale = s if s is not None else (q if kind is Residuals.RELATIVE else 1.0)
+    return m - e * scale
+
+
+def _estimate_rows(x: np.ndarray, q_star: np.ndarray, s: np.ndarray | None,
+                   kind: Residuals) -> np.ndarray:
+    """b of every row of Q̃* (n_boot, n), the estimator of :func:`_estimate` broadcast."""
+    if kind is Residuals.LOG:
+        w = np.ones_like(q_star) if s is None else (q_star / s) ** 2
+        return np.exp((w * np.log(q_star / x)).sum(-1) / w.sum(-1))
+    if s is not None:
+        w = np.broadcast_to(1.0 / s**2, q_star.shape)
+    else:
+        w = 1.0 / q_star**2 if kind is Residuals.RELATIVE else np.ones_like(q_star)
+    return (w * x * q_star).sum(-1) / (w * x**2).sum(-1)
