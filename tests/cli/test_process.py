@@ -71,3 +71,34 @@ def test_bad_file_exit_2(capsys, tmp_path):
     cap = capsys.readouterr()
     assert cap.out == ""
     assert "bad.csv" in cap.err and "time_s" in cap.err
+
+
+def test_h_mm_with_h_over_d_is_an_error(capsys, records):
+    assert main(["process", str(records[0]), "--h-mm", "4", "--h-over-d", "9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--h-mm" in err[0] and "--h-over-d" in err[0], err
+
+
+def test_warnings_one_channel_one_format(tmp_path):
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    rec, _ = synthetic_record(seed=3, q_kg_s=0.2, plateau_s=15, tail_s=4)
+    m = rec.mass_kg.copy()
+    m[len(m) // 2] += 0.5  # a spike: a DataRepairWarning from the lab pipeline
+    meta = {"theta_deg": 29.5, "chi_per_cm2": 0.51, "h_mm": 4.5, "run_id": "spiky"}
+    a = write_scale_record(tmp_path / "a.csv", rec.time_s, m, meta)
+    t = np.arange(0.0, 20.0, 0.02)  # no flow at all: a NoPlateauWarning, grouped away
+    b = write_scale_record(tmp_path / "b.csv", t, 1e-4 * np.sin(t), {**meta, "run_id": "b"})
+    res = subprocess.run([sys.executable, "-m", "pillarflow.cli", "process", str(a), str(b),
+                          "--out", str(tmp_path / "t.csv")], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    lines = [x for x in res.stderr.splitlines() if x.strip()]
+    assert len(lines) >= 2
+    for line in lines:
+        assert line.startswith("pillarflow process: warning: "), line
+        assert ".py:" not in line, line
+    assert len(lines) == len(set(lines))

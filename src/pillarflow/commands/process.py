@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from ..errors import PillarflowWarning
+from ..errors import ParameterError
 from ..params import PAPER
 from ._common import add_json_flag, check_writable, print_json
 from .predict import add_override_flags, overrides_from
@@ -27,8 +29,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     g = p.add_argument_group("run conditions (override the files' metadata)")
     g.add_argument("--theta-deg", type=float, help="slope θ [deg]")
     g.add_argument("--chi-per-cm2", type=float, help="pillar density χ [cm⁻²]")
-    g.add_argument("--h-over-d", type=float, help="measured layer thickness h/d")
-    g.add_argument("--h-mm", type=float, help="measured layer thickness h [mm]")
+    g.add_argument("--h-over-d", type=float,
+                   help="measured layer thickness h/d (not with --h-mm)")
+    g.add_argument("--h-mm", type=float,
+                   help="measured layer thickness h [mm] (not with --h-over-d)")
     g.add_argument("--gate-mm", type=float, help="gate aperture H [mm]")
     a = p.add_argument_group("analysis")
     a.add_argument("--smooth-s", type=float, default=1.0,
@@ -59,9 +63,34 @@ def _fmt(v: float, spec: str = ".4g") -> str:
     return "nan" if v != v else format(v, spec)
 
 
+class _WarningLines:
+    """Every Python warning of a block as one ``PROG: warning: Category: message`` line on
+    stderr, at once (progress through a long list of files), each distinct line once."""
+
+    def __init__(self, prog: str) -> None:
+        self.prog = prog
+        self.seen: set[str] = set()
+
+    @contextlib.contextmanager
+    def caught(self) -> Iterator[None]:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            yield
+        for w in caught:
+            text = " ".join(str(w.message).split())
+            line = f"{self.prog}: warning: {w.category.__name__}: {text}"
+            if line not in self.seen:
+                self.seen.add(line)
+                print(line, file=sys.stderr)
+
+
 def run(args: argparse.Namespace) -> int:
     from ..lab import Campaign, PlateauOptions, analyse_run
 
+    if args.h_mm is not None and args.h_over_d is not None:
+        raise ParameterError(
+            f"--h-mm = {args.h_mm:g} and --h-over-d = {args.h_over_d:g} are both given; give "
+            "one of them (h_mm = h_over_d × d)")
     params = PAPER.replace(**overrides_from(args))
     options = PlateauOptions(smooth_s=args.smooth_s, min_plateau_s=args.min_plateau_s)
     outputs = [(args.plot, "--plot"), (args.out, "--out"), (args.runs_out, "--runs-out")]
@@ -71,21 +100,17 @@ def run(args: argparse.Namespace) -> int:
     conditions = {"theta_deg": args.theta_deg, "chi_per_cm2": args.chi_per_cm2,
                   "h_over_d": args.h_over_d, "h_mm": args.h_mm, "gate_mm": args.gate_mm}
     results = []
+    say = _WarningLines("pillarflow process")
     for path in args.files:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", PillarflowWarning)
+        with say.caught():
             results.append(analyse_run(path, params=params, options=options, **conditions))
-        for w in caught:
-            print(f"pillarflow process: warning: {w.category.__name__}: {w.message}",
-                  file=sys.stderr)
     campaign = Campaign(results, params)
-    with warnings.catch_warnings(record=True):
-        warnings.simplefilter("always", PillarflowWarning)
+    with say.caught():
         groups = campaign.groups()
-    if args.out is not None:
-        campaign.table().to_csv(args.out, force=True)
-    if args.runs_out is not None:
-        campaign.run_table().to_csv(args.runs_out, force=True)
+        if args.out is not None:
+            campaign.table().to_csv(args.out, force=True)
+        if args.runs_out is not None:
+            campaign.run_table().to_csv(args.runs_out, force=True)
     if args.plot is not None:
         from ..viz.lab_plots import plot_runs
 
