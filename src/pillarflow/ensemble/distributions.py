@@ -1,0 +1,353 @@
+"""Distributions of an ensemble's inputs and their seeded samples.
+
+An ensemble's inputs are a list of independent *components*:
+
+* :class:`Uniform` — a range ``NAME=LO:HI`` (``--vary``), uniform on [LO, HI];
+* :class:`Choice` — a list ``NAME=a,b,c``, each value with probability 1/k (numbers or
+  names such as a friction law);
+* :class:`Posterior` — the joint posterior of a fit: a multivariate normal
+  N(x̂, Σ) with the fit's best values x̂ and covariance Σ, so draws keep the parameters'
+  correlations (Gauss–Newton approximation of the posterior, flat prior).
+
+Every component maps columns of a matrix U of uniform numbers in (0, 1) to values; U is
+drawn once for the whole ensemble (plain Monte Carlo, Latin hypercube or scrambled
+Sobol' points from :mod:`scipy.stats.qmc`) from the seed, so member *i*'s inputs depend only
+on (seed, N, method, i) and never on which worker ran it or in which order.
+
+The normal block uses the inverse-CDF transform and the Cholesky factor L of Σ
+(Σ = L Lᵀ):
+
+.. math:: x = \\hat x + L\\,z, \\qquad z_j = \\Phi^{-1}(u_j),
+
+so with independent u the draws have covariance Σ exactly in expectation.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import stats
+from scipy.stats import qmc
+
+from ..errors import DataFormatError, ParameterError
+
+_EPS = 1e-12
+
+
+class Sampling(enum.Enum):
+    """How the uniform matrix U is drawn."""
+
+    RANDOM = "random"
+    LHS = "lhs"
+    SOBOL = "sobol"
+
+    @classmethod
+    def parse(cls, value: str | Sampling) -> Sampling:
+        if isinstance(value, Sampling):
+            return value
+        try:
+            return cls(str(value).lower())
+        except ValueError:
+            raise ParameterError(f"sampling = {value!r}; valid choices: "
+                                 + ", ".join(m.value for m in cls)) from None
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """A parameter uniform on [low, high] (low < high, both finite)."""
+
+    name: str
+    low: float
+    high: float
+
+    def __post_init__(self) -> None:
+        lo, hi = float(self.low), float(self.high)
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise ParameterError(f"--vary {self.name}={self.low}:{self.high}: the bounds must "
+                                 "be finite numbers")
+        if not lo < hi:
+            raise ParameterError(
+                f"--vary {self.name}={self.low:g}:{self.high:g} has no support: valid range "
+                f"LO < HI (for a fixed value write {self.name}={self.low:g})")
+        object.__setattr__(self, "low", lo)
+        object.__setattr__(self, "high", hi)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return (self.name,)
+
+    @property
+    def dim(self) -> int:
+        return 1
+
+    def transform(self, u: np.ndarray) -> dict[str, np.ndarray]:
+        """Values from uniform numbers, shape (n, 1)."""
+        return {self.name: self.low + u[:, 0] * (self.high - self.low)}
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": self.name, "kind": "uniform", "low": self.low, "high": self.high}
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A parameter taking one of ``values`` with equal probability."""
+
+    name: str
+    values: tuple[Any, ...]
+
+    def __post_init__(self) -> None:
+        vals = tuple(self.values)
+        if not vals:
+            raise ParameterError(f"--vary {self.name}= lists no value; give NAME=a,b,c")
+        for v in vals:
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ParameterError(f"--vary {self.name}: value {v!r} is not finite")
+        object.__setattr__(self, "values", vals)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return (self.name,)
+
+    @property
+    def dim(self) -> int:
+        return 1
+
+    def transform(self, u: np.ndarray) -> dict[str, np.ndarray]:
+        k = len(self.values)
+        idx = np.minimum((u[:, 0] * k).astype(np.int64), k - 1)
+        return {self.name: np.asarray(self.values, dtype=object)[idx]}
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": self.name, "kind": "choice", "values": list(self.values)}
+
+
+@dataclass(frozen=True)
+class Posterior:
+    """The joint normal posterior N(mean, cov) of fitted parameters.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Parameter names as the scenarios know them (``beta``, ``cd``, ``i0``, ...).
+    mean : array, shape (k,)
+        Best-fit values.
+    cov : array, shape (k, k)
+        Covariance of the estimates (symmetric positive definite).
+    source : str
+        Where it came from (file and fit), for reports.
+    """
+
+    names: tuple[str, ...]
+    mean: np.ndarray
+    cov: np.ndarray
+    source: str = ""
+    chol: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        names = tuple(self.names)
+        mean = np.asarray(self.mean, dtype=float).reshape(-1)
+        cov = np.asarray(self.cov, dtype=float)
+        k = len(names)
+        if k == 0 or mean.shape != (k,) or cov.shape != (k, k):
+            raise DataFormatError(f"posterior {self.source}: {k} names, mean of shape "
+                                  f"{mean.shape} and covariance of shape {cov.shape} disagree")
+        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
+            raise DataFormatError(f"posterior {self.source}: non-finite value or covariance "
+                                  f"(parameters {', '.join(names)}); the fit did not determine "
+                                  "every direction")
+        cov = 0.5 * (cov + cov.T)
+        try:
+            chol = np.linalg.cholesky(cov)
+        except np.linalg.LinAlgError:
+            raise DataFormatError(f"posterior {self.source}: the covariance of "
+                                  f"{', '.join(names)} is not positive definite") from None
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "mean", mean)
+        object.__setattr__(self, "cov", cov)
+        object.__setattr__(self, "chol", chol)
+
+    @property
+    def dim(self) -> int:
+        return len(self.names)
+
+    @property
+    def std(self) -> np.ndarray:
+        return np.sqrt(np.diag(self.cov))
+
+    @property
+    def correlation(self) -> np.ndarray:
+        s = self.std
+        return self.cov / np.outer(s, s)
+
+    def transform(self, u: np.ndarray) -> dict[str, np.ndarray]:
+        z = stats.norm.ppf(np.clip(u, _EPS, 1 - _EPS))
+        x = self.mean[None, :] + z @ self.chol.T
+        return {n: x[:, j] for j, n in enumerate(self.names)}
+
+    def draw(self, n: int, seed: int) -> np.ndarray:
+        """``n`` plain Monte-Carlo draws, shape (n, k) (convenience for design)."""
+        u = np.random.default_rng(seed).random((n, self.dim))
+        x = self.transform(u)
+        return np.column_stack([x[k] for k in self.names])
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "posterior", "source": self.source, "names": list(self.names),
+                "mean": self.mean.tolist(), "std": self.std.tolist(),
+                "covariance": self.cov.tolist()}
+
+
+Component = Uniform | Choice | Posterior
+
+
+@dataclass(frozen=True)
+class Sample:
+    """A drawn design: the uniform matrix and the inputs of every member."""
+
+    u: np.ndarray
+    values: dict[str, np.ndarray]
+    method: Sampling
+    seed: int
+
+    @property
+    def n(self) -> int:
+        return int(self.u.shape[0])
+
+    def member(self, i: int) -> dict[str, Any]:
+        """Inputs of member ``i`` as plain Python values."""
+        out: dict[str, Any] = {}
+        for k, v in self.values.items():
+            x = v[i]
+            out[k] = x.item() if isinstance(x, np.generic) else x
+        return out
+
+
+@dataclass(frozen=True)
+class InputSpace:
+    """Independent components of an ensemble's inputs (see the module docstring)."""
+
+    components: tuple[Component, ...] = ()
+
+    def __post_init__(self) -> None:
+        comps = tuple(self.components)
+        seen: set[str] = set()
+        for c in comps:
+            for n in c.names:
+                if n in seen:
+                    raise ParameterError(f"parameter {n!r} is given twice (by --vary and/or "
+                                         "the posterior); give it once")
+                seen.add(n)
+        object.__setattr__(self, "components", comps)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(n for c in self.components for n in c.names)
+
+    @property
+    def dim(self) -> int:
+        return sum(c.dim for c in self.components)
+
+    def transform(self, u: np.ndarray) -> dict[str, np.ndarray]:
+        """Inputs from a uniform matrix of shape (n, dim)."""
+        out: dict[str, np.ndarray] = {}
+        j = 0
+        for c in self.components:
+            out.update(c.transform(u[:, j:j + c.dim]))
+            j += c.dim
+        return out
+
+    def sample(self, n: int, seed: int, method: Sampling | str = Sampling.RANDOM) -> Sample:
+        """``n`` members' inputs, reproducible from ``seed``."""
+        n = check_members(n)
+        m = Sampling.parse(method)
+        u = uniform_matrix(n, self.dim, seed, m)
+        return Sample(u, self.transform(u), m, int(seed))
+
+    def describe(self) -> list[dict[str, Any]]:
+        return [c.describe() for c in self.components]
+
+
+def check_members(n: Any) -> int:
+    """The number of members, an integer >= 1."""
+    try:
+        k = int(n)
+    except (TypeError, ValueError):
+        raise ParameterError(f"members = {n!r} is not an integer; valid range: members >= 1"
+                             ) from None
+    if k != n or k < 1:
+        raise ParameterError(f"members = {n!r} is out of range; valid range: members >= 1")
+    return k
+
+
+def uniform_matrix(n: int, d: int, seed: int, method: Sampling) -> np.ndarray:
+    """An (n, d) matrix of numbers in (0, 1): random, Latin hypercube or scrambled Sobol'.
+
+    A Sobol' sequence is balanced only for n a power of two; other n are allowed (the
+    first n points of the sequence).
+    """
+    if d == 0:
+        return np.zeros((n, 0))
+    if method is Sampling.RANDOM:
+        u = np.random.default_rng(seed).random((n, d))
+    elif method is Sampling.LHS:
+        u = qmc.LatinHypercube(d, rng=np.random.default_rng(seed)).random(n)
+    else:
+        import warnings
+
+        eng = qmc.Sobol(d, scramble=True, rng=np.random.default_rng(seed))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # balance needs n = 2^m
+            u = eng.random(n)
+    return np.clip(u, _EPS, 1 - _EPS)
+
+
+def _number_or_name(text: str) -> Any:
+    try:
+        v = float(text)
+    except ValueError:
+        return text.strip()
+    if not math.isfinite(v):
+        raise ValueError(text)
+    return v
+
+
+def parse_vary(text: str) -> Uniform | Choice:
+    """Parse ``NAME=LO:HI`` (uniform range) or ``NAME=a,b,c`` (list; one value: fixed)."""
+    name, sep, rest = text.partition("=")
+    name, rest = name.strip(), rest.strip()
+    if not sep or not name or not rest:
+        raise ParameterError(f"--vary {text!r}: expected NAME=LO:HI or NAME=a,b,c")
+    if ":" in rest:
+        parts = rest.split(":")
+        try:
+            if len(parts) != 2:
+                raise ValueError
+            lo, hi = float(parts[0]), float(parts[1])
+        except ValueError:
+            raise ParameterError(f"--vary {text!r}: expected NAME=LO:HI with two numbers"
+                                 ) from None
+        return Uniform(name, lo, hi)
+    try:
+        vals = tuple(_number_or_name(v) for v in rest.split(","))
+    except ValueError:
+        raise ParameterError(f"--vary {text!r}: a listed value is not finite") from None
+    if any(v == "" for v in vals):
+        raise ParameterError(f"--vary {text!r}: an empty value in the list")
+    return Choice(name, vals)
+
+
+def build_space(vary: Sequence[str | Component] = (), posterior: Posterior | None = None
+                ) -> InputSpace:
+    """An :class:`InputSpace` from ``--vary`` texts (or components) and a posterior."""
+    comps: list[Component] = [parse_vary(v) if isinstance(v, str) else v for v in vary]
+    if posterior is not None:
+        comps.append(posterior)
+    return InputSpace(tuple(comps))
+
+
+__all__ = ["Choice", "InputSpace", "Posterior", "Sample", "Sampling", "Uniform",
+           "build_space", "check_members", "parse_vary", "uniform_matrix"]

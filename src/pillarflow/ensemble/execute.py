@@ -1,0 +1,316 @@
+"""Run an ensemble's members on dask.distributed (or serially) and reduce them as they come.
+
+Members are independent tasks. Small members (steady-model points, ~10 µs each) are
+batched into *chunks* of consecutive members so that a task lasts ≳ 0.2 s and dask's
+per-task cost (≈ 1 ms) stays ≲ 1 % of the work; members of a second or more run one per
+task. The chunk size depends only on the scenario and N, never on the workers, so a cache
+written with 2 workers resumes with 1.
+
+Execution: a :class:`distributed.LocalCluster` with one single-threaded worker process per
+core by default (``workers``), or an existing scheduler (``scheduler``: ``tcp://host:port``
+or a scheduler file), or ``workers=0``: serially in this process, without dask. Results
+stream back with :class:`distributed.as_completed`; each finished chunk is written to the
+cache (:mod:`.cache`) at once and reduced (:mod:`.reduce`) in member order, chunks that
+arrive early waiting in a buffer. At most ``4 × workers`` chunks are submitted or waiting
+at a time, so memory does not grow with N.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import sys
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from ..errors import ParameterError
+from .cache import MemberCache, MemberRecord
+from .distributions import InputSpace, Sample, Sampling, check_members
+from .members import FIELD_DTYPE, Scenario, check_names
+from .reduce import Reducer
+
+TASK_TARGET_S = 0.2
+"""Aimed-for duration of one task when members are small [s]."""
+
+
+def available_cores() -> int:
+    """Cores this process may run on (the default number of local workers)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def chunk_size_for(scenario: Scenario, n_members: int) -> int:
+    """Members per task: enough for ~:data:`TASK_TARGET_S` of work, at most N/8 (so that
+    two workers still share the load); 1 for members that are long already."""
+    cost = float(getattr(scenario, "member_cost_s", 1.0))
+    if cost >= TASK_TARGET_S:
+        return 1
+    return max(1, min(math.ceil(TASK_TARGET_S / cost), math.ceil(n_members / 8)))
+
+
+def run_chunk(scenario: Scenario, items: list[tuple[int, dict[str, Any]]]) -> list[MemberRecord]:
+    """Run members one after another; a member that raises is recorded as failed."""
+    out: list[MemberRecord] = []
+    for i, inputs in items:
+        t0 = time.perf_counter()
+        try:
+            res = scenario.run(inputs)
+            fields = {k: np.asarray(v, dtype=FIELD_DTYPE) for k, v in res.fields.items()}
+            scalars = {k: float(v) for k, v in res.scalars.items()}
+            rec = MemberRecord(i, inputs, "done", scalars, fields, None)
+        except Exception as exc:  # noqa: BLE001 - recorded with its inputs; ensemble goes on
+            rec = MemberRecord(i, inputs, "failed", error=f"{type(exc).__name__}: {exc}")
+        rec.wall_s = time.perf_counter() - t0
+        out.append(rec)
+    return out
+
+
+class Progress:
+    """A progress line on stderr: members done / failed / total, rate and ETA."""
+
+    def __init__(self, total: int, stream: TextIO | None, every_s: float = 1.0) -> None:
+        self.total = total
+        self.stream = stream
+        self.every_s = every_s
+        self.t0 = time.perf_counter()
+        self.last = -math.inf
+        self.start_done = None
+        self.tty = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
+
+    def update(self, done: int, failed: int, *, final: bool = False) -> None:
+        if self.stream is None:
+            return
+        now = time.perf_counter()
+        if self.start_done is None:
+            self.start_done = done + failed
+        if not final and now - self.last < self.every_s:
+            return
+        self.last = now
+        n = done + failed
+        new = n - self.start_done
+        el = now - self.t0
+        rate = new / el if el > 0 and new > 0 else 0.0
+        eta = (self.total - n) / rate if rate > 0 else math.inf
+        eta_s = "—" if not math.isfinite(eta) else f"{eta:.0f} s"
+        line = (f"ensemble: {n}/{self.total} members ({done} done, {failed} failed)  "
+                f"{rate:.3g} members/s  ETA {eta_s}")
+        end = "\n" if (final or not self.tty) else ""
+        print(("\r" if self.tty else "") + line, end=end, file=self.stream, flush=True)
+
+
+@dataclass
+class Backend:
+    """Where members run: ``client`` None means serially in this process."""
+
+    client: Any = None
+    cluster: Any = None
+    workers: int = 0
+    owns: bool = False
+
+    def close(self) -> None:
+        if self.owns:
+            if self.client is not None:
+                self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+
+
+def open_backend(*, workers: int | None = None, scheduler: str | None = None,
+                 client: Any = None, processes: bool = True,
+                 connect_timeout_s: float = 5.0) -> Backend:
+    """A dask client on a new LocalCluster (default), an existing scheduler, or serial.
+
+    Raises
+    ------
+    ParameterError
+        ``workers`` < 0, both ``workers`` and ``scheduler``, an unreachable scheduler
+        (after ``connect_timeout_s``) or one without workers.
+    """
+    if client is not None:
+        n = len(client.scheduler_info().get("workers", {}))
+        return Backend(client, None, max(n, 1), owns=False)
+    if workers is not None and scheduler is not None:
+        raise ParameterError("give --workers or --scheduler, not both")
+    if workers is not None:
+        if int(workers) != workers or workers < 0:
+            raise ParameterError(f"workers = {workers!r} is out of range; valid range: "
+                                 "workers >= 0 (0: serially, without dask)")
+        if workers == 0:
+            return Backend(None, None, 0)
+    try:
+        import dask
+        from distributed import Client, LocalCluster
+    except ImportError:  # pragma: no cover - dist extra missing
+        raise ParameterError("dask.distributed is not installed; pip install "
+                             "'pillarflow[dist]', or pass --workers 0 to run serially") from None
+    if scheduler is not None:
+        addr = str(scheduler)
+        kw: dict[str, Any]
+        if "://" in addr:
+            kw = {"address": addr}
+        elif Path(addr).is_file():
+            kw = {"scheduler_file": addr}
+        else:
+            raise ParameterError(f"--scheduler = {addr!r} is neither an address "
+                                 "(tcp://host:port) nor a scheduler file")
+        try:
+            with dask.config.set({"distributed.comm.timeouts.connect":
+                                  f"{connect_timeout_s}s"}):
+                cl = Client(**kw, timeout=connect_timeout_s, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ParameterError(f"--scheduler = {addr!r}: no dask scheduler answered within "
+                                 f"{connect_timeout_s:g} s ({type(exc).__name__}); start one "
+                                 "(`dask scheduler`) or leave --scheduler out for a local "
+                                 "cluster") from None
+        try:
+            cl.wait_for_workers(1, timeout=connect_timeout_s)
+        except (TimeoutError, OSError):
+            cl.close()
+            raise ParameterError(f"--scheduler = {addr!r} has no workers (none joined within "
+                                 f"{connect_timeout_s:g} s)") from None
+        n = len(cl.scheduler_info().get("workers", {}))
+        return Backend(cl, None, n, owns=True)
+    n = int(workers) if workers is not None else available_cores()
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    cl = Client(cluster, set_as_default=False)
+    return Backend(cl, cluster, n, owns=True)
+
+
+@dataclass
+class EnsembleRun:
+    """What :func:`execute` leaves: the reducer (maps, distributions) and its bookkeeping."""
+
+    reducer: Reducer
+    sample: Sample
+    chunk_size: int
+    n_chunks: int
+    workers: int
+    wall_s: float
+    cache: MemberCache | None
+    member_wall_s: list[float] = field(default_factory=list)
+
+
+def chunks_of(sample: Sample, size: int) -> list[list[tuple[int, dict[str, Any]]]]:
+    return [[(i, sample.member(i)) for i in range(s, min(s + size, sample.n))]
+            for s in range(0, sample.n, size)]
+
+
+def execute(scenario: Scenario, sample: Sample, *, cache: MemberCache | None = None,
+            backend: Backend | None = None, chunk_size: int | None = None,
+            progress: TextIO | None = sys.stderr,
+            on_progress: Callable[[int, int, int], None] | None = None,
+            history_every: int | None = None, retry_failed: bool = False) -> EnsembleRun:
+    """Run every member of ``sample`` on ``scenario`` and reduce them (module docstring).
+
+    ``on_progress(done, failed, total)`` is called after each chunk is reduced; an
+    exception it raises stops the ensemble with the cache intact (tests use this to
+    simulate a kill). Cached chunks are read, not run, unless ``retry_failed`` and they
+    hold a failed member.
+    """
+    check_names(scenario, tuple(sample.values))
+    backend = backend if backend is not None else Backend()
+    size = chunk_size or chunk_size_for(scenario, sample.n)
+    chunks = chunks_of(sample, size)
+    grid = scenario.grid
+    shape = (grid.ny, grid.nx) if grid is not None else None
+    red = Reducer(scenario.scalar_names, dict(scenario.thresholds) if shape else {}, shape,
+                  grid.cell_area_m2 if grid is not None else 1.0,
+                  history_every or max(1, sample.n // 50))
+    bar = Progress(sample.n, progress)
+    walls: list[float] = []
+    fields = tuple(scenario.field_names) if shape else ()
+
+    def feed(recs: list[MemberRecord]) -> None:
+        for r in recs:
+            red.add(r)
+            walls.append(r.wall_s)
+        bar.update(red.n_done, red.n_failed)
+        if on_progress is not None:
+            on_progress(red.n_done, red.n_failed, sample.n)
+
+    def store(c: int, recs: list[MemberRecord]) -> None:
+        if cache is not None:
+            cache.save(c, recs, fields, shape)
+
+    cached = {c for c in range(len(chunks)) if cache is not None and cache.has(c)
+              and not (retry_failed and cache.has_failures(c))}
+    t0 = time.perf_counter()
+    if backend.client is None:
+        for c, items in enumerate(chunks):
+            if c in cached:
+                feed(cache.load(c, fields))
+                continue
+            recs = run_chunk(scenario, items)
+            store(c, recs)
+            feed(recs)
+    else:
+        _execute_dask(backend, scenario, chunks, cached, cache, fields, feed, store)
+    red.finish()
+    bar.update(red.n_done, red.n_failed, final=True)
+    return EnsembleRun(red, sample, size, len(chunks), backend.workers,
+                       time.perf_counter() - t0, cache, walls)
+
+
+def _execute_dask(backend: Backend, scenario: Scenario, chunks: list, cached: set[int],
+                  cache: MemberCache | None, fields: tuple[str, ...],
+                  feed: Callable, store: Callable) -> None:
+    from distributed import as_completed
+
+    client = backend.client
+    window = 4 * max(1, backend.workers)
+    [scen] = client.scatter([scenario], broadcast=True, hash=False)
+    queue = deque(c for c in range(len(chunks)) if c not in cached)
+    in_flight: dict[str, int] = {}
+    buffer: dict[int, list[MemberRecord]] = {}
+    ac = as_completed(loop=client.loop)
+
+    def submit_more() -> None:
+        while queue and len(in_flight) + len(buffer) < window:
+            c = queue.popleft()
+            fut = client.submit(run_chunk, scen, chunks[c], pure=False)
+            in_flight[fut.key] = c
+            ac.add(fut)
+
+    try:
+        submit_more()
+        for c in range(len(chunks)):
+            if c in cached:
+                feed(cache.load(c, fields))
+                continue
+            while c not in buffer:
+                fut = next(ac)
+                cc = in_flight.pop(fut.key)
+                try:
+                    recs = fut.result()
+                except Exception as exc:  # noqa: BLE001 - worker lost: not cached, retried
+                    recs = [MemberRecord(i, inp, "failed",
+                                         error=f"task lost: {type(exc).__name__}: {exc}")
+                            for i, inp in chunks[cc]]
+                else:
+                    store(cc, recs)
+                buffer[cc] = recs
+                submit_more()
+            feed(buffer.pop(c))
+            submit_more()
+    finally:
+        for fut in list(ac.futures) if hasattr(ac, "futures") else []:
+            fut.cancel()
+
+
+def sample_inputs(space: InputSpace, n: int, seed: int, sampling: Sampling | str) -> Sample:
+    """The members' inputs (see :meth:`InputSpace.sample`)."""
+    return space.sample(check_members(n), seed, sampling)
+
+
+__all__ = ["Backend", "EnsembleRun", "Progress", "available_cores", "chunk_size_for",
+           "execute", "open_backend", "run_chunk", "sample_inputs"]
