@@ -302,3 +302,34 @@ def read_text(path: str | os.PathLike, what: str = "table", *,
         line = data[: exc.start].count(b"\n") + 1
         raise DataFormatError(f"{src}:{line}: byte 0x{data[exc.start]:02x} is not UTF-8 text; "
                               f"save the {what} as UTF-8") from None
+
+
+def save_figure(fig: Any, path: str | os.PathLike, *, what: str = "--plot",
+                **savefig_kw: Any) -> Path:
+    """``fig.savefig`` to the path matplotlib would write (:func:`figure_path`), atomically."""
+    target = figure_path(path, what)
+    with atomic_path(target, what) as tmp:
+        fig.savefig(tmp, format=target.suffix.lstrip(".").lower(), **savefig_kw)
+    return target
+
+
+def distinct_inputs(paths: Sequence[str | os.PathLike], what: str = "FILE") -> None:
+    """Refuse the same input file given twice (by name or through a link).
+
+    Raises
+    ------
+    ParameterError
+        Naming both spellings of the file.
+    """
+    seen: dict[tuple[int, int] | str, str] = {}
+    for raw in paths:
+        p = Path(raw)
+        try:
+            st = p.stat()
+            key: tuple[int, int] | str = (st.st_dev, st.st_ino)
+        except OSError:
+            key = os.path.abspath(p)
+        if key in seen:
+            raise ParameterError(f"{what} {str(raw)!r} is the same file as {seen[key]!r}; give "
+                                 "each input once (a repeat is a separate run file)")
+        seen[key] = str(raw)

@@ -16,17 +16,49 @@ from dataclasses import dataclass, field
 
 from . import published as _pub
 from ._validate import check_range, scalar
-from .errors import ParameterError
+from .errors import ParameterError, ParameterTypeError
 
 PER_CM2 = 1.0e4
 """Number of m⁻² in one cm⁻² (χ in cm⁻² × PER_CM2 = χ in m⁻²)."""
 
 
+#: physical range (low, high, low_inclusive) of every parameter, by its flat name. The
+#: bounds hold for any granular flow pillarflow models, from a lab chute of glass beads to a
+#: forested avalanche slope; a value outside is an input error, not a regime (a 1e308 m
+#: pillar is not a pillar). Checked where the objects are built, so the API and the CLI
+#: share them.
+RANGES: dict[str, tuple[float, float, bool]] = {
+    "grain_diameter_m": (1e-6, 1.0, True),          # 1 µm powders .. 1 m boulders
+    "rho_grain_kg_m3": (10.0, 25000.0, True),        # foams .. osmium (22 600 kg/m³)
+    "phi": (0.0, 0.7405, False),                     # < π/(3√2), densest sphere packing
+    "i0": (0.0, 100.0, False),                       # measured 0.1 .. 1
+    "lambda": (0.0, 1e4, False),
+    "alpha": (0.0, 1e4, True),
+    "beta": (0.0, 1e3, True),
+    "cd": (0.0, 1e4, True),
+    "pillar_diameter_m": (1e-6, 100.0, True),       # fibres .. bridge piers
+    "width_m": (1e-6, 1e5, True),
+    "length_m": (1e-6, 1e6, True),
+    "g_m_s2": (0.0, 300.0, False),                   # the Sun's surface: 274 m/s²
+    "h_m": (0.0, 1e4, False),                        # flow thickness: up to 10 km
+}
+
+
+def _in_range(name: str, value: float) -> float:
+    low, high, low_inc = RANGES[name]
+    return float(check_range(name, scalar(name, value), low, high, low_inclusive=low_inc,
+                             high_inclusive=True))
+
+
 def _pos(name: str, value: float) -> float:
+    if name in RANGES:
+        return _in_range(name, value)
     return float(check_range(name, scalar(name, value), 0.0))
 
 
 def _nonneg(name: str, value: float) -> float:
+    if name in RANGES:
+        return _in_range(name, value)
     return float(check_range(name, scalar(name, value), 0.0, low_inclusive=True))
 
 
@@ -53,8 +85,7 @@ class Grains:
         object.__setattr__(
             self, "rho_grain_kg_m3", _pos("rho_grain_kg_m3", self.rho_grain_kg_m3)
         )
-        phi = float(check_range("phi", scalar("phi", self.phi), 0.0, 1.0))
-        object.__setattr__(self, "phi", phi)
+        object.__setattr__(self, "phi", _in_range("phi", self.phi))
 
     @property
     def rho_bulk_kg_m3(self) -> float:
@@ -321,6 +352,10 @@ OVERRIDE_KEYS: tuple[str, ...] = tuple(k for k in _OVERRIDES if k != "lambda_")
 
 def apply_overrides(params: ModelParams, overrides: dict[str, float]) -> ModelParams:
     """Return ``params`` with flat overrides (see :data:`OVERRIDE_KEYS`) applied."""
+    if not isinstance(params, ModelParams):
+        raise ParameterTypeError(
+            f"params = {params!r:.40} is not a ModelParams; pass pillarflow.PAPER, "
+            "PAPER.replace(...) or a fit result's .params")
     changes: dict[str, dict[str, float]] = {}
     for key, value in overrides.items():
         if key not in _OVERRIDES:

@@ -21,10 +21,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _cubic
-from ._validate import check_range
+from ._jsonio import to_jsonable
+from ._validate import broadcast_checked, check_range
 from .errors import ParameterError
 from .params import PAPER, PER_CM2, ModelParams, apply_overrides
 from .physics import bagnold_inertial_number, forest_drag_per_area, mu_of_i
+
+#: memory of one point of a steady solve: inputs, broadcast copies, outputs [bytes]
+BYTES_PER_POINT = 200
 
 STATE_NAMES = np.array(["steady", "arrested", "accelerating"])
 """State names indexed by the integer state codes of the kernel."""
@@ -145,6 +149,8 @@ def solve_steady(
     h = check_range("h_m", h_m, 0.0)
     big_d = params.drag.pillar_diameter_m
     chi = check_range("chi_m2", chi_m2, 0.0, 1.0 / big_d**2, low_inclusive=True)
+    broadcast_checked((("theta_rad", theta), ("h_m", h), ("chi_m2", chi)),
+                      bytes_per_element=BYTES_PER_POINT, what="solve_steady")
     theta_b, h_b, chi_b = np.broadcast_arrays(theta, h, chi)
     shape = theta_b.shape
     flat = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (theta_b, h_b, chi_b)]
@@ -256,18 +262,7 @@ class Prediction:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-Python dictionary (lists for arrays, ``None`` for infinities)."""
-        return {k: _plain(getattr(self, k)) for k in self.FIELDS}
-
-
-def _plain(value: Any) -> Any:
-    arr = np.asarray(value)
-    if arr.dtype.kind in "US":
-        return arr.tolist()
-    out = arr.astype(float)
-    if arr.ndim == 0:
-        v = float(out)
-        return v if np.isfinite(v) else None
-    return [v if np.isfinite(v) else None for v in out.ravel().tolist()]
+        return {k: to_jsonable(getattr(self, k)) for k in self.FIELDS}
 
 
 def _out(arr: np.ndarray, scalar_input: bool) -> Any:
@@ -320,6 +315,8 @@ def predict(
     theta = check_range("theta_deg", theta_deg, 0.0, 90.0)
     hd = check_range("h_over_d", h_over_d, 0.0)
     chi_cm2 = check_range("chi_per_cm2", chi_per_cm2, 0.0, low_inclusive=True)
+    broadcast_checked((("theta_deg", theta), ("h_over_d", hd), ("chi_per_cm2", chi_cm2)),
+                      bytes_per_element=BYTES_PER_POINT, what="predict")
     big_d = p.drag.pillar_diameter_m
     overlap = chi_cm2 * PER_CM2 * big_d**2 >= 1.0
     if np.any(overlap):

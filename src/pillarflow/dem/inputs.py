@@ -31,6 +31,7 @@ from enum import Enum
 
 import numpy as np
 
+from .._enums import parse_enum
 from .._validate import check_range, scalar
 from ..errors import ParameterError
 from .geometry import PillarLayout, fill_sites, rough_base
@@ -50,13 +51,7 @@ class NormalModel(str, Enum):
 
     @classmethod
     def parse(cls, value: str | NormalModel) -> NormalModel:
-        try:
-            return cls(value)
-        except ValueError:
-            raise ParameterError(
-                f"normal_model = {value!r} is not valid; choose one of "
-                f"{', '.join(m.value for m in cls)}"
-            ) from None
+        return parse_enum(cls, value, "normal_model")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

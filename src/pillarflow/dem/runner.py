@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .._jsonio import to_plain
 from ..errors import ParameterError, PillarflowError
 from ._lammps_loader import new_lammps
 from .analysis import bagnold_fit, momentum_budget, thickness_from_profile, windowed_slope_test
@@ -550,10 +551,4 @@ def measure(run: DemRun, *, wall_s: float, lammps_s: float, units: ReducedUnits)
         "contact": cfg.to_dict()["contact"],
         **run.labels,
     }
-    return DemResult({k: _plain(v) for k, v in values.items()})
-
-
-def _plain(v: Any) -> Any:
-    if isinstance(v, (np.floating, np.integer, np.bool_)):
-        return v.item()
-    return v
+    return DemResult({k: to_plain(v, finite=False) for k, v in values.items()})

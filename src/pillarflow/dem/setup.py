@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from enum import Enum
 
+from .._enums import parse_enum
 from .._validate import check_range, scalar
 from ..errors import ParameterError
 from ..params import PER_CM2
@@ -21,11 +22,7 @@ class Arrangement(str, Enum):
 
     @classmethod
     def parse(cls, value: str | Arrangement) -> Arrangement:
-        try:
-            return cls(value)
-        except ValueError:
-            raise ParameterError(f"arrangement = {value!r} is not valid; choose one of "
-                                 f"{', '.join(a.value for a in cls)}") from None
+        return parse_enum(cls, value, "arrangement")
 
 
 def cell_config(*, theta_deg: float, h_over_d: float, chi_per_cm2: float, cells: int = 1,

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from .._jsonio import to_plain
 from ..errors import DataFormatError, ParameterError
 from ..params import PAPER, ModelParams
 from .derived import derived_quantities, q_tilde_scale_kg_s
@@ -134,11 +135,7 @@ class CampaignTable:
 
 
 def _plain(v: Any) -> Any:
-    if isinstance(v, (np.floating, float)):
-        return float(v)
-    if isinstance(v, np.integer):
-        return int(v)
-    return v
+    return to_plain(v, finite=False)
 
 
 def _cell(v: Any) -> str:

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from .._fs import atomic_write_text, check_writable, read_text
 from ..errors import DataFormatError, ParameterError
 from .warnings import DataRepairWarning, MetadataWarning, warn
 
@@ -153,9 +154,7 @@ def write_scale_record(
     Path
         The path written.
     """
-    path = Path(path)
-    if path.exists() and not force:
-        raise ParameterError(f"path = {str(path)!r} exists; pass force=True to overwrite it")
+    path = check_writable(path, force, "path")
     t = np.asarray(time_s, dtype=float)
     m = np.asarray(mass_kg, dtype=float)
     if t.ndim != 1 or t.shape != m.shape:
@@ -179,8 +178,7 @@ def write_scale_record(
         lines.append(f"# {key} = {text}")
     lines.append(f"{TIME_COLUMN},mass_kg")
     lines.extend(f"{ti!r},{mi!r}" for ti, mi in zip(t.tolist(), m.tolist(), strict=True))
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return atomic_write_text(path, "\n".join(lines) + "\n", what="path")
 
 
 # ---------------------------------------------------------------------------------- reading
@@ -280,14 +278,7 @@ def read_scale_record(path: str | Path) -> ScaleRecord:
     """
     path = Path(path)
     src = str(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise DataFormatError(f"{src}: no such file") from None
-    except IsADirectoryError:
-        raise DataFormatError(f"{src}: is a directory, not a scale record") from None
-    except UnicodeDecodeError as exc:
-        raise DataFormatError(f"{src}: not a text (UTF-8) file: {exc}") from None
+    text = read_text(path, "scale record")
     notes: list[str] = []
     metadata: dict[str, Any] = {}
     header: list[str] | None = None

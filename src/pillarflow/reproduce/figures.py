@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from .._fs import save_figure
 from ..params import ModelParams
 from ..viz.fit_plots import density_style, plot_flow_fit, plot_hstop_fit, plot_scaling_fit
 from ..viz.lab_plots import plot_runs
@@ -113,6 +114,6 @@ def write_figures(out: CampaignOutputs, fig_dir: Path, gate_runs: Sequence[Any] 
     written = []
     for caption, fig, name in items:
         path = fig_dir / name
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path, what="figure", dpi=110)
         written.append((caption, path))
     return written

@@ -38,6 +38,7 @@ from ..fitting import (
 )
 from ..lab import Campaign, RunResult, analyse_run
 from ..params import ModelParams
+from . import cache
 from .plan import FlowRun, Plan
 from .virtual import VirtualLabSettings, run_flow, run_stop
 
@@ -68,16 +69,12 @@ def _say(progress: TextIO | None, text: str) -> None:
 
 def _run_flow_job(args: tuple[FlowRun, ModelParams, Path, VirtualLabSettings]) -> Path:
     spec, truth, path, settings = args
-    return run_flow(spec, truth, path, settings)
+    return cache.seal(run_flow(spec, truth, path, settings))
 
 
 def _record_is_complete(path: Path) -> bool:
-    """A cached record is reused only if it was fully written (its last line ends)."""
-    try:
-        text = path.read_text()
-    except OSError:
-        return False
-    return text.endswith("\n") and "time_s" in text
+    """A cached record is reused only if its seal matches (see :mod:`.cache`)."""
+    return cache.is_valid(path)
 
 
 def simulate_flow_runs(plan: Plan, runs_dir: Path, *, jobs: int = 1,

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .._fs import atomic_write, atomic_write_text
+
 
 @dataclass(frozen=True, slots=True)
 class ParameterRow:
@@ -69,7 +71,7 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> Path:
         for k in row:
             if k not in cols:
                 cols.append(k)
-    with path.open("w", newline="") as fh:
+    with atomic_write(path, newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=cols, lineterminator="\n")
         writer.writeheader()
         for row in rows:
@@ -168,6 +170,4 @@ def write_html_report(
         parts.append(f"<h3>{html.escape(caption)} (<code>{html.escape(Path(csv_path).name)}"
                      f"</code>)</h3>{_table_html(rows, max_rows=60)}")
     parts.append("</body></html>")
-    path = Path(path)
-    path.write_text("\n".join(parts), encoding="utf-8")
-    return path
+    return atomic_write_text(Path(path), "\n".join(parts))

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
-import shutil
+import os
 import sys
 import time
 import warnings
@@ -13,10 +14,15 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from .. import __version__, published
-from ..errors import ParameterError, PillarflowWarning
+from .._fs import DirectoryLock
+from .._jsonio import write_json
+from .._validate import check_int, check_seed
+from ..errors import OutputError, ParameterError, ParameterTypeError, PillarflowWarning
+from ..fitting.core import check_n_boot
 from ..lab import analyse_run
 from ..params import PAPER, ModelParams
 from ..physics import tan_theta1_of_chi
+from . import cache
 from .figures import write_figures
 from .pipeline import (
     CampaignOutputs,
@@ -31,6 +37,9 @@ from .virtual import VirtualLabSettings, run_gate
 
 MANIFEST = "pillarflow_reproduce.json"
 
+#: most bootstrap resamples one campaign may ask for (each one is a full refit)
+MAX_N_BOOT = 100_000
+
 PUBLISHED = published.reproduce_table()
 """The paper's values of the parameter table (from :mod:`pillarflow.published`)."""
 
@@ -44,36 +53,140 @@ def plan_hash(plan: Plan) -> str:
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def prepare_directory(out_dir: Path, plan: Plan, *, force: bool) -> bool:
+#: names a reproduce run writes at the top of its directory
+LAYOUT = frozenset({"runs", "figures", "report.html", "stopping.csv", "flow.csv", "runs.csv",
+                    "parameters.csv", "fits.json", MANIFEST, DirectoryLock.NAME})
+TOOL = "pillarflow reproduce"
+
+
+def _read_manifest(out_dir: Path) -> dict[str, Any] | None:
+    """The manifest of ``out_dir`` if it is a complete JSON document of this tool, else None."""
+    try:
+        doc = json.loads((out_dir / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(doc, dict) or "plan_hash" not in doc:
+        return None
+    return doc
+
+
+def _visible(out_dir: Path) -> list[str]:
+    """Entries of ``out_dir`` apart from this tool's temporary files."""
+    return [p.name for p in out_dir.iterdir()
+            if not (p.name.startswith(".") and ".tmp" in p.name)]
+
+
+def _inside(out_dir: Path, rel: str) -> Path | None:
+    """``out_dir/rel`` if ``rel`` stays inside ``out_dir`` through real directories only."""
+    parts = Path(rel).parts
+    if not parts or Path(rel).is_absolute() or any(x in ("..", "") for x in parts):
+        return None
+    here = out_dir
+    for part in parts[:-1]:
+        here = here / part
+        if here.is_symlink() or not here.is_dir():
+            return None
+    return here / parts[-1]
+
+
+def expected_files(plan: Plan) -> list[str]:
+    """Every file (relative to the directory) a run of ``plan`` writes."""
+    records = [f"runs/{r.run_id}.csv" for r in plan.flow_runs]
+    records += [f"runs/gate/{g.run_id}.csv" for g in plan.gate_runs]
+    files = records + [r + cache.SEAL_SUFFIX for r in records]
+    files += ["stopping.csv", "flow.csv", "runs.csv", "parameters.csv", "fits.json",
+              "report.html"]
+    files += [f"figures/{n}" for n in FIGURE_NAMES]
+    return files
+
+
+#: figures written by :func:`~pillarflow.reproduce.figures.write_figures`
+FIGURE_NAMES = ("fig2_hstop.png", "fig3a_scale_records.png", "fig6_flow_rates.png",
+                "fig4_slope_series.png", "fig5_scaling.png", "fig7_froude.png")
+
+
+def _clear_previous(out_dir: Path, manifest: dict[str, Any] | None) -> None:
+    """Delete the files a previous run listed in its manifest, and nothing else.
+
+    Paths leaving the directory (absolute, ``..``, through a symbolic link) are skipped; a
+    listed symbolic link is removed itself, never its target. Directories left empty are
+    removed.
+    """
+    listed = manifest.get("files", []) if manifest else []
+    for rel in listed if isinstance(listed, list) else []:
+        path = _inside(out_dir, str(rel))
+        if path is not None and (path.is_symlink() or path.is_file()):
+            path.unlink()
+    for sub in ("runs/gate", "runs", "figures"):
+        d = _inside(out_dir, sub + "/x")
+        if d is not None and d.parent.is_dir():
+            for tmp in d.parent.glob(".*.tmp*"):
+                if tmp.is_file() and not tmp.is_symlink():
+                    tmp.unlink()
+            with contextlib.suppress(OSError):
+                d.parent.rmdir()
+
+
+def _write_manifest(out_dir: Path, doc: dict[str, Any]) -> None:
+    write_json(out_dir / MANIFEST, doc)
+
+
+def prepare_directory(out_dir: Path, plan: Plan, *, force: bool,
+                      lock: DirectoryLock | None = None) -> bool:
     """Create ``out_dir`` or check that it may be used; returns True when resuming.
 
-    A non-empty directory is used only if it holds the manifest of the same plan (then the
-    cached runs are reused and the report is rewritten) or with ``force`` (then it is
-    emptied first). Anything else is refused: nothing a user made is overwritten.
+    * new or empty: used (and locked);
+    * holding the manifest of the same plan: resumed — sealed records are reused, damaged
+      ones recomputed (``force``: the previous run's files are deleted and all is redone);
+    * holding the manifest of another plan: refused, or with ``force`` the files listed in
+      that manifest are deleted (nothing else) and the directory is reused;
+    * holding only names a reproduce run writes but no readable manifest (a run killed
+      while writing it): resumed, each record checked by its seal;
+    * anything else — a directory this tool did not make — is refused, ``force`` or not.
+
+    ``lock`` (taken here once the directory may be used) tells a second run at once.
     """
     key = plan_hash(plan)
+    shown = f"--out = {str(out_dir)!r}"
     if out_dir.exists() and not out_dir.is_dir():
-        raise ParameterError(f"--out = {str(out_dir)!r} exists and is not a directory")
-    if out_dir.exists() and any(out_dir.iterdir()):
-        manifest = out_dir / MANIFEST
-        same = False
-        if manifest.exists():
-            try:
-                same = json.loads(manifest.read_text()).get("plan_hash") == key
-            except (OSError, ValueError):
-                same = False
-        if same and not force:
-            return True
+        raise OutputError(f"{shown} exists and is not a directory")
+    if not out_dir.exists() and not out_dir.parent.is_dir():
+        raise OutputError(f"{shown}: directory {str(out_dir.parent)!r} does not exist")
+    if out_dir.exists():
+        entries = _visible(out_dir)
+        manifest = _read_manifest(out_dir)
+        if entries and manifest is None and not set(entries) <= LAYOUT:
+            raise OutputError(
+                f"{shown} is not empty and was not made by {TOOL} (no manifest "
+                f"{MANIFEST!r}); nothing is deleted, --force included; choose a new or empty "
+                "directory")
+    try:
+        out_dir.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{shown} cannot be created: {exc.strerror}") from None
+    if lock is not None:
+        lock.acquire()
+    manifest = _read_manifest(out_dir)
+    entries = [e for e in _visible(out_dir) if e != DirectoryLock.NAME]
+    resumed = bool(entries)
+    if manifest is not None and manifest.get("plan_hash") != key:
         if not force:
-            raise ParameterError(
-                f"--out = {str(out_dir)!r} is not empty and is not a reproduce run of the same "
-                "plan; choose another directory or pass --force to empty it")
-        shutil.rmtree(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / MANIFEST).write_text(json.dumps(
-        {"plan_hash": key, "quick": plan.quick, "seed": plan.seed,
-         "pillarflow_version": __version__, "complete": False}, indent=2))
-    return False
+            raise OutputError(
+                f"{shown} holds a {TOOL} run of another plan (quick, seed or version "
+                "differ); choose another directory, or pass --force to delete the files that "
+                "run wrote (listed in its manifest) and start again")
+        _clear_previous(out_dir, manifest)
+        resumed = False
+    elif force and entries:
+        _clear_previous(out_dir, manifest)
+        resumed = False
+    files = sorted(set(expected_files(plan)) | set((manifest or {}).get("files", []))
+                   if manifest is not None and manifest.get("plan_hash") == key
+                   else set(expected_files(plan)))
+    _write_manifest(out_dir, {"tool": TOOL, "plan_hash": key, "quick": plan.quick,
+                              "seed": plan.seed, "pillarflow_version": __version__,
+                              "complete": False, "files": files})
+    return resumed
 
 
 def _estimate(fit: Any, name: str) -> tuple[float | None, float | None, tuple | None]:
@@ -192,11 +305,31 @@ def reproduce(out_dir: Path | str, *, quick: bool = False, jobs: int = 1, force:
     Returns the JSON summary: the parameter table and the paths written.
     """
     t0 = time.perf_counter()
-    if jobs < 1:
-        raise ParameterError(f"jobs = {jobs!r} must be >= 1")
+    # every argument is checked before the first run (a bad --n-boot used to be refused
+    # only after the whole virtual campaign)
+    jobs = check_int("jobs", jobs, 1, max(1, 4 * (os.cpu_count() or 1)))
+    seed = check_seed("seed", seed)
+    if seed is None:
+        raise ParameterError("seed = None: the campaign needs an integer seed >= 0")
+    boots = n_boot if n_boot is not None else (200 if quick else 1000)
+    check_n_boot(check_int("n_boot", boots, 0, MAX_N_BOOT))
+    if not isinstance(truth, ModelParams):
+        raise ParameterTypeError(f"truth = {truth!r:.40} is not a ModelParams")
     out_dir = Path(out_dir)
     plan = paper_plan(quick=quick, truth=truth, seed=seed)
-    resumed = prepare_directory(out_dir, plan, force=force)
+    lock = DirectoryLock(out_dir, "--out")
+    try:
+        resumed = prepare_directory(out_dir, plan, force=force, lock=lock)
+        return _reproduce_in(out_dir, plan, resumed=resumed, boots=boots, jobs=jobs,
+                             quick=quick, truth=truth, progress=progress, t0=t0)
+    finally:
+        lock.release()
+
+
+def _reproduce_in(out_dir: Path, plan: Plan, *, resumed: bool, boots: int, jobs: int,
+                  quick: bool, truth: ModelParams, progress: TextIO | None,
+                  t0: float) -> dict[str, Any]:
+    """The campaign and its outputs, in a prepared and locked directory."""
     if resumed and progress is not None:
         print(f"resuming the campaign in {out_dir}", file=progress)
     settings = VirtualLabSettings()
@@ -209,11 +342,10 @@ def reproduce(out_dir: Path | str, *, quick: bool = False, jobs: int = 1, force:
         warnings.simplefilter("ignore", PillarflowWarning)
         for g in plan.gate_runs:
             path = gate_dir / f"{g.run_id}.csv"
-            if not path.exists():
-                run_gate(g, truth, path, settings)
+            if not cache.is_valid(path):
+                cache.seal(run_gate(g, truth, path, settings))
             gate_results.append(analyse_run(path, params=truth))
     stop_rows = measure_stopping(plan, settings, progress=progress)
-    boots = n_boot if n_boot is not None else (200 if quick else 1000)
     out = analyse_campaign(plan, paths, stop_rows, n_boot=boots,
                            n_draws=40 if quick else 200, n_simulated=n_sim, progress=progress)
     written: dict[str, str] = {}
@@ -242,11 +374,14 @@ def reproduce(out_dir: Path | str, *, quick: bool = False, jobs: int = 1, force:
     fits = {"hstop": out.stop_fit.to_dict(), "flow_inertial": out.flow_fit_inertial.to_dict(),
             "flow_noninertial": out.flow_fit_noninertial.to_dict(),
             "scaling": out.scaling_fit.to_dict()}
-    (out_dir / "fits.json").write_text(json.dumps(_jsonable(fits), indent=2, allow_nan=False))
+    write_json(out_dir / "fits.json", fits)
     written["fits"] = str(out_dir / "fits.json")
-    manifest = json.loads((out_dir / MANIFEST).read_text())
-    manifest.update({"complete": True, "wall_s": wall})
-    (out_dir / MANIFEST).write_text(json.dumps(manifest, indent=2))
+    manifest = _read_manifest(out_dir) or {}
+    rel = {str(Path(p).relative_to(out_dir)) for p in written.values()
+           if Path(p).is_relative_to(out_dir)}
+    manifest.update({"complete": True, "wall_s": wall,
+                     "files": sorted(set(manifest.get("files", [])) | rel)})
+    _write_manifest(out_dir, manifest)
     return {
         "parameters": {r.name: r.to_dict() for r in rows},
         "parameter_table": [r.to_dict() for r in rows],
@@ -260,8 +395,3 @@ def reproduce(out_dir: Path | str, *, quick: bool = False, jobs: int = 1, force:
         "wall_s": wall,
     }
 
-
-def _jsonable(obj: Any) -> Any:
-    from ..commands._common import to_jsonable
-
-    return to_jsonable(obj)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._enums import parse_enum
 from ..errors import ParameterError
 from .grid import NG
 
@@ -28,14 +29,7 @@ class BC(enum.IntEnum):
 
     @classmethod
     def parse(cls, name: str | BC) -> BC:
-        if isinstance(name, BC):
-            return name
-        try:
-            return cls[str(name).upper()]
-        except KeyError:
-            raise ParameterError(
-                f"boundary = {name!r}; valid choices: "
-                f"{', '.join(m.name.lower() for m in cls)}") from None
+        return parse_enum(cls, name, "boundary")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

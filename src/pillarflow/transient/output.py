@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from .._fs import atomic_path, atomic_write_text, check_writable
 from .._validate import check_range, scalar
-from ..errors import ParameterError
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -59,17 +59,15 @@ class ScaleNoise:
         return out
 
 
-def check_writable(path: Path | str, force: bool, what: str) -> Path:
-    path = Path(path)
-    if path.exists() and not force:
-        raise ParameterError(f"{what} = {str(path)!r} exists; pass --force to overwrite it")
-    return path
-
-
 def write_netcdf(ds: xr.Dataset, path: Path | str, *, force: bool = False) -> Path:
-    """Write a Dataset to NetCDF-4 with the h5netcdf engine (refuses to overwrite)."""
+    """Write a Dataset to NetCDF-4 with the h5netcdf engine (refuses to overwrite).
+
+    The file is written beside its target and renamed into place: a killed run leaves the
+    previous file or the new one, never half of one.
+    """
     path = check_writable(path, force, "out")
-    ds.to_netcdf(path, engine="h5netcdf")
+    with atomic_path(path, "out") as tmp:
+        ds.to_netcdf(tmp, engine="h5netcdf")
     return path
 
 
@@ -95,5 +93,4 @@ def write_scale_csv(path: Path | str, time_s: np.ndarray, mass_kg: np.ndarray,
     lines.append("time_s,mass_kg")
     lines += [f"{t:.6f},{m:.9g}" for t, m in zip(np.asarray(time_s), np.asarray(mass_kg),
                                                   strict=True)]
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return atomic_write_text(path, "\n".join(lines) + "\n", what="scale_csv")

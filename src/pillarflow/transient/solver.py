@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._enums import parse_enum
 from .._validate import check_range, scalar
 from ..errors import ConvergenceError, ParameterError
 from ..params import PAPER, ModelParams
@@ -46,12 +47,7 @@ class Limiter(enum.IntEnum):
 
     @classmethod
     def parse(cls, name: str | Limiter) -> Limiter:
-        if isinstance(name, Limiter):
-            return name
-        try:
-            return cls[str(name).upper()]
-        except KeyError:
-            raise ParameterError(f"limiter = {name!r}; valid choices: minmod, mc") from None
+        return parse_enum(cls, name, "limiter")
 
 
 class Backend(str, enum.Enum):
@@ -62,10 +58,7 @@ class Backend(str, enum.Enum):
 
     @classmethod
     def parse(cls, name: str | Backend) -> Backend:
-        try:
-            return cls(name)
-        except ValueError:
-            raise ParameterError(f"backend = {name!r}; valid choices: numba, numpy") from None
+        return parse_enum(cls, name, "backend")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
