@@ -46,6 +46,10 @@ def noninertial_forest_term_for_ratio(theta_rad: float, ratio: float, *,
     return a0 * b0 * (1.0 - ratio) / (b0 + ratio * a0)
 
 
+M2_PER_HECTARE = 1.0e4
+"""Square metres in one hectare (χ in m⁻² × M2_PER_HECTARE = stems per hectare)."""
+
+
 @dataclass(frozen=True, slots=True)
 class CriticalDensity:
     """The forest needed for a target flux ratio Q(χ)/Q(0) (SI, plus lab units)."""
@@ -68,14 +72,21 @@ class CriticalDensity:
         return float(spacing_from_chi(self.chi_m2))
 
     @property
+    def stems_per_hectare(self) -> float:
+        """χ_c in stems (trunks) per hectare, the forester's unit: 1 ha = 10⁴ m²."""
+        return self.chi_m2 * M2_PER_HECTARE
+
+    @property
     def trees_per_hectare(self) -> float:
-        return self.chi_m2 * 1e4  # 1 ha = 1e4 m^2
+        """Alias of :attr:`stems_per_hectare`."""
+        return self.stems_per_hectare
 
     def to_dict(self) -> dict[str, float | bool]:
         return {
             "chi_c_m2": self.chi_m2,
             "chi_c_per_cm2": self.chi_per_cm2,
             "spacing_m": self.spacing_m,
+            "chi_c_stems_per_ha": self.stems_per_hectare,
             "trees_per_hectare": self.trees_per_hectare,
             "target_ratio": self.target_ratio,
             "theta_deg": self.theta_deg,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..design import critical_density, flux_ratio_point
+from ..design import M2_PER_HECTARE, critical_density, flux_ratio_point
 from ..errors import ParameterError
 from ..params import PAPER, PER_CM2, apply_overrides
 from ._common import add_json_flag, print_json
@@ -50,9 +50,9 @@ def run(args: argparse.Namespace) -> int:
         res = critical_density(theta, h_m, args.target_ratio, params=use,
                                inertial=args.inertial)
         doc = res.to_dict()
-        text = (f"chi_c = {res.chi_m2:.4g} m^-2 = {res.chi_per_cm2:.4g} cm^-2 "
-                f"(spacing {res.spacing_m:.4g} m, forest term beta*chi*h*D = "
-                f"{res.forest_term:.4g})")
+        text = (f"chi_c = {res.chi_m2:.4g} m^-2 = {res.chi_per_cm2:.4g} cm^-2 = "
+                f"{res.stems_per_hectare:.4g} stems per hectare (spacing {res.spacing_m:.4g} m, "
+                f"forest term beta*chi*h*D = {res.forest_term:.4g})")
     else:
         chi = args.chi_per_cm2 * PER_CM2
         if chi < 0 or chi * use.drag.pillar_diameter_m**2 >= 1:
@@ -61,8 +61,10 @@ def run(args: argparse.Namespace) -> int:
                                  f"{1 / (use.drag.pillar_diameter_m**2 * PER_CM2):g}")
         ratio = flux_ratio_point(theta, h_m, chi, params=use)
         doc = {"flux_ratio": ratio, "theta_deg": args.theta_deg, "h_m": h_m,
-               "chi_per_cm2": args.chi_per_cm2, "inertial": bool(use.drag.cd > 0)}
-        text = f"Q(chi)/Q(0) = {ratio:.4g}"
+               "chi_per_cm2": args.chi_per_cm2, "chi_m2": chi,
+               "chi_stems_per_ha": chi * M2_PER_HECTARE, "inertial": bool(use.drag.cd > 0)}
+        text = (f"Q(chi)/Q(0) = {ratio:.4g} (chi = {chi:.4g} m^-2 = "
+                f"{chi * M2_PER_HECTARE:.4g} stems per hectare)")
     if args.json:
         print_json(doc)
     else:
