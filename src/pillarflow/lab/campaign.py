@@ -1,8 +1,13 @@
 """Campaigns: runs grouped by conditions, and the tidy table the fitting step reads.
 
-Repeats are runs with the same slope θ, pillar density χ and either the same gate aperture H
-(when every run of the campaign gives ``gate_mm``) or the same h/d (rounded to 0.01). Only
-steady runs enter a group. Per group:
+Repeats are runs with the same nominal conditions: slope θ, pillar density χ and either the
+gate aperture H (when every run of the campaign gives ``gate_mm``) or the thickness h/d.
+Values are "the same" within the stated tolerances :data:`GROUP_TOLERANCES` (θ ±0.05°,
+χ ±0.5 % relative, H ±0.05 mm, h/d ±0.25 ≈ the 0.1 mm thickness reading for d = 0.45 mm):
+runs are clustered on each condition in turn (sorted values, a new cluster where the gap to
+the previous value exceeds the tolerance). A group reports the nominal θ and χ (the
+median run's value, not a float mean such as 0.5099999999999999), so groups of one density
+share one χ exactly. Only steady runs enter a group. Per group:
 
 * ``Q_kg_s`` is the mean of the runs' ⟨Q⟩;
 * ``Q_std_kg_s`` is the **standard error of that mean**: the larger of the between-run
@@ -10,7 +15,8 @@ steady runs enter a group. Per group:
   √(Σ σ_i²)/n (for n = 1, the run's own error);
 * ``Q_spread_kg_s`` is s itself (the dispersion the paper quotes), NaN for n = 1;
 * ``h_over_d``, ``h_mm`` are the means of the runs' measured thicknesses; U, Fr, I_b are
-  recomputed from the group means.
+  recomputed from the group means;
+* ``n_repeats`` (steady runs averaged) and ``n_runs`` are integers.
 
 Tidy table columns (:data:`TIDY_COLUMNS`): ``chi_per_cm2, theta_deg, h_over_d, Q_tilde,
 Q_tilde_std, n_repeats`` then ``Q_kg_s, Q_std_kg_s, Q_spread_kg_s, h_mm, gate_mm, U_m_s, Fr,
@@ -41,6 +47,15 @@ REQUIRED_COLUMNS = ("chi_per_cm2", "theta_deg", "h_over_d", "Q_tilde", "Q_tilde_
 TIDY_COLUMNS = REQUIRED_COLUMNS + ("Q_kg_s", "Q_std_kg_s", "Q_spread_kg_s", "h_mm", "gate_mm",
                                    "U_m_s", "Fr", "I_b", "n_runs", "run_ids")
 TEXT_COLUMNS = ("run_ids", "run_id", "file", "state", "reason")
+INT_COLUMNS = ("n_repeats", "n_runs")
+
+GROUP_TOLERANCES: dict[str, tuple[float, str]] = {
+    "theta_deg": (0.05, "absolute"),
+    "chi_per_cm2": (0.005, "relative"),
+    "gate_mm": (0.05, "absolute"),
+    "h_over_d": (0.25, "absolute"),
+}
+"""Tolerance within which two runs' conditions are the same (module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -81,7 +96,7 @@ class CampaignTable:
         if len(lengths) > 1:
             raise ParameterError(f"columns of unequal lengths {sorted(lengths)}")
         self._cols = {k: (np.asarray(v, dtype=object) if k in TEXT_COLUMNS
-                          else np.asarray(v, dtype=float)) for k, v in columns.items()}
+                          else _int_or_float(k, v)) for k, v in columns.items()}
         self._n = lengths.pop() if lengths else 0
 
     @property
@@ -138,6 +153,14 @@ def _plain(v: Any) -> Any:
     return to_plain(v, finite=False)
 
 
+def _int_or_float(name: str, values: Sequence[Any]) -> np.ndarray:
+    """Integer columns (:data:`INT_COLUMNS`) stay integers when every value is whole."""
+    arr = np.asarray(values, dtype=float)
+    if name in INT_COLUMNS and np.all(np.isfinite(arr)) and np.all(arr == np.round(arr)):
+        return arr.astype(np.int64)
+    return arr
+
+
 def _cell(v: Any) -> str:
     if isinstance(v, float):
         if math.isnan(v):
@@ -146,9 +169,46 @@ def _cell(v: Any) -> str:
     return str(v)
 
 
-def _key(run: RunResult, by_gate: bool) -> tuple[float, float, float]:
-    third = run.gate_mm if by_gate else run.h_over_d
-    return (round(run.theta_deg, 2), round(run.chi_per_cm2, 4), round(third, 2))
+def _clusters(values: np.ndarray, name: str) -> np.ndarray:
+    """Cluster labels of ``values`` within the tolerance of ``name`` (single linkage)."""
+    tol, kind = GROUP_TOLERANCES[name]
+    labels = np.full(values.size, -1, dtype=np.intp)
+    finite = np.flatnonzero(np.isfinite(values))
+    order = finite[np.argsort(values[finite], kind="stable")]
+    label = -1
+    prev = math.nan
+    for i in order:
+        v = float(values[i])
+        gap = tol * max(abs(prev), abs(v)) if kind == "relative" else tol
+        if not (abs(v - prev) <= gap + 1e-12):
+            label += 1
+        labels[i] = label
+        prev = v
+    # NaN values (a condition not given) form their own cluster
+    labels[~np.isfinite(values)] = label + 1
+    return labels
+
+
+def _group_index(runs: Sequence[RunResult], by_gate: bool) -> list[list[int]]:
+    """Indices of the runs in each group of equal nominal conditions (the tolerances)."""
+    if not runs:
+        return []
+    groups = [list(range(len(runs)))]
+    for name in ("chi_per_cm2", "theta_deg", "gate_mm" if by_gate else "h_over_d"):
+        nxt: list[list[int]] = []
+        for members in groups:
+            vals = np.array([getattr(runs[i], name) for i in members], dtype=float)
+            lab = _clusters(vals, name)
+            for k in np.unique(lab):
+                nxt.append([m for m, lk in zip(members, lab, strict=True) if lk == k])
+        groups = nxt
+    return groups
+
+
+def _nominal(values: Iterable[float]) -> float:
+    """The nominal value of a group's condition: the median run's value (an actual value)."""
+    arr = np.sort(np.asarray([v for v in values if math.isfinite(v)], dtype=float))
+    return float(arr[(arr.size - 1) // 2]) if arr.size else math.nan
 
 
 def _nanmean(x: Iterable[float]) -> float:
@@ -184,12 +244,10 @@ class Campaign:
     def groups(self) -> list[GroupResult]:
         """Repeat-averaged groups, sorted by χ, θ, h/d (module docstring for the rules)."""
         by_gate = bool(self.runs) and all(np.isfinite(r.gate_mm) for r in self.runs)
-        buckets: dict[tuple[float, float, float], list[RunResult]] = {}
-        for run in self.runs:
-            buckets.setdefault(_key(run, by_gate), []).append(run)
+        buckets = [[self.runs[i] for i in idx] for idx in _group_index(self.runs, by_gate)]
         scale = q_tilde_scale_kg_s(self.params)
         out = []
-        for runs in buckets.values():
+        for runs in buckets:
             good = [r for r in runs if r.steady and np.isfinite(r.Q_kg_s)]
             dropped = [r.run_id for r in runs if r not in good]
             if dropped:
@@ -206,13 +264,14 @@ class Campaign:
             else:
                 mean = sem = spread = math.nan
             src = good or runs
-            theta = _nanmean(r.theta_deg for r in src)
+            theta = _nominal(r.theta_deg for r in src)
             h_mm = _nanmean(r.h_mm for r in src)
             der = derived_quantities(mean, h_mm * 1e-3, theta, self.params)
             out.append(GroupResult(
-                theta_deg=theta, chi_per_cm2=_nanmean(r.chi_per_cm2 for r in src),
+                theta_deg=theta, chi_per_cm2=_nominal(r.chi_per_cm2 for r in src),
                 h_over_d=_nanmean(r.h_over_d for r in src), h_mm=h_mm,
-                gate_mm=_nanmean(r.gate_mm for r in src), n_repeats=n, n_runs=len(runs),
+                gate_mm=_nanmean(r.gate_mm for r in src), n_repeats=int(n),
+                n_runs=int(len(runs)),
                 Q_kg_s=mean, Q_std_kg_s=sem, Q_spread_kg_s=spread, Q_tilde=mean / scale,
                 Q_tilde_std=sem / scale, run_ids=tuple(r.run_id for r in good), **der))
         out.sort(key=lambda g: (g.chi_per_cm2, g.theta_deg, g.h_over_d))

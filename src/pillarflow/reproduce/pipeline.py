@@ -7,9 +7,10 @@ Steps (each the public API a user of a real lab calls):
 2. stopping thicknesses are measured for every density (``stopping.csv``);
 3. :class:`pillarflow.lab.Campaign` turns the records into the tidy table (``flow.csv``);
 4. :func:`pillarflow.fitting.fit_hstop` on the stopping data (θ2, λ, θ1(χ), α);
-5. :func:`pillarflow.fitting.fit_flow_sequence` with θ1, θ2 fixed from step 4, without
-   (C_d = 0) and with inertia; the uncertainty of θ1 and θ2 is carried into I0, β, C_d by
-   refitting the flow data for draws of (θ1, θ2) from the stopping fit's bootstrap;
+5. :func:`pillarflow.fitting.fit_flow_sequence` with θ1, θ2 fixed from step 4
+   (``angles=stop_fit``), without (C_d = 0) and with inertia; the uncertainty of θ1 and θ2
+   is carried into the covariance and the bootstrap of I0, β, C_d by the fit itself — the
+   same call as ``pillarflow fit flow flow.csv --stopping stopping.csv``;
 6. :func:`pillarflow.fitting.fit_scaling` for Pouliquen's slope b.
 """
 
@@ -26,7 +27,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..errors import PillarflowError, PillarflowWarning
+from ..errors import PillarflowWarning
 from ..fitting import (
     FitResult,
     FlowData,
@@ -134,17 +135,20 @@ def _table_rows(table: Any) -> list[dict[str, Any]]:
 
 
 def flow_data_from_rows(rows: Sequence[dict[str, Any]]) -> FlowData:
-    """Flow data for the fits: steady groups only, unweighted.
+    """Flow data for the fits: the rows of ``flow.csv`` with a steady Q̃, as the CLI reads it.
 
-    The repeat standard errors describe the flux only; the thickness is measured to
-    0.1 mm, which scatters Q̃ ∝ h^{5/2} by several per cent more than the flux error.
-    Unweighted log residuals, with the covariance scaled by the reduced χ², are the
-    honest choice (a weighted fit would claim too much).
+    ``Q_tilde_std`` is kept: the fits test the weights against the scatter and refuse
+    them when they are inconsistent (the repeat errors describe the flux only, while the
+    0.1 mm thickness reading scatters Q̃ ∝ h^{5/2} by several per cent), exactly as
+    ``pillarflow fit flow flow.csv`` does on the same table.
     """
     keep = [r for r in rows if r.get("Q_tilde") is not None and np.isfinite(
         float(r["Q_tilde"])) and float(r["Q_tilde"]) > 0]
     cols = {k: np.array([float(r[k]) for r in keep])
             for k in ("chi_per_cm2", "theta_deg", "h_over_d", "Q_tilde")}
+    std = [r.get("Q_tilde_std") for r in keep]
+    if keep and all(v is not None and np.isfinite(float(v)) and float(v) > 0 for v in std):
+        cols["Q_tilde_std"] = np.array([float(v) for v in std])
     return FlowData.from_columns(cols, source="virtual campaign flow table")
 
 
@@ -152,50 +156,6 @@ def stop_data_from_rows(rows: Sequence[dict[str, Any]]) -> StoppingData:
     cols = {k: np.array([float(r[k]) for r in rows])
             for k in ("chi_per_cm2", "theta_deg", "hstop_over_d")}
     return StoppingData.from_columns(cols, source="virtual campaign stopping table")
-
-
-def propagate_friction_angles(data: FlowData, stop: StoppingFitResult, *, inertial: bool,
-                              n_draws: int, seed: int) -> dict[str, float]:
-    """Spread of I0, β (and C_d) over draws of θ1(0), θ2 from the stopping bootstrap.
-
-    The flow fits hold θ1 and θ2 fixed (as the paper does); this is the part of their
-    uncertainty that comes from those angles. Returns the standard deviation per
-    parameter (added in quadrature to the flow fit's own by the caller).
-    """
-    per = stop.per_density
-    samples = per.boot_samples
-    names = list(per.free_names)
-    if samples is None or n_draws <= 0:
-        return {}
-    i2 = names.index("theta2_deg")
-    chi0 = [n for n in names if n.startswith("theta1") and "chi=0" in n.replace(" ", "")]
-    i1 = names.index(chi0[0]) if chi0 else None
-    ok = np.all(np.isfinite(samples), axis=1)
-    samples = samples[ok]
-    rng = np.random.default_rng(seed)
-    pick = rng.choice(samples.shape[0], size=min(n_draws, samples.shape[0]), replace=False)
-    values: dict[str, list[float]] = {}
-    failed = 0
-    for row in samples[pick]:
-        over = {"theta2_deg": float(row[i2])}
-        if i1 is not None:
-            over["theta1_deg"] = float(row[i1])
-        try:
-            params = stop.params.replace(**over)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                res = fit_flow_sequence(data, inertial=inertial, params=params, n_boot=0)
-        except PillarflowError:
-            failed += 1  # e.g. a draw with θ1 >= θ2 or every point arrested
-            continue
-        for e in res.estimates:
-            if e.free:
-                values.setdefault(e.name, []).append(e.value)
-    if failed:
-        warnings.warn(f"{failed} of {len(pick)} (theta1, theta2) draws could not be refitted "
-                      "and were skipped in the propagated uncertainty", PillarflowWarning,
-                      stacklevel=2)
-    return {k: float(np.std(v, ddof=1)) for k, v in values.items() if len(v) > 2}
 
 
 def analyse_campaign(plan: Plan, record_paths: Sequence[Path],
@@ -211,14 +171,12 @@ def analyse_campaign(plan: Plan, record_paths: Sequence[Path],
     stop_fit = fit_hstop(stop, params=truth, n_boot=n_boot, seed=plan.seed)
     _say(progress, "fitted the stopping curves")
     fits: dict[bool, FitResult] = {}
-    spread: dict[str, dict[str, float]] = {}
+    spread: dict[str, dict[str, float]] = {}  # kept empty: the fits propagate θ1, θ2
     for inertial in (False, True):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", PillarflowWarning)
             fits[inertial] = fit_flow_sequence(flow, inertial=inertial, params=stop_fit.params,
-                                               n_boot=n_boot, seed=plan.seed)
-        spread["inertial" if inertial else "noninertial"] = propagate_friction_angles(
-            flow, stop_fit, inertial=inertial, n_draws=n_draws, seed=plan.seed)
+                                               n_boot=n_boot, seed=plan.seed, angles=stop_fit)
     _say(progress, "fitted the flow rates (C_d = 0 and inertial)")
     scaling = fit_scaling(flow, params=stop_fit.params, densities=[0.0], n_boot=n_boot,
                           seed=plan.seed)
@@ -228,7 +186,8 @@ def analyse_campaign(plan: Plan, record_paths: Sequence[Path],
 
 
 def total_std(fit: FitResult, spread: dict[str, float], name: str) -> float:
-    """Fit standard error and the θ1/θ2 spread in quadrature."""
+    """Fit standard error and an extra spread in quadrature (the fits now carry the θ1/θ2
+    term themselves, so ``spread`` is empty and this is the fit's σ)."""
     e = fit[name]
     return math.sqrt(e.std**2 + spread.get(name, 0.0) ** 2)
 

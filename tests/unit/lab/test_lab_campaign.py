@@ -143,3 +143,49 @@ def test_conditions_without_a_steady_run_leave_the_tidy_table(tmp_path):
     assert len(table) == 1
     path = table.to_csv(tmp_path / "tidy.csv")
     assert len(read_flow_csv(path)) == 1  # the fits read it as it is
+
+
+def _run_at(q, seed, **meta):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rec, _ = synthetic_record(seed=seed, q_kg_s=q, plateau_s=15, tail_s=4,
+                                  metadata=dict(META, run_id=f"s{seed}", **meta))
+        return analyse_run(rec)
+
+
+def test_groups_by_nominal_values_within_the_stated_tolerance(tmp_path):
+    """Issue 11: χ = 0.51 groups came out as 0.5099999999999999 (a float mean) next to 0.51,
+    and gates 0.02 mm apart (the same aperture) were split. One density = one χ, exactly."""
+    runs = [_run_at(0.20, 0, chi_per_cm2=0.51, gate_mm=5.511),
+            _run_at(0.20, 1, chi_per_cm2=0.51, gate_mm=5.487),   # same gate within 0.05 mm
+            _run_at(0.20, 2, chi_per_cm2=0.51, gate_mm=5.500),
+            _run_at(0.10, 3, chi_per_cm2=0.51, gate_mm=4.40),    # another condition
+            _run_at(0.15, 4, chi_per_cm2=0.51, theta_deg=30.0, gate_mm=5.50)]
+    groups = Campaign(runs).groups()
+    assert len(groups) == 3
+    big = [g for g in groups if g.n_runs == 3]
+    assert len(big) == 1 and big[0].n_repeats == 3
+    # exact nominal values (a float mean of three 0.51 is 0.5099999999999999)
+    assert {g.chi_per_cm2 for g in groups} == {0.51}
+    assert {g.theta_deg for g in groups} == {29.5, 30.0}
+    table = Campaign(runs).table()
+    assert table["n_repeats"].dtype.kind == "i"
+    assert all(type(r["n_repeats"]) is int for r in table.rows())
+    path = table.to_csv(tmp_path / "flow.csv")
+    back = read_campaign_table(path)
+    assert sorted(set(back["chi_per_cm2"].tolist())) == [0.51]
+    assert back["n_repeats"].dtype.kind == "i"
+
+
+def test_thickness_grouping_tolerance_without_gates():
+    """Without gates the repeats are runs whose h/d agree within 0.25 (the 0.1 mm reading)."""
+    meta = {k: v for k, v in META.items() if k != "gate_mm"}
+    runs = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for i, hd in enumerate((10.0, 10.2, 12.0)):
+            rec, _ = synthetic_record(seed=i, q_kg_s=0.2, plateau_s=15, tail_s=4,
+                                      metadata=dict(meta, h_over_d=hd, run_id=f"h{i}"))
+            runs.append(analyse_run(rec))
+    groups = Campaign(runs).groups()
+    assert sorted(g.n_runs for g in groups) == [1, 2]
