@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import warnings
 from dataclasses import fields, replace
 from pathlib import Path
 
@@ -214,13 +213,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out is None:
         raise ParameterError("--out DIR is required (the folder the run writes into)")
     case = case_from_args(args)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        run_ = run_case(case, args.out, force=args.force, resume=args.resume,
-                        progress=sys.stderr, maps=not args.no_maps)
-    for w in caught:
-        if w.category.__module__.startswith("pillarflow") or "pillarflow" in str(w.filename):
-            print(f"pillarflow simulate terrain: warning: {w.message}", file=sys.stderr)
+    run_ = run_case(case, args.out, force=args.force, resume=args.resume,
+                    progress=sys.stderr, maps=not args.no_maps)
     for note in run_.summary.get("notes", []):
         print(f"pillarflow simulate terrain: {note}", file=sys.stderr)
     s = run_.summary
