@@ -32,6 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "its parameters from their joint normal posterior")
     p.add_argument("--posterior-fit", default=None,
                    help="which fit of the posterior file (default: the inertial flow fit)")
+    p.add_argument("--posterior-params", default=None, metavar="A,B",
+                   help="draw only these parameters of the posterior (their joint marginal), "
+                        "e.g. beta,cd for a terrain case")
     p.add_argument("--vary", action="append", default=[], metavar="NAME=LO:HI",
                    help="uniform range NAME=LO:HI or list NAME=a,b,c of an input (repeat)")
     p.add_argument("--members", type=int, required=True,
@@ -70,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
 
     post = (load_posterior(args.posterior, args.posterior_fit)
             if args.posterior is not None else None)
+    if post is not None and args.posterior_params:
+        post = post.marginal([n.strip() for n in args.posterior_params.split(",")])
     res = run_ensemble(args.scenario, case=args.case, members=args.members, seed=args.seed,
                        out=args.out, vary=args.vary, posterior=post, sampling=args.sampling,
                        workers=args.workers, scheduler=args.scheduler,

@@ -195,6 +195,18 @@ class Posterior:
         x = self.transform(u)
         return np.column_stack([x[k] for k in self.names])
 
+    def marginal(self, names: Sequence[str]) -> Posterior:
+        """The joint posterior of a subset of the parameters (the normal's marginal: the
+        sub-vector of the mean and the sub-block of the covariance, exactly)."""
+        names = tuple(names)
+        bad = [n for n in names if n not in self.names]
+        if bad or not names:
+            raise ParameterError(f"--posterior-params: {bad[0] if bad else '(none)'!r} is not "
+                                 f"a parameter of the posterior; valid: {', '.join(self.names)}")
+        idx = [self.names.index(n) for n in names]
+        return Posterior(names, self.mean[idx], self.cov[np.ix_(idx, idx)],
+                         source=f"{self.source}[{','.join(names)}]")
+
     def describe(self) -> dict[str, Any]:
         return {"kind": "posterior", "source": self.source, "names": list(self.names),
                 "mean": self.mean.tolist(), "std": self.std.tolist(),

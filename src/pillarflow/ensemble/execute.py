@@ -36,6 +36,9 @@ from .distributions import InputSpace, Sample, Sampling, check_members
 from .members import FIELD_DTYPE, Scenario, check_names
 from .reduce import Reducer
 
+MAX_ERROR_CHARS = 2000
+"""Longest error text kept for a failed member."""
+
 TASK_TARGET_S = 0.2
 """Aimed-for duration of one task when members are small [s]."""
 
@@ -68,7 +71,8 @@ def run_chunk(scenario: Scenario, items: list[tuple[int, dict[str, Any]]]) -> li
             scalars = {k: float(v) for k, v in res.scalars.items()}
             rec = MemberRecord(i, inputs, "done", scalars, fields, None)
         except Exception as exc:  # noqa: BLE001 - recorded with its inputs; ensemble goes on
-            rec = MemberRecord(i, inputs, "failed", error=f"{type(exc).__name__}: {exc}")
+            rec = MemberRecord(i, inputs, "failed",
+                               error=f"{type(exc).__name__}: {exc}"[:MAX_ERROR_CHARS])
         rec.wall_s = time.perf_counter() - t0
         out.append(rec)
     return out

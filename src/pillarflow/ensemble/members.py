@@ -21,15 +21,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-import tomllib
 
 from ..errors import DataFormatError, ParameterError
 from ..params import OVERRIDE_KEYS, PAPER, ModelParams, apply_overrides
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 FIELD_DTYPE = np.float32
 """Fields are kept (and cached) in float32: half the disk of float64, 7 digits."""

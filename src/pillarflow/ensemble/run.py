@@ -70,7 +70,8 @@ class EnsembleResult:
                 doc[name.replace(".", "_")] = path
         doc["scalars"] = self.scalars
         doc["outputs"] = self.outputs
-        doc["failures"] = self.failures[:20]
+        doc["failures"] = [{**f, "error": (f["error"] or "").split("\n")[0][:200]}
+                           for f in self.failures[:20]]
         if self.sensitivity is not None:
             doc["sensitivity"] = self.sensitivity
         return to_plain(doc)
