@@ -1,0 +1,228 @@
+"""``pillarflow simulate terrain``: the contract of issue #13 (files, JSON keys, exit 2)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from pillarflow.cli import main
+from pillarflow.terrain.bundled import field_data_path
+from pillarflow.terrain.rasters import Grid, read_raster, write_raster
+
+JSON_KEYS = ("runout_m", "runout_elevation_m", "affected_area_m2", "max_speed_m_s",
+             "max_thickness_m", "released_volume_m3", "mass_balance_rel_error", "t_stop_s",
+             "wall_s", "cell_updates_per_s")
+CONTRACT_FILES = [f"{n}.{e}" for n in ("peak_thickness_m", "peak_speed_m_s",
+                                       "peak_pressure_kPa") for e in ("asc", "tif")]
+NORWAY = field_data_path("norway_forest_20m")
+DEMO = ["simulate", "terrain", "--demo", "--demo-cell-size-m", "20", "--t-end-s", "60"]
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory):
+    """One real run of the demo (coarse grid), shared by the tests that read its files."""
+    out = tmp_path_factory.mktemp("demo") / "run"
+    import io
+    from contextlib import redirect_stderr, redirect_stdout
+
+    so, se = io.StringIO(), io.StringIO()
+    with redirect_stdout(so), redirect_stderr(se):
+        code = main([*DEMO, "--out", str(out), "--json"])
+    return code, so.getvalue(), se.getvalue(), out
+
+
+def test_demo_runs_and_prints_one_json_document(demo_run):
+    code, stdout, stderr, out = demo_run
+    assert code == 0, stderr
+    doc = json.loads(stdout)
+    for key in JSON_KEYS:
+        assert key in doc
+    assert doc["runout_m"] > 0 and doc["affected_area_m2"] > 0
+    assert doc["mass_balance_rel_error"] < 1e-10
+    assert "terrain: t =" in stderr                     # progress on stderr
+
+
+def test_demo_files_on_the_input_grid(demo_run):
+    code, stdout, _, out = demo_run
+    assert code == 0
+    for name in [*CONTRACT_FILES, "travel_time_s.asc", "travel_time_s.tif", "terrain_run.nc",
+                 "case.toml", "report.html", "map_peak_pressure_kPa.png",
+                 "front_position.csv"]:
+        assert (out / name).is_file(), name
+    a = read_raster(out / "peak_pressure_kPa.asc")
+    t = read_raster(out / "peak_pressure_kPa.tif")
+    assert a.grid.shape == t.grid.shape == (20, 80) and a.grid.cell_size_m == 20.0
+    np.testing.assert_allclose(a.values, t.values, rtol=1e-6)
+    doc = json.loads(stdout)
+    # the JSON's numbers are those of the rasters written
+    assert doc["max_speed_m_s"] == pytest.approx(np.max(read_raster(
+        out / "peak_speed_m_s.tif").values), rel=1e-6)
+    assert doc["affected_area_m2"] == pytest.approx(np.count_nonzero(a.values > 1.0) * 400.0)
+    html = (out / "report.html").read_text()
+    assert "data:image/png;base64," in html and "runout" in html
+
+
+def test_case_file_reruns_the_case(demo_run, tmp_path, capsys):
+    code, stdout, _, out = demo_run
+    assert code == 0
+    again = tmp_path / "again"
+    assert main(["simulate", "terrain", "--case", str(out / "case.toml"), "--out", str(again),
+                 "--no-maps", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    first = json.loads(stdout)
+    for key in ("runout_m", "affected_area_m2", "max_speed_m_s", "released_volume_m3"):
+        assert doc[key] == first[key]
+    assert (again / "case.toml").read_text() == (out / "case.toml").read_text()
+
+
+def test_existing_nonempty_out_is_refused_and_kept(tmp_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert main([*DEMO, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--force" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+
+
+def _grid_files(tmp_path):
+    g = Grid(12, 16, 10.0, 0.0, 120.0, None)
+    x = g.x_centres_m()[None, :] + np.zeros(g.shape)
+    dem = 300.0 - 0.6 * x
+    rel = np.zeros(g.shape)
+    rel[5:7, 2:4] = 1.0
+    p = {"dem": write_raster(tmp_path / "dem.asc", dem, g),
+         "rel": write_raster(tmp_path / "rel.asc", rel, g)}
+    coarse = Grid(6, 8, 20.0, 0.0, 120.0, None)
+    p["coarse"] = write_raster(tmp_path / "coarse.asc", np.full(coarse.shape, 500.0), coarse)
+    holes = dem.copy()
+    holes[3, 3] = np.nan
+    p["holes"] = write_raster(tmp_path / "holes.asc", holes, g)
+    p["zero"] = write_raster(tmp_path / "zero.asc", np.zeros(g.shape), g)
+    neg = np.full(g.shape, 500.0)
+    neg[0, 0] = -1.0
+    p["neg"] = write_raster(tmp_path / "neg.asc", neg, g)
+    p["cm"] = write_raster(tmp_path / "cm.asc", np.full(g.shape, 30.0), g)
+    p["far"] = tmp_path / "far.geojson"
+    p["far"].write_text(json.dumps({"type": "Polygon", "coordinates": [
+        [[1e4, 1e4], [1e4 + 50, 1e4], [1e4 + 50, 1e4 + 50], [1e4, 1e4]]]}))
+    return {k: str(v) for k, v in p.items()}
+
+
+BAD = [
+    (["--forest-stems-per-ha", "{coarse}", "--tree-diameter-m", "0.2"], "does not lie on the grid"),
+    (["--forest-stems-per-ha", "{neg}", "--tree-diameter-m", "0.2"], "negative"),
+    (["--forest-stems-per-ha", "500", "--tree-diameter-m", "{cm}"], "--tree-diameter-cm"),
+    (["--friction", "voelmy"], "not a friction law"),
+    (["--forest-drag", "nope"], "not a drag preset"),
+    (["--friction", "mu_i", "--xi-m-s2", "100"], "not a parameter of --friction mu_i"),
+    (["--flow-density-kg-m3", "-5"], "flow_density_kg_m3"),
+]
+
+
+@pytest.mark.parametrize("extra, needle", BAD)
+def test_bad_inputs_one_line_exit_2_nothing_written(tmp_path, capsys, extra, needle):
+    f = _grid_files(tmp_path)
+    out = tmp_path / "out"
+    args = ["simulate", "terrain", "--dem", f["dem"], "--release", f["rel"], "--out", str(out)]
+    assert main([*args, *[a.format(**f) for a in extra]]) == 2
+    err = capsys.readouterr().err
+    assert needle in err, err
+    assert len(err.strip().splitlines()) == 1, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("dem, release, needle", [
+    ("holes", "rel", "NODATA/NaN"),
+    ("dem", "zero", "releases nothing"),
+    ("dem", "far", "lies outside the terrain"),
+    ("dem", "coarse", "does not lie on the grid"),
+])
+def test_bad_terrain_and_release(tmp_path, capsys, dem, release, needle):
+    f = _grid_files(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    args = ["simulate", "terrain", "--dem", f[dem], "--release", f[release], "--out", str(out),
+            "--force", "--release-thickness-m", "1"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]   # nothing lost or added
+
+
+def test_unwritable_output_directory(tmp_path, capsys):
+    f = _grid_files(tmp_path)
+    blocker = tmp_path / "file.txt"
+    blocker.write_text("x")
+    for out in (blocker, blocker / "sub", "/proc/pillarflow-terrain-test"):
+        assert main(["simulate", "terrain", "--dem", f["dem"], "--release", f["rel"],
+                     "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "--out" in err and len(err.strip().splitlines()) == 1, err
+    assert blocker.read_text() == "x"
+
+
+def test_missing_out_and_missing_inputs(capsys):
+    assert main(["simulate", "terrain", "--demo"]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert main(["simulate", "terrain", "--out", "/tmp/never-made-pf"]) == 2
+    assert "--dem is required" in capsys.readouterr().err
+    assert not os.path.exists("/tmp/never-made-pf")
+
+
+def test_bundled_norway_case_runs(tmp_path, capsys):
+    out = tmp_path / "no"
+    args = ["simulate", "terrain", "--dem", str(NORWAY / "dem.asc"),
+            "--release", str(NORWAY / "release.asc"),
+            "--forest-stems-per-ha", str(NORWAY / "stems_per_ha.asc"),
+            "--tree-diameter-cm", str(NORWAY / "diameter_cm.asc"),
+            "--forest-drag", "paper", "--friction", "voellmy", "--mu", "0.155",
+            "--xi-m-s2", "4000", "--flow-density-kg-m3", "200", "--t-end-s", "30",
+            "--out", str(out), "--json", "--no-maps"]
+    assert main(args) == 0
+    cap = capsys.readouterr()
+    doc = json.loads(cap.out)
+    assert "NODATA cells read as no forest" in cap.err      # said, on one line
+    assert doc["energy_forest_J"] > 0 and doc["forest_cells"] > 0
+    tif = read_raster(out / "peak_thickness_m.tif")
+    dem = read_raster(NORWAY / "dem.asc")
+    assert tif.grid.transform == dem.grid.transform
+    from rasterio.crs import CRS
+
+    assert CRS.from_wkt(tif.grid.crs_wkt) == CRS.from_epsg(25833)
+    case = (out / "case.toml").read_text()
+    assert 'friction = "voellmy"' in case and "xi_m_s2 = 4000.0" in case
+
+
+def test_resume_after_an_interruption_gives_the_same_result(tmp_path, capsys, monkeypatch):
+    import pillarflow.terrain.solver as solver
+
+    full = tmp_path / "full"
+    assert main([*DEMO, "--out", str(full), "--no-maps", "--json"]) == 0
+    ref = json.loads(capsys.readouterr().out)
+    real = solver.run_terrain
+
+    def interrupted(*a, **kw):
+        def progress(t_s, t_end_s, ke):
+            if t_s > 25.0:
+                raise KeyboardInterrupt
+        return real(*a, **{**kw, "progress": progress})
+
+    part = tmp_path / "part"
+    monkeypatch.setattr(solver, "run_terrain", interrupted)
+    assert main([*DEMO, "--out", str(part), "--no-maps"]) == 130
+    assert (part / "checkpoint.npz").is_file() and (part / "case.toml").is_file()
+    monkeypatch.setattr(solver, "run_terrain", real)
+    capsys.readouterr()
+    assert main(["simulate", "terrain", "--resume", "--out", str(part), "--no-maps",
+                 "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    for key in ("runout_m", "affected_area_m2", "max_speed_m_s", "t_stop_s"):
+        assert doc[key] == ref[key]
+    np.testing.assert_array_equal(read_raster(part / "peak_pressure_kPa.asc").values,
+                                  read_raster(full / "peak_pressure_kPa.asc").values)
+    assert not (part / "checkpoint.npz").exists()
