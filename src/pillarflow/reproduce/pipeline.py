@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -68,6 +69,28 @@ def _say(progress: TextIO | None, text: str) -> None:
         print(text, file=progress, flush=True)
 
 
+class Ticker:
+    """Progress of a stage on stderr: a line before it starts, then after the first item,
+    every ~10 % and at the end, with the elapsed time and an estimate of what is left."""
+
+    def __init__(self, progress: TextIO | None, what: str, total: int) -> None:
+        self.progress, self.what, self.total, self.done = progress, what, total, 0
+        self.t0 = time.perf_counter()
+
+    def start(self, note: str = "") -> Ticker:
+        if self.total:
+            _say(self.progress, f"{self.what}: 0/{self.total} ...{note}")
+        return self
+
+    def tick(self) -> None:
+        self.done += 1
+        n, total = self.done, self.total
+        if n in (1, total) or n % max(1, total // 10) == 0:
+            el = time.perf_counter() - self.t0
+            eta = "" if n == total else f", ~{el / n * (total - n):.0f} s left"
+            _say(self.progress, f"{self.what}: {n}/{total} ({el:.0f} s{eta})")
+
+
 def _run_flow_job(args: tuple[FlowRun, ModelParams, Path, VirtualLabSettings]) -> Path:
     spec, truth, path, settings = args
     return cache.seal(run_flow(spec, truth, path, settings))
@@ -89,14 +112,9 @@ def simulate_flow_runs(plan: Plan, runs_dir: Path, *, jobs: int = 1,
             if not _record_is_complete(p)]
     if len(todo) < len(paths):
         _say(progress, f"reusing {len(paths) - len(todo)} cached scale records")
-    done = 0
-
-    def tick() -> None:
-        nonlocal done
-        done += 1
-        if done == len(todo) or done % max(1, len(todo) // 10) == 0:
-            _say(progress, f"virtual lab: {done}/{len(todo)} flow runs")
-
+    ticker = Ticker(progress, "virtual lab: flow runs", len(todo)).start(
+        " (the first run compiles the solver when numba's cache is cold: up to ~1 min)")
+    tick = ticker.tick
     if jobs <= 1 or len(todo) <= 1:
         for job in todo:
             _run_flow_job(job)
@@ -114,8 +132,11 @@ def measure_stopping(plan: Plan, settings: VirtualLabSettings | None = None,
                      progress: TextIO | None = sys.stderr) -> list[dict[str, Any]]:
     """Stopping thickness of every stopping run (fast: no caching needed)."""
     settings = settings or VirtualLabSettings()
-    rows = [run_stop(s, plan.truth, settings) for s in plan.stop_runs]
-    _say(progress, f"virtual lab: {len(rows)} stopping measurements")
+    ticker = Ticker(progress, "virtual lab: stopping measurements", len(plan.stop_runs)).start()
+    rows = []
+    for s in plan.stop_runs:
+        rows.append(run_stop(s, plan.truth, settings))
+        ticker.tick()
     return rows
 
 
@@ -164,20 +185,25 @@ def analyse_campaign(plan: Plan, record_paths: Sequence[Path],
                      ) -> CampaignOutputs:
     """Process the records and run the paper's fits on the virtual data."""
     truth = plan.truth
+    _say(progress, f"processing {len(record_paths)} scale records ...")
     runs, table_rows = process_records(record_paths, truth)
     _say(progress, f"processed {len(runs)} scale records into {len(table_rows)} conditions")
     flow = flow_data_from_rows(table_rows)
     stop = stop_data_from_rows(stop_rows)
+    _say(progress, f"fitting the stopping curves ({n_boot} bootstrap resamples) ...")
     stop_fit = fit_hstop(stop, params=truth, n_boot=n_boot, seed=plan.seed)
     _say(progress, "fitted the stopping curves")
     fits: dict[bool, FitResult] = {}
     spread: dict[str, dict[str, float]] = {}  # kept empty: the fits propagate θ1, θ2
+    _say(progress, f"fitting the flow rates, C_d = 0 then inertial ({n_boot} bootstrap "
+         "resamples each) ...")
     for inertial in (False, True):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", PillarflowWarning)
             fits[inertial] = fit_flow_sequence(flow, inertial=inertial, params=stop_fit.params,
                                                n_boot=n_boot, seed=plan.seed, angles=stop_fit)
-    _say(progress, "fitted the flow rates (C_d = 0 and inertial)")
+    _say(progress, "fitted the flow rates (C_d = 0 and inertial); fitting Pouliquen's scaling "
+         "...")
     scaling = fit_scaling(flow, params=stop_fit.params, densities=[0.0], n_boot=n_boot,
                           seed=plan.seed)
     return CampaignOutputs(plan, tuple(record_paths), tuple(runs), tuple(table_rows),
