@@ -1,10 +1,12 @@
 """The compiled scalar pieces of a friction law, as the terrain kernel takes them.
 
 A law of the friction-law registry (``pillarflow.laws``, ``docs/architecture.md``) carries
-them as ``law.KERNELS`` (``prefactor, mu_dmu, mu_static, solve_fast, solve``) and
-``law.kernel_params()``. A law object of :mod:`pillarflow.transient.friction` without them
-(``kernel_spec()`` only) is served by the adapters below, one set per law code, which call
-the transient solver's scalar functions.
+them as ``law.KERNELS`` (``prefactor(p, h, gc, g)``, ``mu_dmu(p, h, s, a, chid)``,
+``mu_static(p, h, chid)``, ``solve_fast(p, h, m, dt, gc, a, chid, beta, cd, s_guess) ->
+(s, ok)`` and ``solve(mu_dmu, mu_static, p, h, m, dt, gc, a, chid, beta, cd, s_guess)``)
+and ``law.kernel_params()``. A law object of :mod:`pillarflow.transient.friction` without them
+(``kernel_spec()`` only) is served by the adapters below, which call the transient solver's
+scalar functions with the law code stored in slot 0 of the parameter vector.
 """
 
 from __future__ import annotations
@@ -28,33 +30,36 @@ class LawPieces(NamedTuple):
     prefactor: Any
     mu_dmu: Any
     mu_static: Any
+    solve_fast: Any
     solve: Any
     params: np.ndarray
     name: str
 
 
-def _make(kind: int):
-    # one module-level set per law code (the code is a compile-time constant)
-    def prefactor(p, h, gc, g):
-        return tnb.law_factor(kind, p, h, gc, g)
-
-    def mu_dmu(p, h, s, a, chid):
-        return tnb.mu_law_f(kind, p, h, s, a, chid)
-
-    def mu_static(p, h, chid):
-        return tnb.mu_static(kind, p, h, chid)
-
-    def solve(p, h, m, dt, gc, a, chid, beta, cd, s_guess):
-        p0, p1, p2, p3, p4 = tnb._unpack(p)
-        return tnb._fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, a, chid, beta, cd,
-                           s_guess)
-
-    for fn in (prefactor, mu_dmu, mu_static, solve):
-        fn.__qualname__ = f"kind{kind}_{fn.__name__}"
-    return tuple(_piece(fn) for fn in (prefactor, mu_dmu, mu_static, solve))
+@_piece
+def _adapt_prefactor(p, h, gc, g):
+    return tnb._lfac(int(p[0]), p[1], p[2], p[3], p[4], p[5], h, gc, g)
 
 
-_ADAPTERS: dict[int, tuple] = {}
+@_piece
+def _adapt_mu_dmu(p, h, s, a, chid):
+    return tnb._mu(int(p[0]), p[1], p[2], p[3], p[4], p[5], h, s, a, chid)
+
+
+@_piece
+def _adapt_mu_static(p, h, chid):
+    return tnb._mus(int(p[0]), p[1], p[2], p[3], p[4], p[5], h, chid)
+
+
+@_piece
+def _adapt_solve_fast(p, h, m, dt, gc, a, chid, beta, cd, s_guess):
+    return 0.0, False
+
+
+@_piece
+def _adapt_solve(mu_dmu, mu_static, p, h, m, dt, gc, a, chid, beta, cd, s_guess):
+    return tnb._fspeed(int(p[0]), p[1], p[2], p[3], p[4], p[5], h, m, dt, gc, a, chid, beta,
+                       cd, s_guess)
 
 
 def law_pieces(friction) -> LawPieces:
@@ -63,18 +68,19 @@ def law_pieces(friction) -> LawPieces:
     kernels = getattr(friction, "KERNELS", None)
     if kernels is not None:
         p = np.ascontiguousarray(friction.kernel_params(), dtype=float)
-        return LawPieces(kernels.prefactor, kernels.mu_dmu, kernels.mu_static, kernels.solve,
-                         p, name)
+        return LawPieces(kernels.prefactor, kernels.mu_dmu, kernels.mu_static,
+                         kernels.solve_fast, kernels.solve, p, name)
     spec = getattr(friction, "kernel_spec", None)
     if spec is None:
         raise ParameterError(f"friction = {friction!r} is not a friction law (no KERNELS or "
                              "kernel_spec)")
     kind, p = spec()
-    kind = int(kind)
-    if kind not in _ADAPTERS:
-        _ADAPTERS[kind] = _make(kind)
-    pre, mud, mus, sol = _ADAPTERS[kind]
-    return LawPieces(pre, mud, mus, sol, np.ascontiguousarray(p, dtype=float), name)
+    # the adapters read the law code from slot 0 and up to five parameters after it
+    padded = np.zeros(6)
+    padded[0] = int(kind)
+    padded[1:1 + len(p)] = np.asarray(p, dtype=float)
+    return LawPieces(_adapt_prefactor, _adapt_mu_dmu, _adapt_mu_static, _adapt_solve_fast,
+                     _adapt_solve, padded, name)
 
 
 def voellmy_coulomb_values(friction) -> tuple[float, float] | None:

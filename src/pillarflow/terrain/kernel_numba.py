@@ -23,8 +23,8 @@ only its own rows' cells or faces, so the result does not depend on the thread c
    its faces locked, the explicit momentum M* of one step would be stopped by the implicit
    friction (c k |M*| ≤ dt τ(0), k = |u|/|u_H| along M*);
 3. face fluxes: a face between two inert cells is *locked* (no mass flux, the centred
-   pressure T ½(P_L + P_R)); every other face gets the HLL flux (Davis/Einfeldt speeds
-   u ∓ √(g c³ T_nn H)); the domain edge lets mass out, never in;
+   pressure T ½(P_L + P_R)); every other face gets the HLL flux (Davis speeds
+   u ∓ √(g c³ T_nn H), T_nn of each cell); the domain edge lets mass out, never in;
 4. update: a held cell whose four faces are locked keeps its state bitwise; every other
    cell takes the explicit flux update, gravity −g c² H ∇z with the new H, then the
    implicit friction and drag (backward Euler on the tangent speed: stops, never
@@ -34,7 +34,8 @@ Per-row sums (kinetic energy, dissipated energies, outflow, CFL rate, wet bounds
 reduced serially in row order.
 
 Friction laws enter as the compiled scalar pieces of the friction-law registry
-(``docs/architecture.md``: ``prefactor``, ``mu_dmu``, ``mu_static``, ``solve``), passed as
+(``docs/architecture.md``: ``prefactor``, ``mu_dmu``, ``mu_static``, ``solve_fast``,
+``solve``; ``solve`` only where ``solve_fast`` declines), passed as
 arguments so numba specialises the kernel per law; with rasters of μ and ξ
 (``use_raster``) the Voellmy law is solved per cell in closed form instead.
 """
@@ -92,7 +93,8 @@ def _edge_flux(h, un, vt, p, tnn, ttn, outward, inert):
 
 
 @njit(parallel=True, **_JIT)
-def _prims(H, MX, MY, U, V, P, gc3, r0, r1, plo, phi, h_dry):
+def _prims(H, MX, MY, U, V, P, CX, CY, gc3, txx, tyy, r0, r1, plo, phi, h_dry):
+    """u_x, u_y, P = ½ g c³ H² and the celerities √(g c³ T_xx H), √(g c³ T_yy H)."""
     for r in prange(r0, r1):
         for i in range(plo[r], phi[r]):
             hh = H[r, i]
@@ -103,7 +105,10 @@ def _prims(H, MX, MY, U, V, P, gc3, r0, r1, plo, phi, h_dry):
             else:
                 U[r, i] = 0.0
                 V[r, i] = 0.0
-            P[r, i] = 0.5 * gc3[r, i] * hh * hh
+            w = gc3[r, i] * hh
+            P[r, i] = 0.5 * w * hh
+            CX[r, i] = math.sqrt(txx[r, i] * w)
+            CY[r, i] = math.sqrt(tyy[r, i] * w)
 
 
 @njit(inline="always", **_JIT)
@@ -154,7 +159,7 @@ def _inert(H, MX, MY, P, INERT, geo_c, px, py, fx_txx, fx_txy, fy_tyy, fy_txy, n
 
 
 @njit(parallel=True, **_JIT)
-def _fluxes(H, U, V, P, INERT, gc3, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
+def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
             rowred):
     """x-faces of rows r0..r1−1 (faces lo[r]..hi[r]) and y-faces r0..r1 (face j between
     rows j−1 and j over the union of both rows' bounds); edge outflow into rowred[R_OUT]."""
@@ -183,14 +188,9 @@ def _fluxes(H, U, V, P, INERT, gc3, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, 
                         pm = 0.5 * (P[r, f - 1] + P[r, f])
                         f0, f1, f2 = 0.0, fx_txx[r, f] * pm, fx_txy[r, f] * pm
                     else:
-                        tnn = fx_txx[r, f]
-                        hl = H[r, f - 1]
-                        hr = H[r, f]
-                        cl = math.sqrt(tnn * gc3[r, f - 1] * hl)
-                        cr = math.sqrt(tnn * gc3[r, f] * hr)
-                        f0, f1, f2 = _hll(hl, U[r, f - 1], V[r, f - 1], P[r, f - 1], cl,
-                                          hr, U[r, f], V[r, f], P[r, f], cr, tnn,
-                                          fx_txy[r, f])
+                        f0, f1, f2 = _hll(H[r, f - 1], U[r, f - 1], V[r, f - 1], P[r, f - 1],
+                                          CX[r, f - 1], H[r, f], U[r, f], V[r, f], P[r, f],
+                                          CX[r, f], fx_txx[r, f], fx_txy[r, f])
                     FX[0, r, f] = f0
                     FX[1, r, f] = f1
                     FX[2, r, f] = f2
@@ -217,13 +217,9 @@ def _fluxes(H, U, V, P, INERT, gc3, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, 
                 pm = 0.5 * (P[j - 1, i] + P[j, i])
                 f0, f1, f2 = 0.0, fy_txy[j, i] * pm, fy_tyy[j, i] * pm
             else:
-                tnn = fy_tyy[j, i]
-                hl = H[j - 1, i]
-                hr = H[j, i]
-                cl = math.sqrt(tnn * gc3[j - 1, i] * hl)
-                cr = math.sqrt(tnn * gc3[j, i] * hr)
-                f0, f2, f1 = _hll(hl, V[j - 1, i], U[j - 1, i], P[j - 1, i], cl,
-                                  hr, V[j, i], U[j, i], P[j, i], cr, tnn, fy_txy[j, i])
+                f0, f2, f1 = _hll(H[j - 1, i], V[j - 1, i], U[j - 1, i], P[j - 1, i],
+                                  CY[j - 1, i], H[j, i], V[j, i], U[j, i], P[j, i], CY[j, i],
+                                  fy_tyy[j, i], fy_txy[j, i])
             FY[0, j, i] = f0
             FY[1, j, i] = f1
             FY[2, j, i] = f2
@@ -245,7 +241,7 @@ def _raster_voellmy_speed(h, m, dt, gc, g, mu_c, xi_c, chid, beta, cde):
 @njit(parallel=True, **_JIT)
 def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, diam, mu_r,
             xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
-            prefactor, mu_dmu, solve, p, use_raster):
+            prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster):
     ny, nx = H.shape
     dt = fp[F_DT]
     dx = fp[F_DX]
@@ -286,7 +282,10 @@ def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, di
                         rate = max(rate, (cx + cy) / dx)
                     continue
             c = geo_c[r, i]
-            hn = H[r, i] - k * ((FX[0, r, i + 1] - FX[0, r, i]) + (FY[0, r + 1, i] - FY[0, r, i]))
+            ho = H[r, i]
+            mxo = MX[r, i]
+            myo = MY[r, i]
+            hn = ho - k * ((FX[0, r, i + 1] - FX[0, r, i]) + (FY[0, r + 1, i] - FY[0, r, i]))
             if hn < 0.0:
                 hn = 0.0
             mx = MX[r, i] - k * ((FX[1, r, i + 1] - FX[1, r, i]) + (FY[1, r + 1, i] - FY[1, r, i]))
@@ -316,8 +315,15 @@ def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, di
                                               beta, cde)
                     mu_b = mu_r[r, i] + (g * s * s / xi_r[r, i]) / (gc * h)
                 else:
+                    # warm start: the tangent speed before the step
+                    s_guess = -1.0
+                    if ho > h_dry:
+                        s_guess = kk * math.sqrt(mxo * mxo + myo * myo) / ho
                     a = prefactor(p, h, gc, g)
-                    s = solve(p, h, mt, dt, gc, a, chid, beta, cde, -1.0)
+                    s, ok = solve_fast(p, h, mt, dt, gc, a, chid, beta, cde, s_guess)
+                    if not ok:
+                        s = solve(mu_dmu, mu_static, p, h, mt, dt, gc, a, chid, beta, cde,
+                                  s_guess)
                     mu_b = mu_dmu(p, h, s, a, chid)[0]
                 # kinetic energy removed by friction + drag, split by their stresses at s
                 tb = gc * h * mu_b
@@ -447,10 +453,10 @@ def initial_rate(H, MX, MY, txx, tyy, gc3, dx, h_dry):
 
 
 @njit(**_JIT)
-def advance(H, MX, MY, U, V, P, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, fx_txx, fx_txy,
+def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, fx_txx, fx_txy,
             fy_tyy, fy_txy, gc3, nbd, diam, mu_r, xi_r, hmax, smax, tarr, detr, broken, lo,
             hi, plo, phi, rowred, fp, acc, rec, t_chunk, t_end, ke_frac, max_steps,
-            prefactor, mu_dmu, mu_static, solve, p, use_raster):
+            prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster):
     """Steps until the time passes ``t_chunk`` (the step is not shortened for it), reaches
     ``t_end``, the kinetic energy falls below ``ke_frac`` of its peak, the grid empties, or
     ``max_steps`` (the record buffer) is full.
@@ -476,10 +482,10 @@ def advance(H, MX, MY, U, V, P, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, fx_
             dt = t_end - t
         fp[F_DT] = dt
         fp[F_T] = t
-        _prims(H, MX, MY, U, V, P, gc3, p0, p1, plo, phi, fp[F_HDRY])
+        _prims(H, MX, MY, U, V, P, CX, CY, gc3, txx, tyy, p0, p1, plo, phi, fp[F_HDRY])
         _inert(H, MX, MY, P, INERT, geo_c, px, py, fx_txx, fx_txy, fy_tyy, fy_txy, nbd, mu_r,
                p0, p1, plo, phi, fp, mu_static, p, use_raster)
-        _fluxes(H, U, V, P, INERT, gc3, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
+        _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
                 rowred)
         vout = 0.0
         for j in range(r0, r1 + 1):
@@ -489,7 +495,7 @@ def advance(H, MX, MY, U, V, P, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, fx_
             rowred[R_WHI, j] = 0
         _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, diam, mu_r,
                 xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
-                prefactor, mu_dmu, solve, p, use_raster)
+                prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster)
         rate = 0.0
         ke = 0.0
         eb = 0.0
@@ -535,6 +541,7 @@ def work_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
     ny, nx = shape
     return {
         "U": np.zeros(shape), "V": np.zeros(shape), "P": np.zeros(shape),
+        "CX": np.zeros(shape), "CY": np.zeros(shape),
         "INERT": np.ones(shape, dtype=np.int8),
         "FX": np.zeros((3, ny, nx + 1)), "FY": np.zeros((3, ny + 1, nx)),
         "lo": np.zeros(ny, dtype=np.int64), "hi": np.zeros(ny, dtype=np.int64),

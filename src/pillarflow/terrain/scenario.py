@@ -95,13 +95,14 @@ class TerrainScenario:
         g, w, law = self.geo, self.work, self.law
         rec = np.zeros((5, max_steps))
         n, code = kn.advance(
-            self.H, self.MX, self.MY, w["U"], w["V"], w["P"], w["INERT"], w["FX"], w["FY"],
+            self.H, self.MX, self.MY, w["U"], w["V"], w["P"], w["CX"], w["CY"], w["INERT"],
+            w["FX"], w["FY"],
             g.cos, g.px, g.py, g.txx, g.txy, g.tyy, g.fx_txx, g.fx_txy, g.fy_tyy, g.fy_txy,
             g.gc3, self.nbd, self.diam, self.mu_r, self.xi_r, self.hmax, self.smax,
             self.tarr, self.detr, self.broken, w["lo"], w["hi"], w["plo"], w["phi"],
             w["rowred"], self.fp, self.acc, rec, float(t_chunk), float(t_end),
             float(ke_frac), int(max_steps), law.prefactor, law.mu_dmu, law.mu_static,
-            law.solve, law.params, self.use_raster)
+            law.solve_fast, law.solve, law.params, self.use_raster)
         return int(n), int(code), rec[:, :n]
 
     def thickness_m(self) -> np.ndarray:

@@ -1,0 +1,98 @@
+"""Benchmark of the terrain solver on the forested Norwegian path (issue #13).
+
+Case: ``shared/data/field/norway_forest`` (354 × 354 cells of 5 m), 1 m release
+``rel_sn1.asc``, forest ``nD.asc`` (n D per map area, 1/m), Voellmy μ = 0.155,
+ξ = 4000 m/s², ρ = 200 kg/m³, paper drag (β = 1.5, C_d = 3), t_end = 200 s, stop at 1 % of
+the peak kinetic energy. Runs on one and on two threads in the same process (after a warm-up
+that compiles the kernels), checks that both give the same result bitwise, and prints wall
+times, the speed-up, cell-updates per second (active cells, see ``docs/terrain.md``) and the
+targets of the issue (≤ 4 s on one core, ≥ 1.6× on two, ≥ 20 M cell-updates/s per core).
+
+Usage: ``.venv/bin/python benchmarks/bench_terrain.py [--data DIR] [--t-end-s 200]
+[--no-forest] [--json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from pillarflow.terrain import run_terrain
+from pillarflow.transient.friction import VoellmyFriction
+
+DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "field" / "norway_forest"
+
+
+def read_asc(path: Path) -> tuple[np.ndarray, float]:
+    """A tiny ESRI ASCII reader (header of 6 lines; NODATA → NaN)."""
+    head = {}
+    with open(path) as fh:
+        for _ in range(6):
+            k, v = fh.readline().split()
+            head[k.lower()] = float(v)
+    a = np.loadtxt(path, skiprows=6)
+    a[a == head.get("nodata_value", -9999.0)] = np.nan
+    return a, head["cellsize"]
+
+
+def run(z, dx, rel, nd, t_end, threads):
+    numba.set_num_threads(threads)
+    return run_terrain(z, dx, rel, friction=VoellmyFriction(mu_coulomb=0.155, xi_m_s2=4000.0),
+                       forest_nd_per_m=nd, drag="paper", density_kg_m3=200.0, t_end_s=t_end,
+                       snapshot_every_s=None)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=DEFAULT_DATA)
+    ap.add_argument("--t-end-s", type=float, default=200.0)
+    ap.add_argument("--no-forest", action="store_true")
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args(argv)
+    z, dx = read_asc(a.data / "dem_5m_sn1.asc")
+    rel, _ = read_asc(a.data / "rel_sn1.asc")
+    nd, _ = read_asc(a.data / "nD.asc")
+    if a.no_forest:
+        nd = None
+    # warm-up (compilation) on a small crop
+    run(z[100:140, 100:140], dx, np.where(rel[100:140, 100:140] > 0, 1.0, 0.5), None, 2.0, 1)
+    max_threads = numba.config.NUMBA_NUM_THREADS
+    r1 = run(z, dx, rel, nd, a.t_end_s, 1)
+    r2 = run(z, dx, rel, nd, a.t_end_s, min(2, max_threads)) if max_threads >= 2 else None
+    out = {
+        "grid": list(z.shape), "cell_size_m": dx, "t_end_s": a.t_end_s,
+        "forest": not a.no_forest, "t_stop_s": r1.t_stop_s, "stop_reason": r1.stop_reason,
+        "n_steps": r1.n_steps, "cell_updates": r1.cell_updates,
+        "mean_active_cells": r1.cell_updates / max(r1.n_steps, 1),
+        "wall_1_thread_s": r1.wall_s, "cell_updates_per_s_1_thread": r1.cell_updates_per_s,
+        "max_speed_m_s": r1.max_speed_m_s, "max_thickness_m": r1.max_thickness_m,
+        "affected_area_m2": r1.affected_area_m2(), "mass_balance_rel_error":
+            r1.mass_balance_rel_error, "energy_forest_J": r1.energy_forest_J,
+        "energy_bed_J": r1.energy_bed_J,
+    }
+    if r2 is not None:
+        same = (np.array_equal(r1.peak_thickness_m, r2.peak_thickness_m)
+                and np.array_equal(r1.final_thickness_m, r2.final_thickness_m)
+                and r1.n_steps == r2.n_steps)
+        out.update({"wall_2_threads_s": r2.wall_s, "speedup_2_threads": r1.wall_s / r2.wall_s,
+                    "cell_updates_per_s_2_threads": r2.cell_updates_per_s,
+                    "bitwise_equal_1_vs_2_threads": bool(same)})
+    out["targets"] = {
+        "wall_1_thread_le_4_s": r1.wall_s <= 4.0,
+        "speedup_ge_1_6": None if r2 is None else r1.wall_s / r2.wall_s >= 1.6,
+        "cell_updates_per_s_ge_20M": r1.cell_updates_per_s >= 20e6}
+    if a.json:
+        print(json.dumps(out))
+    else:
+        for k, v in out.items():
+            print(f"{k:32s} {v}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
