@@ -10,10 +10,15 @@ With C_d = 0 it has the paper's closed form (Eq. 7); with C_d > 0 it is a cubic 
 one positive root (solved exactly in :mod:`pillarflow._cubic`). Each point carries a
 state: ``steady``, ``arrested`` (no positive root: the layer stops) or ``accelerating``
 (no steady state: the driving exceeds the largest friction, possible only when C_d χ = 0).
+
+Any registered friction law (:mod:`pillarflow.laws`) can replace μ_b(I_b): ``law=`` of
+:func:`solve_steady`, ``friction=`` of :func:`predict`; each law solves its own balance
+(``steady_speed``: closed form or an exact root, see ``docs/theory.md``).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -68,6 +73,7 @@ class SteadySolution:
     I_b: np.ndarray
     state_code: np.ndarray
     params: ModelParams
+    law: Any = None
 
     @property
     def state(self) -> np.ndarray:
@@ -78,7 +84,7 @@ class SteadySolution:
         """Balance residual of Eq. 8 at every steady point (NaN elsewhere)."""
         return balance_residual(self.U_m_s, self.h_m, theta_rad=self.theta_rad,
                                 chi_m2=self.chi_m2, params=self.params,
-                                where=self.state_code == _cubic.STEADY)
+                                where=self.state_code == _cubic.STEADY, law=self.law)
 
 
 def balance_residual(
@@ -89,11 +95,14 @@ def balance_residual(
     chi_m2: ArrayLike,
     params: ModelParams = PAPER,
     where: ArrayLike | None = None,
+    law: Any = None,
 ) -> np.ndarray:
     """Left-hand side of the dimensionless balance (paper Eq. 8), zero at steady state.
 
     .. math:: r = \\tan\\theta - \\mu_b(I_b) - \\beta\\chi h D
               - C_d\\chi D U^2/(g\\cos\\theta)
+
+    With a friction ``law`` of :mod:`pillarflow.laws`, μ_b is that law's vectorised μ(h, U).
     """
     p = params
     g = p.setup.g_m_s2
@@ -103,7 +112,12 @@ def balance_residual(
     chi = np.asarray(chi_m2, dtype=float)
     i_b = bagnold_inertial_number(u, h, theta_rad=theta, grain_diameter_m=p.grains.diameter_m,
                                   phi=p.grains.phi, g_m_s2=g)
-    mu_b = mu_of_i(i_b, mu1=p.friction.mu1, mu2=p.friction.mu2, i0=p.friction.i0)
+    if law is None:
+        mu_b = mu_of_i(i_b, mu1=p.friction.mu1, mu2=p.friction.mu2, i0=p.friction.i0)
+    else:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mu_b = law.mu(h, u, theta_rad=theta, g_m_s2=g,
+                          chi_d=chi * p.drag.pillar_diameter_m)
     drag = forest_drag_per_area(h, u, chi_m2=chi, theta_rad=theta, beta=p.drag.beta,
                                 cd=p.drag.cd, rho_kg_m3=p.grains.rho_bulk_kg_m3,
                                 pillar_diameter_m=p.drag.pillar_diameter_m, g_m_s2=g)
@@ -120,6 +134,7 @@ def solve_steady(
     chi_m2: ArrayLike = 0.0,
     *,
     params: ModelParams = PAPER,
+    law: Any = None,
 ) -> SteadySolution:
     """Steady uniform solution at every (θ, h, χ), broadcast together, in SI units.
 
@@ -133,6 +148,9 @@ def solve_steady(
         Pillar density χ [m⁻²], 0 ≤ χ < 1/D².
     params : ModelParams
         Grains, friction, drag and setup (default: the paper's lab, :data:`PAPER`).
+    law : friction law of :mod:`pillarflow.laws`, optional
+        Basal friction in place of the μ(I) of ``params`` (its ``steady_speed``); the forest
+        drag and the grains (for Q̃, I_b) still come from ``params``.
 
     Returns
     -------
@@ -152,6 +170,8 @@ def solve_steady(
     broadcast_checked((("theta_rad", theta), ("h_m", h), ("chi_m2", chi)),
                       bytes_per_element=BYTES_PER_POINT, what="solve_steady")
     theta_b, h_b, chi_b = np.broadcast_arrays(theta, h, chi)
+    if law is not None:
+        return _solve_steady_law(theta_b, h_b, chi_b, params, law)
     shape = theta_b.shape
     flat = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (theta_b, h_b, chi_b)]
     n = flat[0].size
@@ -169,6 +189,24 @@ def solve_steady(
     u, q_tilde, q_kg_s, fr_num, i_b = (a.reshape(shape) for a in (u, q_tilde, q_kg_s, fr_num, i_b))
     code = code.reshape(shape)
     return SteadySolution(theta_b, h_b, chi_b, u, q_tilde, q_kg_s, fr_num, i_b, code, params)
+
+
+def _solve_steady_law(theta: np.ndarray, h: np.ndarray, chi: np.ndarray, params: ModelParams,
+                      law: Any) -> SteadySolution:
+    """:func:`solve_steady` with the steady speed of a registered friction law."""
+    g = params.setup.g_m_s2
+    gr = params.grains
+    u, code = law.steady_speed(theta, h, chi, pillar_diameter_m=params.drag.pillar_diameter_m,
+                               beta=params.drag.beta, cd=params.drag.cd, g_m_s2=g)
+    u = np.asarray(u, dtype=float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        q_tilde = u * h / (math.sqrt(g) * gr.diameter_m**1.5)
+        q_kg_s = gr.rho_bulk_kg_m3 * params.setup.width_m * h * u
+        fr = u / np.sqrt(g * h * np.cos(theta))
+        i_b = bagnold_inertial_number(u, h, theta_rad=theta, grain_diameter_m=gr.diameter_m,
+                                      phi=gr.phi, g_m_s2=g)
+    return SteadySolution(theta, h, chi, u, q_tilde, q_kg_s, fr, np.asarray(i_b, dtype=float),
+                          np.asarray(code, dtype=np.int8), params, law)
 
 
 def closed_form_q_tilde(
@@ -248,9 +286,11 @@ class Prediction:
     I_b: Any
     state: Any
     params: ModelParams
+    h_m: Any = None
+    friction: Any = None
 
     FIELDS = ("theta_deg", "h_over_d", "chi_per_cm2", "Q_tilde", "U_m_s", "Q_kg_s",
-              "Fr", "I_b", "state")
+              "Fr", "I_b", "state", "h_m")
 
     def __getitem__(self, key: str) -> Any:
         if key not in self.FIELDS:
@@ -274,9 +314,12 @@ def _out(arr: np.ndarray, scalar_input: bool) -> Any:
 
 def predict(
     theta_deg: ArrayLike,
-    h_over_d: ArrayLike,
+    h_over_d: ArrayLike | None = None,
     chi_per_cm2: ArrayLike = 0.0,
     *,
+    h_m: ArrayLike | None = None,
+    friction: str | None = None,
+    friction_params: dict[str, float] | None = None,
     params: ModelParams | None = None,
     **overrides: float,
 ) -> Prediction:
@@ -287,9 +330,17 @@ def predict(
     theta_deg : array_like
         Slope θ [degrees], 0 < θ < 90.
     h_over_d : array_like
-        Layer thickness in grain diameters h/d, > 0.
+        Layer thickness in grain diameters h/d, > 0 (give this or ``h_m``).
     chi_per_cm2 : array_like
         Pillar density χ [cm⁻²], 0 ≤ χ D² < 1.
+    h_m : array_like, optional
+        Layer thickness h [m], > 0, in place of ``h_over_d`` (field thicknesses).
+    friction : str, optional
+        A registered friction law (:func:`pillarflow.laws.law_names`; default ``mu_i``, the
+        paper's model, solved by the exact cubic).
+    friction_params : dict, optional
+        The law's parameters by their public names (e.g. ``{"mu": 0.2, "xi_m_s2": 1000}``);
+        missing ones take their defaults for the model parameters.
     params : ModelParams, optional
         Base parameters (default :data:`~pillarflow.params.PAPER`); a fit result's
         ``.params`` can be passed here.
@@ -302,7 +353,8 @@ def predict(
     -------
     Prediction
         ``Q_tilde``, ``U_m_s``, ``Q_kg_s``, ``Fr``, ``I_b`` and ``state`` (``steady``,
-        ``arrested`` or ``accelerating``), with the inputs echoed.
+        ``arrested`` or ``accelerating``), with the inputs echoed (``h_m`` and ``h_over_d``
+        both) and the friction law (``friction``: its name and parameter values).
 
     Examples
     --------
@@ -313,7 +365,18 @@ def predict(
     base = PAPER if params is None else params
     p = apply_overrides(base, overrides)
     theta = check_range("theta_deg", theta_deg, 0.0, 90.0)
-    hd = check_range("h_over_d", h_over_d, 0.0)
+    if (h_over_d is None) == (h_m is None):
+        raise ParameterError("give exactly one of h_over_d and h_m (the layer thickness); "
+                             f"got h_over_d = {h_over_d!r}, h_m = {h_m!r}")
+    if h_m is not None:
+        hd = check_range("h_m", h_m, 0.0) / p.grains.diameter_m
+    else:
+        hd = check_range("h_over_d", h_over_d, 0.0)
+    law = None
+    if friction is not None or friction_params:
+        from .laws import make_law
+
+        law = make_law("mu_i" if friction is None else friction, p, **(friction_params or {}))
     chi_cm2 = check_range("chi_per_cm2", chi_per_cm2, 0.0, low_inclusive=True)
     broadcast_checked((("theta_deg", theta), ("h_over_d", hd), ("chi_per_cm2", chi_cm2)),
                       bytes_per_element=BYTES_PER_POINT, what="predict")
@@ -325,7 +388,10 @@ def predict(
             f"chi_per_cm2 = {bad!r} makes pillars of diameter {big_d:g} m overlap; "
             f"valid range: 0 <= chi_per_cm2 < {1.0 / (big_d**2 * PER_CM2):g}"
         )
-    sol = solve_steady(np.radians(theta), hd * p.grains.diameter_m, chi_cm2 * PER_CM2, params=p)
+    h = hd * p.grains.diameter_m if h_m is None else np.asarray(h_m, dtype=float)
+    sol = solve_steady(np.radians(theta), h, chi_cm2 * PER_CM2, params=p,
+                       law=None if law is not None and law.name == "mu_i"
+                       and not friction_params else law)
     scalar_input = theta.ndim == 0 and hd.ndim == 0 and chi_cm2.ndim == 0
     shape = sol.U_m_s.shape
     return Prediction(
@@ -339,4 +405,7 @@ def predict(
         I_b=_out(sol.I_b, scalar_input),
         state=_out(sol.state, scalar_input),
         params=p,
+        h_m=_out(sol.h_m, scalar_input),
+        friction={"name": "mu_i" if law is None else law.name,
+                  **(law.values() if law is not None else {})},
     )

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..steady import predict
 from ._common import add_json_flag, check_writable, parse_values, print_json
+from ._lawflags import add_friction_flags, friction_from
 from ._paramflags import add_param_flags, param_overrides
 
 #: the model-parameter flags are generated from the parameter objects (see _paramflags)
@@ -23,14 +24,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "predict",
         help="steady flow rate, velocity, Froude number through a forest",
-        description="Steady uniform flow of the depth-averaged μ(I) model with forest drag. "
-        "Each of --theta-deg, --h-over-d, --chi-per-cm2 takes a number, a list 'a,b,c' "
+        description="Steady uniform flow of the depth-averaged model with forest drag; the "
+        "basal friction is the paper's μ(I) or any registered law (--friction). "
+        "Each of --theta-deg, --h-over-d (or --h-m), --chi-per-cm2 takes a number, a list "
+        "'a,b,c' "
         "or a range 'start:stop:num'; several values give a table over all combinations.",
     )
     p.add_argument("--theta-deg", required=True, help="slope θ [deg], 0 < θ < 90")
-    p.add_argument("--h-over-d", required=True, help="layer thickness h/d, > 0")
+    thick = p.add_mutually_exclusive_group(required=True)
+    thick.add_argument("--h-over-d", help="layer thickness h/d, > 0")
+    thick.add_argument("--h-m", help="layer thickness h [m], > 0 (in place of --h-over-d)")
     p.add_argument("--chi-per-cm2", default="0", help="pillar density χ [cm⁻²] (default 0)")
     add_override_flags(p)
+    add_friction_flags(p)
     p.add_argument("--out", type=Path, help="write the table as CSV to this file")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     add_json_flag(p)
@@ -38,17 +44,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 COLUMNS = ("theta_deg", "h_over_d", "chi_per_cm2", "state", "Q_tilde", "U_m_s", "Q_kg_s",
-           "Fr", "I_b")
+           "Fr", "I_b", "h_m")
 
 
 def run(args: argparse.Namespace) -> int:
     theta = parse_values("theta_deg", args.theta_deg)
-    hd = parse_values("h_over_d", args.h_over_d)
+    h_key = "h_m" if args.h_m is not None else "h_over_d"
+    hd = parse_values(h_key, getattr(args, h_key))
     chi = parse_values("chi_per_cm2", args.chi_per_cm2)
+    friction, law_values = friction_from(args)
     grid = np.meshgrid(theta, hd, chi, indexing="ij")
     single = grid[0].size == 1
     inputs = [g.ravel() for g in grid]
-    pred = predict(*inputs, **overrides_from(args))
+    pred = predict(inputs[0], chi_per_cm2=inputs[2], **{h_key: inputs[1]}, friction=friction,
+                   friction_params=law_values, **overrides_from(args))
     table = pred.to_dict()
     if args.out is not None:
         path = check_writable(args.out, args.force)
@@ -57,8 +66,10 @@ def run(args: argparse.Namespace) -> int:
         doc = {k: (v[0] if single else v) for k, v in table.items()}
         doc["units"] = {"theta_deg": "degree", "h_over_d": "grain diameters",
                         "chi_per_cm2": "cm^-2", "U_m_s": "m/s", "Q_kg_s": "kg/s",
-                        "Q_tilde": "Q/(rho W g^1/2 d^3/2)", "Fr": "1", "I_b": "1"}
+                        "Q_tilde": "Q/(rho W g^1/2 d^3/2)", "Fr": "1", "I_b": "1",
+                        "h_m": "m"}
         doc["params"] = pred.params.to_dict()
+        doc["friction"] = pred.friction
         if args.out is not None:
             doc["out"] = str(args.out)
         print_json(doc)

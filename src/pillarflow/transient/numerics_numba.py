@@ -13,40 +13,26 @@ The scheme (documented in ``docs/transient.md``; the NumPy oracle
    the HLL flux (Einfeldt speeds) of piecewise-constant (order 1) or MUSCL-limited
    (order 2; minmod or MC on h, u, v) states;
 4. explicit flux update, then gravity g h sinθ with the updated h; then the friction and
-   forest drag, implicit (backward Euler on |u|, solved by safeguarded Newton or, for
-   μ(I), Halley on the equivalent cubic): they can
+   forest drag, implicit (backward Euler on |u|, by the friction law's ``solve``): they can
    stop a cell but never reverse its momentum, and hold it at rest while the driving is
    below the threshold;
 5. order 2: SSP-RK2 (Heun) of two such Euler stages; a cell whose momentum the second
    stage set to zero stays at rest (its momentum is not averaged).
 
-The formula of each friction law is the scalar form of the physics functions
-(:mod:`pillarflow.physics`); ``tests/unit/transient`` asserts that both agree.
+The friction law enters only through its compiled scalar pieces
+(:class:`pillarflow.laws.LawKernels`: ``prefactor``, ``mu_dmu``, ``mu_static``,
+``solve_fast``, ``solve``), passed as arguments to :func:`step`; numba compiles one
+specialisation of the kernel per law, with the law's formulas inlined.
 
-Implementation (for speed, one core): one numba call per time step
-(:data:`STEP_KERNELS`), specialised at compile time on the friction law and the order
-(constant arguments, one compiled variant each), so that the law's formula is inlined
-in the cell loop with no dispatch. Each Euler stage is a single sweep over the rows, and
-every pass along a row is a loop over 1-D contiguous views (row slices, offset views for
-the neighbours, indices from 0, no carried dependence, branches written as selects), so
-that LLVM vectorises it (SIMD). Per row: the primitives (u, v, c) and the dry flags into
-a ring of four row buffers, and the held flags where a cell is at rest; at order 2 the
-limited slopes of h, u, v once per cell (x: the row; y: a ring of two rows); the x-face
-fluxes and the y-face fluxes above the row (HLL, branch-free; the y faces below are
-kept from the previous row in a ring of two rows of y fluxes); the explicit update and
-gravity into row buffers; the implicit friction; the new cells with the Heun average
-(order 2) and their CFL rate (returned for the next ``stable_dt``). For μ(I) the
-implicit friction is the positive root of a cubic: two unconditional Halley steps from
-the previous speed (or from the bracket bound when that speed is 0 or outside the
-bracket), vectorised over the row, then the stopping test of the safeguarded
-Halley iteration :func:`_fspeed_mu_i`; the rare cells where a step leaves the bracket
-or the test fails are redone by that scalar solve. The other laws use safeguarded
-Newton (scalar). At first order the stage is done in place (a cell's old value is read
-by no later face); at second order stage 1 writes the work array ``q1`` and stage 2
-writes the Heun average straight into ``q``. No array is allocated per step, and the
-kernels are compiled without NRT (the row views then cost no reference counting).
-Fast-math flags keep NaN/inf semantics (no ``nnan``/``ninf``): results agree with the
-oracle to round-off.
+Layout of a stage: one sweep over the rows; every pass along a row is a loop over 1-D
+views (row slices and offset views for the neighbours). Per row: the primitives and inert
+flags of the rows a face needs (a ring of four rows, :func:`_prepare_row`); the x-face
+fluxes and the y-face fluxes above the row (the y faces below are kept from the previous
+row in a ring of two); the explicit update; the implicit friction (:func:`_friction_row`);
+the new cells (:func:`_write_row`) and their CFL rate. At first order the stage is done in
+place (a cell's old value is read by no later face); at second order stage 1 writes the
+work array ``q1`` and stage 2 the Heun average into ``q``. The work arrays are allocated
+once (:func:`kernel_arrays`). Performance notes: ``docs/transient.md``.
 """
 
 from __future__ import annotations
@@ -55,232 +41,42 @@ import math
 
 import numpy as np
 from numba import njit
-from numba.core import options as _numba_options
 
-from .._numba_cache import cache_option
-
-# fast-math without 'nnan'/'ninf': NaN and infinities keep their IEEE meaning
-_FM = {"nsz", "arcp", "contract", "afn"}
-# no NRT: nothing here allocates, and the row views of the sweep then cost no reference
-# counting calls (about 90 views per row and stage)
-# no NRT: nothing in the kernels allocates, and row views then cost no reference counting;
-# ``_nrt`` is a private numba option, so it is only passed where this numba knows it
-_NO_NRT = {"_nrt": False} if "_nrt" in vars(_numba_options.DefaultOptions) else {}
-_JIT = {"cache": cache_option(__file__), "error_model": "numpy", "fastmath": _FM, **_NO_NRT}
-_INL = _JIT  # LLVM inlines these small kernels; numba-IR inlining compiles far slower
+from ..laws._kernels import JIT_OPTIONS as _JIT
 
 # boundary codes (pillarflow.transient.boundaries.BC)
 _PERIODIC, _WALL, _OUTFLOW, _INFLOW = 0, 1, 2, 3
 NG = 2
 
-# slots of the float parameter vector of step_kernel (see Solver)
+# slots of the float parameter vector ``fp`` of step (see Solver)
 F_DT, F_DX, F_DY, F_G, F_GC, F_GSIN, F_HDRY, F_QIN, F_HIN, F_BETA, F_CD = range(11)
 N_FPAR = 11
 
+# ``prim[slot]`` of a row (ring of four rows, slot = row & 3): velocities and wave speed
+P_U, P_V, P_C = 0, 1, 2
 
-@njit(**_INL)
-def _lfac(kind, p0, p1, p2, p3, p4, h, gc, g):
-    if kind == 0:
-        return 2.5 * p3 / math.sqrt(p4 * gc * h * h * h)
-    if kind == 1:
-        return 1.0 / math.sqrt(gc * h)
-    if kind == 3:
-        return g / (gc * p1 * h)
-    return 0.0
-
-
-@njit(**_INL)
-def _mu(kind, p0, p1, p2, p3, p4, h, s, a, chid):
-    if kind == 0:  # mu(I), I = a s, a = 5 d / (2 sqrt(phi g cos h^3))
-        r = 1.0 / (a * s + p2)
-        dmu = p1 - p0
-        return p0 + dmu * (a * s) * r, dmu * a * p2 * (r * r)
-    if kind == 1:  # Pouliquen-Forterre: mu_stop(h beta / max(Fr, beta)), Fr = a s
-        t1 = p0 + p4 * chid
-        fr = s * a
-        if fr <= p3:
-            return (h * t1 + p2 * p1) / (h + p2), 0.0
-        hp = h * p3 / fr
-        r = 1.0 / (hp + p2)
-        return (hp * t1 + p2 * p1) * r, (hp / s) * p2 * (p1 - t1) * (r * r)
-    if kind == 2:  # Coulomb
-        return p0, 0.0
-    # Voellmy: mu + s^2 g / (g cos xi h)
-    return p0 + a * s * s, 2.0 * a * s
-
-
-@njit(**_INL)
-def _mus(kind, p0, p1, p2, p3, p4, h, chid):
-    if kind == 1:
-        t1 = p0 + p4 * chid
-        return (h * t1 + p2 * p1) / (h + p2)
-    return p0
-
-
-@njit(**_INL)
-def _mu_i_cubic(mu1, mu2, i0, h, m, dt, gc, a, chid, beta, cd):
-    """τ(0) and the coefficients of the μ(I) friction cubic of :func:`_fspeed_mu_i`:
-    (τ0, C0, K, c3, c2, c1, c0·I0) with P(s) = c3 s³ + c2 s² + c1 s + C0 I0."""
-    tau0 = gc * h * (mu1 + beta * chid * h)
-    c0 = dt * tau0 - m
-    k = dt * cd * chid * h
-    d = dt * gc * h * (mu2 - mu1)
-    return tau0, c0, k, k * a, k * i0 + h * a, h * i0 + (c0 + d) * a, c0 * i0
-
-
-@njit(**_INL)
-def _fspeed_mu_i(mu1, mu2, i0, h, m, dt, gc, a, chid, beta, cd, s_guess):
-    """Implicit μ(I) friction speed as the positive root of a cubic (Halley).
-
-    h s + dt τ(s) = m with τ = g cosθ h (μ1 + Δμ a s/(a s + I0) + βχD h) + C_d χD h s²,
-    multiplied by a s + I0 > 0, is P(s) = K a s³ + (K I0 + h a) s² + (h I0 + (C0 + D) a) s
-    + C0 I0 = 0 with K = dt C_d χD h, D = dt g cosθ h Δμ, C0 = dt τ(0) − m < 0 (the cell
-    moves): one positive root (Descartes), P < 0 below it and > 0 above, P convex on
-    s > 0, and root ≤ −C0/h. Halley's iteration from the warm start (or the bound),
-    safeguarded by the sign bracket; it stops when the predicted next correction
-    |A| c³ (A = (P''/(2P'))² − P'''/(6P'), c the last step) is below round-off.
-    """
-    tau0, c0, k, c3, c2, c1, cc = _mu_i_cubic(mu1, mu2, i0, h, m, dt, gc, a, chid, beta, cd)
-    if m <= dt * tau0:
-        return 0.0
-    lo = 0.0
-    hi = -c0 / h
-    if 0.0 < s_guess < hi:
-        s = s_guess
-    else:
-        s = hi
-        if k > 0.0:
-            s = min(s, math.sqrt(-c0 / k))
-    for _ in range(60):
-        f = ((c3 * s + c2) * s + c1) * s + cc
-        if f > 0.0:
-            hi = s
-        elif f < 0.0:
-            lo = s
-        else:
-            return s
-        df = (3.0 * c3 * s + 2.0 * c2) * s + c1
-        d2 = 6.0 * c3 * s + 2.0 * c2
-        den = 2.0 * df * df - f * d2
-        if df > 0.0 and den > 0.0:
-            c = 2.0 * f * df / den
-            s_new = s - c
-            if not (lo < s_new < hi):
-                s_new = 0.5 * (lo + hi)
-                c = 0.0
-        else:
-            s_new = 0.5 * (lo + hi)
-            c = 0.0
-        ac = abs(s_new - s)
-        if ac <= 1e-14 * s_new or hi - lo <= 1e-16 * hi:
-            return s_new
-        # predicted next correction |A| c^3 below 1e-16 s: s_new is the root to round-off
-        if c != 0.0 and (d2 * d2 + 4.0 * c3 * abs(df)) * (ac * ac * ac) <= 4e-16 * df * df * s_new:
-            return s_new
-        s = s_new
-    return s
-
-
-@njit(**_INL)
-def _fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, a, chid, beta, cd, s_guess):
-    """The implicit friction speed with the law factor ``a`` = _lfac (precomputed)."""
-    if kind == 0:
-        return _fspeed_mu_i(p0, p1, p2, h, m, dt, gc, a, chid, beta, cd, s_guess)
-    tau0 = gc * h * (_mus(kind, p0, p1, p2, p3, p4, h, chid) + beta * chid * h)
-    if m <= dt * tau0:
-        return 0.0
-    lo = 0.0
-    hi = m / h
-    gch = gc * h
-    bch = beta * chid * h
-    cdh = cd * chid * h
-    if 0.0 < s_guess < hi:
-        s = s_guess
-    else:
-        mu, dmu = _mu(kind, p0, p1, p2, p3, p4, h, hi, a, chid)
-        tau = gch * (mu + bch) + cdh * hi * hi
-        s = hi - dt * tau / h
-        if s <= lo:
-            s = 0.5 * hi
-    c_prev = 0.0  # the previous Newton correction (0: none, or a bisection step)
-    for _ in range(80):
-        mu, dmu = _mu(kind, p0, p1, p2, p3, p4, h, s, a, chid)
-        tau = gch * (mu + bch) + cdh * s * s
-        f = h * s + dt * tau - m
-        if f > 0.0:
-            hi = s
-        else:
-            lo = s
-        fp = h + dt * (gch * dmu + 2.0 * cdh * s)
-        c = f / fp
-        s_new = s - c
-        if s_new < lo or s_new > hi:
-            s_new = 0.5 * (lo + hi)
-            c = 0.0
-        ac = abs(s_new - s)
-        if ac <= 1e-14 * s_new or hi - lo <= 1e-16 * hi:
-            return s_new
-        # quadratic convergence observed: the next correction would be about
-        # |c|^3 / c_prev^2; below 1e-15 s it is round-off, so s_new is the root
-        if c != 0.0 and c_prev != 0.0 and ac * ac * ac <= 1e-15 * s_new * c_prev * c_prev:
-            return s_new
-        c_prev = c
-        s = s_new
-    return s
-
-
-@njit(**_INL)
-def _unpack(p):
-    """The law parameter vector as five scalars (missing ones 0)."""
-    n = p.shape[0]
-    return (p[0] if n > 0 else 0.0, p[1] if n > 1 else 0.0, p[2] if n > 2 else 0.0,
-            p[3] if n > 3 else 0.0, p[4] if n > 4 else 0.0)
+# rows of the row buffers ``rows`` (each a 1-D buffer along x, indexed like a grid row)
+XF = 0  # x-face fluxes of the current row: mass, x momentum, y momentum (XF..XF+2)
+YF = 3  # y-face fluxes above a row: YF + 3 (row & 1) .. + 2 (ring of two rows)
+HN, MXN, MYN = 9, 10, 11  # the row's cells after the explicit update
+FAC = 12  # friction factor s h/|m| by which the momentum is scaled (0: dry or stopped)
+OK = 13  # 1.0 where the law's solve_fast was accepted, 0.0 where solve must redo it
+RATE = 14  # CFL rate of each written cell
+SX = 15  # order 2: limited x slopes of h, u, v of the row (SX..SX+2)
+SY = 18  # order 2: limited y slopes of h, u, v: SY + 3 (row & 1) .. + 2 (ring of two rows)
+N_ROWS = 24
 
 
 @njit(**_JIT)
-def law_factor(kind, p, h, gc, g):
-    """The speed-independent factor of law ``kind`` at thickness h (computed once per
-    cell): a = I_b/|u| for μ(I), 1/√(g cosθ h) for Pouliquen–Forterre, g/(g cosθ ξ h) for
-    Voellmy."""
-    p0, p1, p2, p3, p4 = _unpack(p)
-    return _lfac(kind, p0, p1, p2, p3, p4, h, gc, g)
+def _yf(j):
+    """First of the three rows of y-face fluxes above row j (ring of two rows)."""
+    return YF + 3 * (j & 1)
 
 
 @njit(**_JIT)
-def mu_law_f(kind, p, h, s, a, chid):
-    """(μ, dμ/d|u|) of law ``kind`` at thickness h and speed s, with a = law_factor."""
-    p0, p1, p2, p3, p4 = _unpack(p)
-    return _mu(kind, p0, p1, p2, p3, p4, h, s, a, chid)
-
-
-@njit(**_JIT)
-def mu_law(kind, p, h, s, gc, g, chid):
-    """(μ, dμ/d|u|) of law ``kind`` at thickness h and speed s (gc = g cos θ)."""
-    p0, p1, p2, p3, p4 = _unpack(p)
-    return _mu(kind, p0, p1, p2, p3, p4, h, s, _lfac(kind, p0, p1, p2, p3, p4, h, gc, g),
-               chid)
-
-
-@njit(**_JIT)
-def mu_static(kind, p, h, chid):
-    """Static friction μ_s(h): the yield threshold of a layer at rest."""
-    p0, p1, p2, p3, p4 = _unpack(p)
-    return _mus(kind, p0, p1, p2, p3, p4, h, chid)
-
-
-@njit(**_JIT)
-def friction_speed(kind, p, h, m, dt, gc, g, chid, beta, cd, s_guess=-1.0):
-    """New speed s ≥ 0 solving h s + dt τ(s) = m (m = |momentum| after the explicit step).
-
-    τ(s) = g cosθ h (μ(h, s) + β χD h) + C_d χD h s² is the friction plus forest drag per
-    unit area over ρ. Returns 0 when m ≤ dt τ(0) (the flow stops, never reverses).
-    ``s_guess`` (e.g. the speed before the step) starts the safeguarded iteration (Halley
-    on the cubic for μ(I), bracket [0, (m − dt τ(0))/h]; Newton otherwise, bracket
-    [0, m/h]) when it lies inside the bracket.
-    """
-    p0, p1, p2, p3, p4 = _unpack(p)
-    a = _lfac(kind, p0, p1, p2, p3, p4, h, gc, g)
-    return _fspeed(kind, p0, p1, p2, p3, p4, h, m, dt, gc, a, chid, beta, cd, s_guess)
+def _sy(r):
+    """First of the three rows of y slopes of row r (ring of two rows)."""
+    return SY + 3 * (r & 1)
 
 
 @njit(**_JIT)
@@ -323,7 +119,7 @@ def fill_ghosts(q, bc, two_d):
                     q[c, dst, i] = sign * q[c, src, i]
 
 
-@njit(**_INL)
+@njit(**_JIT)
 def _slope(a, b, c, limiter):
     """Limited slope of the middle of three values (branch-free selects)."""
     dl = b - a
@@ -336,7 +132,7 @@ def _slope(a, b, c, limiter):
     return 0.0 if dl * dr <= 0.0 else s
 
 
-@njit(**_INL)
+@njit(**_JIT)
 def _hll(hl, ul, vl, cl, hr, ur, vr, cr, gc):
     """HLL flux (mass, normal momentum, tangential momentum) with Einfeldt speeds;
     c = √(g cosθ h) of each side."""
@@ -358,7 +154,7 @@ def _hll(hl, ul, vl, cl, hr, ur, vr, cr, gc):
             (sr * f2l - sl * f2r + ss * (hr * vr - hl * vl)) * inv)
 
 
-@njit(**_INL)
+@njit(**_JIT)
 def _prim_row(h, mx, my, u, v, c, ine, n, gc, h_dry):
     """Primitives u, v, c = √(g cosθ h) of a row and its dry flags (1-D views); returns
     the number of wet cells at rest (momentum exactly 0: the candidates to be held)."""
@@ -377,9 +173,9 @@ def _prim_row(h, mx, my, u, v, c, ine, n, gc, h_dry):
     return n_rest
 
 
-@njit(**_INL)
+@njit(**_JIT)
 def _held_row(hc, hw, he, hs, hn, mx, my, chid, ine, n, dx, dy, gc, g_sin, h_dry, two_d,
-              kind, p0, p1, p2, p3, p4, beta):
+              beta, mu_static, p):
     """Adds the *held* flags (at rest, driving not above the yield threshold) to the dry
     flags ``ine`` of the cells of a row (views centred on the cells; w/e/s/n neighbours)."""
     for i in range(n):
@@ -389,63 +185,47 @@ def _held_row(hc, hw, he, hs, hn, mx, my, chid, ine, n, dx, dy, gc, g_sin, h_dry
         if two_d:
             py = -0.25 * gc * (hn[i] ** 2 - hs[i] ** 2) / dy
         cc = chid[i]
-        thr = gc * h * (_mus(kind, p0, p1, p2, p3, p4, h, cc) + beta * cc * h)
+        thr = gc * h * (mu_static(p, h, cc) + beta * cc * h)
         held = (h > h_dry) & (mx[i] == 0.0) & (my[i] == 0.0) & (px * px + py * py <= thr * thr)
         ine[i] = ine[i] | held
 
 
-@njit(**_INL)
-def _prep_row(q, prim, inert, r, held_lo, held_hi, chid, dx, dy, gc, g_sin, h_dry, kind, p,
-              beta, two_d):
-    """Primitives u, v, c = √(g cosθ h) of row r into ring slot r & 3, and its *inert*
-    flags (held at rest below the yield threshold, or dry): the faces between two inert
-    cells are locked."""
-    p0, p1, p2, p3, p4 = _unpack(p)
-    nxt = q.shape[2]
+@njit(**_JIT)
+def _prepare_row(q, prim, inert, r, chid, fp, two_d, mu_static, p):
+    """Primitives u, v, c of row r into ring slot r & 3, and its *inert* flags (held at
+    rest below the yield threshold, or dry): the faces between two inert cells are
+    locked. Held flags are set on the interior rows (and, in 2D, the first ghost rows)."""
+    nyt, nxt = q.shape[1], q.shape[2]
+    gc = fp[F_GC]
     k = r & 3
-    n_rest = _prim_row(q[0, r], q[1, r], q[2, r], prim[k, 0], prim[k, 1], prim[k, 2],
-                       inert[k], nxt, gc, h_dry)
+    n_rest = _prim_row(q[0, r], q[1, r], q[2, r], prim[k, P_U], prim[k, P_V], prim[k, P_C],
+                       inert[k], nxt, gc, fp[F_HDRY])
+    held_lo, held_hi = (1, nyt - 1) if two_d else (NG, nyt - NG)
     if n_rest > 0 and held_lo <= r < held_hi:  # (no cell at rest: none is held)
         rs = r - 1 if two_d else r
         rn = r + 1 if two_d else r
         _held_row(q[0, r, 1:], q[0, r, 0:], q[0, r, 2:], q[0, rs, 1:], q[0, rn, 1:],
-                  q[1, r, 1:], q[2, r, 1:], chid[r, 1:], inert[k, 1:], nxt - 2, dx, dy, gc,
-                  g_sin, h_dry, two_d, kind, p0, p1, p2, p3, p4, beta)
+                  q[1, r, 1:], q[2, r, 1:], chid[r, 1:], inert[k, 1:], nxt - 2, fp[F_DX],
+                  fp[F_DY], gc, fp[F_GSIN], fp[F_HDRY], two_d, fp[F_BETA], mu_static, p)
 
 
-@njit(**_INL)
-def _faces(ha, hb, hm, hp, ua, ub, um, up, va, vb, vm, vp, ca, cb, ia, ib, f0, f1, f2, n, gc,
-           order, limiter):
-    """Fluxes (mass, normal, tangential momentum) across n faces between cells a
+@njit(**_JIT)
+def _faces1(ha, hb, ua, ub, va, vb, ca, cb, ia, ib, f0, f1, f2, n, gc):
+    """Order 1 fluxes (mass, normal, tangential momentum) across n faces between cells a
     (left/below) and b, from 1-D views of their h, normal and tangential velocities, c and
-    inert flags; m, p: a's upwind and b's downwind neighbours (order 2). A face between
-    two inert cells is locked: no mass flux, the centred pressure. Branch-free (the
-    loop vectorises)."""
+    inert flags. A face between two inert cells is locked: no mass flux, the centred
+    pressure. Branch-free (the loop vectorises)."""
     for t in range(n):
         h0 = ha[t]
         h1 = hb[t]
-        if order == 2:
-            hl = h0 + 0.5 * _slope(hm[t], h0, h1, limiter)
-            hr = h1 - 0.5 * _slope(h0, h1, hp[t], limiter)
-            u0 = ua[t]
-            u1 = ub[t]
-            ul = u0 + 0.5 * _slope(um[t], u0, u1, limiter)
-            ur = u1 - 0.5 * _slope(u0, u1, up[t], limiter)
-            v0 = va[t]
-            v1 = vb[t]
-            vl = v0 + 0.5 * _slope(vm[t], v0, v1, limiter)
-            vr = v1 - 0.5 * _slope(v0, v1, vp[t], limiter)
-            a0, a1, a2 = _hll(hl, ul, vl, math.sqrt(gc * hl), hr, ur, vr, math.sqrt(gc * hr),
-                              gc)
-        else:
-            a0, a1, a2 = _hll(h0, ua[t], va[t], ca[t], h1, ub[t], vb[t], cb[t], gc)
+        a0, a1, a2 = _hll(h0, ua[t], va[t], ca[t], h1, ub[t], vb[t], cb[t], gc)
         lock = ia[t] & ib[t]
         f0[t] = 0.0 if lock else a0
         f1[t] = 0.25 * gc * (h0 * h0 + h1 * h1) if lock else a1
         f2[t] = 0.0 if lock else a2
 
 
-@njit(**_INL)
+@njit(**_JIT)
 def _slopes(hm, h0, hp, um, u0, up, vm, v0, vp, sh, su, sv, n, limiter):
     """Limited slopes of h, u, v of n cells (1-D views of the cells and their two
     neighbours along the direction). Branch-free (vectorises)."""
@@ -455,10 +235,10 @@ def _slopes(hm, h0, hp, um, u0, up, vm, v0, vp, sh, su, sv, n, limiter):
         sv[t] = _slope(vm[t], v0[t], vp[t], limiter)
 
 
-@njit(**_INL)
+@njit(**_JIT)
 def _faces2(ha, hb, ua, ub, va, vb, sha, shb, sua, sub, sva, svb, ia, ib, f0, f1, f2, n, gc):
-    """Order 2 form of :func:`_faces`: the MUSCL states from the precomputed limited
-    slopes of the cells (``_slopes``; each slope is computed once, not once per face)."""
+    """Order 2 form of :func:`_faces1`: the MUSCL states from the limited slopes of the
+    cells (computed once per cell by :func:`_slopes`)."""
     for t in range(n):
         h0 = ha[t]
         h1 = hb[t]
@@ -475,43 +255,78 @@ def _faces2(ha, hb, ua, ub, va, vb, sha, shb, sua, sub, sva, svb, ia, ib, f0, f1
         f2[t] = 0.0 if lock else a2
 
 
-@njit(**_INL)
-def _yslopes(q, prim, gyb, r, nx, limiter):
-    """Limited y slopes of h, u, v of the cells of row r into gyb[b:b+3], b = 20 + 3 (r & 1)
-    (a ring of two rows)."""
-    b = 20 + 3 * (r & 1)
+@njit(**_JIT)
+def _xfluxes(q, prim, inert, rows, j, gc, order, limiter):
+    """Fluxes across the x faces of row j into rows[XF:XF+3] (face i | i+1 at index i,
+    from NG−1 to NG+nx−1)."""
+    nx = q.shape[2] - 2 * NG
+    k = j & 3
+    s = NG - 1
+    h = q[0, j]
+    u = prim[k, P_U]
+    v = prim[k, P_V]
+    if order == 2:
+        _slopes(h[s - 1:], h[s:], h[s + 1:], u[s - 1:], u[s:], u[s + 1:], v[s - 1:], v[s:],
+                v[s + 1:], rows[SX, s:], rows[SX + 1, s:], rows[SX + 2, s:], nx + 2, limiter)
+        _faces2(h[s:], h[s + 1:], u[s:], u[s + 1:], v[s:], v[s + 1:], rows[SX, s:],
+                rows[SX, s + 1:], rows[SX + 1, s:], rows[SX + 1, s + 1:], rows[SX + 2, s:],
+                rows[SX + 2, s + 1:], inert[k, s:], inert[k, s + 1:], rows[XF, s:],
+                rows[XF + 1, s:], rows[XF + 2, s:], nx + 1, gc)
+    else:
+        _faces1(h[s:], h[s + 1:], u[s:], u[s + 1:], v[s:], v[s + 1:], prim[k, P_C, s:],
+                prim[k, P_C, s + 1:], inert[k, s:], inert[k, s + 1:], rows[XF, s:],
+                rows[XF + 1, s:], rows[XF + 2, s:], nx + 1, gc)
+
+
+@njit(**_JIT)
+def _yslopes(q, prim, rows, r, limiter):
+    """Limited y slopes of h, u, v of the cells of row r into rows[_sy(r):_sy(r)+3]."""
+    nx = q.shape[2] - 2 * NG
+    b = _sy(r)
     km, k, kp = (r - 1) & 3, r & 3, (r + 1) & 3
     s = NG
-    _slopes(q[0, r - 1, s:], q[0, r, s:], q[0, r + 1, s:], prim[km, 0, s:], prim[k, 0, s:],
-            prim[kp, 0, s:], prim[km, 1, s:], prim[k, 1, s:], prim[kp, 1, s:], gyb[b, s:],
-            gyb[b + 1, s:], gyb[b + 2, s:], nx, limiter)
+    _slopes(q[0, r - 1, s:], q[0, r, s:], q[0, r + 1, s:], prim[km, P_U, s:], prim[k, P_U, s:],
+            prim[kp, P_U, s:], prim[km, P_V, s:], prim[k, P_V, s:], prim[kp, P_V, s:],
+            rows[b, s:], rows[b + 1, s:], rows[b + 2, s:], nx, limiter)
 
 
-@njit(**_INL)
-def _yfaces(q, prim, inert, gyb, j, nx, gc, order, limiter):
-    """Fluxes across the y faces above the cells of row j into gyb[o:o+3] (mass, x and y
-    momentum), o = 0 for odd j, 6 for even j (a ring of two rows of y faces). Order 2:
-    from the y slopes of rows j and j+1 (``_yslopes``)."""
-    o = 0 if j & 1 else 6
-    k, k1, km, k2 = j & 3, (j + 1) & 3, (j - 1) & 3, (j + 2) & 3
+@njit(**_JIT)
+def _yfluxes(q, prim, inert, rows, j, gc, order):
+    """Fluxes across the y faces above the cells of row j into rows[_yf(j):_yf(j)+3]
+    (mass, x and y momentum). Order 2: from the y slopes of rows j and j+1."""
+    nx = q.shape[2] - 2 * NG
+    o = _yf(j)
+    k, k1 = j & 3, (j + 1) & 3
     s = NG
+    # the normal velocity is v, the tangential u
     if order == 2:
-        b = 20 + 3 * (j & 1)
-        b1 = 20 + 3 * ((j + 1) & 1)
-        # normal velocity v (slope row b + 2), tangential u (b + 1)
-        _faces2(q[0, j, s:], q[0, j + 1, s:], prim[k, 1, s:], prim[k1, 1, s:],
-                prim[k, 0, s:], prim[k1, 0, s:], gyb[b, s:], gyb[b1, s:], gyb[b + 2, s:],
-                gyb[b1 + 2, s:], gyb[b + 1, s:], gyb[b1 + 1, s:], inert[k, s:], inert[k1, s:],
-                gyb[o, s:], gyb[o + 2, s:], gyb[o + 1, s:], nx, gc)
-        return
-    _faces(q[0, j, s:], q[0, j + 1, s:], q[0, j - 1, s:], q[0, j + 2, s:],
-           prim[k, 1, s:], prim[k1, 1, s:], prim[km, 1, s:], prim[k2, 1, s:],
-           prim[k, 0, s:], prim[k1, 0, s:], prim[km, 0, s:], prim[k2, 0, s:],
-           prim[k, 2, s:], prim[k1, 2, s:], inert[k, s:], inert[k1, s:],
-           gyb[o, s:], gyb[o + 2, s:], gyb[o + 1, s:], nx, gc, order, limiter)
+        b = _sy(j)
+        b1 = _sy(j + 1)
+        _faces2(q[0, j, s:], q[0, j + 1, s:], prim[k, P_V, s:], prim[k1, P_V, s:],
+                prim[k, P_U, s:], prim[k1, P_U, s:], rows[b, s:], rows[b1, s:],
+                rows[b + 2, s:], rows[b1 + 2, s:], rows[b + 1, s:], rows[b1 + 1, s:],
+                inert[k, s:], inert[k1, s:], rows[o, s:], rows[o + 2, s:], rows[o + 1, s:],
+                nx, gc)
+    else:
+        _faces1(q[0, j, s:], q[0, j + 1, s:], prim[k, P_V, s:], prim[k1, P_V, s:],
+                prim[k, P_U, s:], prim[k1, P_U, s:], prim[k, P_C, s:], prim[k1, P_C, s:],
+                inert[k, s:], inert[k1, s:], rows[o, s:], rows[o + 2, s:], rows[o + 1, s:],
+                nx, gc)
 
 
-@njit(**_INL)
+@njit(**_JIT)
+def _inflow_face(rows, fp, bc):
+    """Replaces the upslope x-face flux by the inflow's (an ``inflow`` boundary with
+    q_in > 0: mass q_in, momentum q_in²/h_in + ½ g cosθ h_in²)."""
+    q_in = fp[F_QIN]
+    if bc[0] == _INFLOW and q_in > 0.0:
+        h_in = fp[F_HIN]
+        rows[XF, NG - 1] = q_in
+        rows[XF + 1, NG - 1] = q_in * (q_in / h_in) + 0.5 * fp[F_GC] * h_in * h_in
+        rows[XF + 2, NG - 1] = 0.0
+
+
+@njit(**_JIT)
 def _explicit_row(h, m1, m2, fx0l, fx0r, fx1l, fx1r, fx2l, fx2r, gb0, gb1, gb2, ga0, ga1,
                   ga2, hn_b, mx_b, my_b, n, rx, ry, dtgs, two_d):
     """Explicit flux update and gravity of the cells of a row into buffers (gb, ga: the
@@ -530,30 +345,29 @@ def _explicit_row(h, m1, m2, fx0l, fx0r, fx1l, fx1r, fx2l, fx2r, gb0, gb1, gb2, 
         my_b[t] = my
 
 
-@njit(**_INL)
-def _speeds_row(hn_b, mx_b, my_b, uo, vo, m_b, so_b, a_b, n, kind, p0, p1, p2, p3, p4, gc,
-                g):
-    """|momentum|, the old speed (warm start of the friction solve) and the law factor
-    of the cells of a row. Branch-free (vectorises)."""
-    for t in range(n):
-        mx = mx_b[t]
-        my = my_b[t]
-        m_b[t] = math.sqrt(mx * mx + my * my)
-        u = uo[t]
-        v = vo[t]
-        so_b[t] = math.sqrt(u * u + v * v)
-        a_b[t] = _lfac(kind, p0, p1, p2, p3, p4, hn_b[t], gc, g)
+@njit(**_JIT)
+def _explicit_update(q, rows, j, fp, two_d):
+    """The explicit step of the cells of row j (x fluxes, y fluxes below and above,
+    gravity) into rows[HN], rows[MXN], rows[MYN]."""
+    nx = q.shape[2] - 2 * NG
+    dt = fp[F_DT]
+    s = NG - 1
+    ya = _yf(j)
+    yb = _yf(j - 1)
+    _explicit_row(q[0, j, NG:], q[1, j, NG:], q[2, j, NG:], rows[XF, s:], rows[XF, NG:],
+                  rows[XF + 1, s:], rows[XF + 1, NG:], rows[XF + 2, s:], rows[XF + 2, NG:],
+                  rows[yb, NG:], rows[yb + 1, NG:], rows[yb + 2, NG:], rows[ya, NG:],
+                  rows[ya + 1, NG:], rows[ya + 2, NG:], rows[HN, NG:], rows[MXN, NG:],
+                  rows[MYN, NG:], nx, dt / fp[F_DX], dt / fp[F_DY], dt * fp[F_GSIN], two_d)
 
 
-@njit(**_INL)
-def _halley_mu_i_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, mu1, mu2, i0, p3,
-                     p4, dt, gc, beta, cd):
-    """μ(I) friction of the cells of a row, vectorised: the cubic of :func:`_fspeed_mu_i`
-    from the same warm start, two unconditional Halley steps, then its convergence test
-    on the second step. ``ok_b`` is 0.0 (else 1.0) where a step left the bracket or the test
-    failed (those cells are redone by the safeguarded scalar solve); elsewhere ``fac_b``
-    is the factor s h / |m| (0: dry, at rest or stopped). Returns the number of cells
-    to redo. Branch-free (vectorises)."""
+@njit(**_JIT)
+def _fast_friction_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, dt, gc, g,
+                       beta, cd, prefactor, solve_fast, p):
+    """The law's ``solve_fast`` over the cells of a row, warm-started from the speed
+    before the step: ``fac_b`` the factor s h/|m| (0: dry, at rest or stopped), ``ok_b``
+    0.0 where the solve was not accepted. Returns the number of such cells.
+    Branch-free (vectorises)."""
     nbad = 0
     for t in range(n):
         h = hn_b[t]
@@ -563,56 +377,56 @@ def _halley_mu_i_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, mu1,
         u = uo[t]
         v = vo[t]
         s_guess = math.sqrt(u * u + v * v)
-        a = _lfac(0, mu1, mu2, i0, p3, p4, h, gc, 0.0)
-        cx = chid[t]
-        tau0, c0, k, c3, c2, c1, cc = _mu_i_cubic(mu1, mu2, i0, h, m, dt, gc, a, cx, beta, cd)
-        moving = (h > h_dry) & (m != 0.0) & (m > dt * tau0)
-        hi = -c0 / h
-        s0 = min(hi, math.sqrt(-c0 / k)) if k > 0.0 else hi
-        s = s_guess if (0.0 < s_guess) & (s_guess < hi) else s0
-        # Halley step 1
-        f = ((c3 * s + c2) * s + c1) * s + cc
-        df = (3.0 * c3 * s + 2.0 * c2) * s + c1
-        d2 = 6.0 * c3 * s + 2.0 * c2
-        den = 2.0 * df * df - f * d2
-        s1 = s - 2.0 * f * df / den
-        good = (df > 0.0) & (den > 0.0) & (0.0 < s1) & (s1 < hi)
-        # Halley step 2 and the convergence test of _fspeed_mu_i
-        f = ((c3 * s1 + c2) * s1 + c1) * s1 + cc
-        df = (3.0 * c3 * s1 + 2.0 * c2) * s1 + c1
-        d2 = 6.0 * c3 * s1 + 2.0 * c2
-        den = 2.0 * df * df - f * d2
-        s2 = s1 - 2.0 * f * df / den
-        good = good & (df > 0.0) & (den > 0.0) & (0.0 < s2) & (s2 < hi)
-        ac = abs(s2 - s1)
-        conv = (ac <= 1e-14 * s2) | ((d2 * d2 + 4.0 * c3 * abs(df)) * (ac * ac * ac)
-                                     <= 4e-16 * df * df * s2)
-        fac_b[t] = s2 * h / m if moving else 0.0
-        ok = good & conv
+        a = prefactor(p, h, gc, g)
+        s, ok = solve_fast(p, h, m, dt, gc, a, chid[t], beta, cd, s_guess)
+        moving = (h > h_dry) & (m != 0.0)
+        fac_b[t] = s * h / m if moving else 0.0
         bad = moving & (not ok)
         ok_b[t] = 0.0 if bad else 1.0
         nbad += 1 if bad else 0
     return nbad
 
 
-@njit(**_INL)
-def _friction_row(hn_b, m_b, so_b, a_b, chid, fac_b, n, h_dry, kind, p0, p1, p2, p3, p4, dt,
-                  gc, beta, cd):
-    """Implicit friction of the cells of a row: the factor s h / |m| by which the
-    momentum is scaled (0 for a dry or stopped cell)."""
+@njit(**_JIT)
+def _redo_friction_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, dt, gc, g, beta, cd,
+                       prefactor, mu_dmu, mu_static, solve, p):
+    """The law's safeguarded ``solve`` for the cells of a row whose ``solve_fast`` was not
+    accepted (same warm start)."""
     for t in range(n):
-        hn = hn_b[t]
-        m = m_b[t]
-        fac = 0.0
-        if hn > h_dry and m != 0.0:
-            # warm start: the speed before the step (0 for a dry cell: no start)
-            s = _fspeed(kind, p0, p1, p2, p3, p4, hn, m, dt, gc, a_b[t], chid[t], beta, cd,
-                        so_b[t])
-            fac = s * hn / m
-        fac_b[t] = fac
+        if ok_b[t] == 0.0:
+            h = hn_b[t]
+            mx = mx_b[t]
+            my = my_b[t]
+            m = math.sqrt(mx * mx + my * my)
+            u = uo[t]
+            v = vo[t]
+            s = solve(mu_dmu, mu_static, p, h, m, dt, gc, prefactor(p, h, gc, g), chid[t],
+                      beta, cd, math.sqrt(u * u + v * v))
+            fac_b[t] = s * h / m
 
 
-@njit(**_INL)
+@njit(**_JIT)
+def _friction_row(prim, rows, chid, j, fp, prefactor, mu_dmu, mu_static, solve_fast, solve,
+                  p):
+    """Implicit friction and forest drag of the cells of row j: the factor by which their
+    momentum is scaled into rows[FAC]."""
+    nx = rows.shape[1] - 2 * NG
+    k = j & 3
+    dt = fp[F_DT]
+    gc = fp[F_GC]
+    g = fp[F_G]
+    beta = fp[F_BETA]
+    cd = fp[F_CD]
+    hn_b, mx_b, my_b = rows[HN, NG:], rows[MXN, NG:], rows[MYN, NG:]
+    uo, vo, chid_j = prim[k, P_U, NG:], prim[k, P_V, NG:], chid[j, NG:]
+    nbad = _fast_friction_row(hn_b, mx_b, my_b, uo, vo, chid_j, rows[FAC, NG:], rows[OK, NG:],
+                              nx, fp[F_HDRY], dt, gc, g, beta, cd, prefactor, solve_fast, p)
+    if nbad > 0:
+        _redo_friction_row(hn_b, mx_b, my_b, uo, vo, chid_j, rows[FAC, NG:], rows[OK, NG:],
+                           nx, dt, gc, g, beta, cd, prefactor, mu_dmu, mu_static, solve, p)
+
+
+@njit(**_JIT)
 def _write_row(hn_b, mx_b, my_b, fac_b, d0, d1, d2, rate_b, n, average, want_rate, h_dry, gc,
                rdx, rdy, two_d):
     """Writes the new cells of a row (``average``: the Heun average with the stopped-cell
@@ -643,193 +457,114 @@ def _write_row(hn_b, mx_b, my_b, fac_b, d0, d1, d2, rate_b, n, average, want_rat
             rate_b[t] = a if hn > h_dry else 0.0
 
 
-@njit(**_INL)
-def _stage(q, dst, average, want_rate, prim, inert, gyb, chid, fp, bc, order, limiter,
-           two_d, kind, p):
+@njit(**_JIT)
+def _write_cells(rows, dst, j, fp, average, want_rate, two_d):
+    """The new cells of row j into dst (see :func:`_write_row`); returns their largest
+    CFL rate (0 unless ``want_rate``; a NaN rate is ignored)."""
+    nx = rows.shape[1] - 2 * NG
+    _write_row(rows[HN, NG:], rows[MXN, NG:], rows[MYN, NG:], rows[FAC, NG:], dst[0, j, NG:],
+               dst[1, j, NG:], dst[2, j, NG:], rows[RATE, NG:], nx, average, want_rate,
+               fp[F_HDRY], fp[F_GC], 1.0 / fp[F_DX], 1.0 / fp[F_DY], two_d)
+    rate = 0.0
+    if want_rate:
+        for i in range(NG, NG + nx):
+            a = rows[RATE, i]
+            if a > rate:
+                rate = a
+    return rate
+
+
+@njit(**_JIT)
+def _start_sweep(q, prim, inert, rows, chid, fp, order, limiter, two_d, mu_static, p):
+    """Prepares the rows below the first interior row (and, in 2D, the y faces below it);
+    returns the next row to prepare."""
+    if not two_d:
+        _prepare_row(q, prim, inert, NG, chid, fp, two_d, mu_static, p)
+        return NG + 1
+    reach = 2 if order == 2 else 1  # rows beyond j whose primitives a y face needs
+    for r in range(NG - reach, NG + reach):
+        _prepare_row(q, prim, inert, r, chid, fp, two_d, mu_static, p)
+    if order == 2:
+        _yslopes(q, prim, rows, NG - 1, limiter)
+        _yslopes(q, prim, rows, NG, limiter)
+    _yfluxes(q, prim, inert, rows, NG - 1, fp[F_GC], order)
+    return NG + reach
+
+
+@njit(**_JIT)
+def _stage(q, dst, average, want_rate, prim, inert, rows, chid, fp, bc, order, limiter,
+           two_d, prefactor, mu_dmu, mu_static, solve_fast, solve, p):
     """One forward-Euler stage of q, written into dst (``average``: dst ← ½(dst + new),
     the Heun step, with the stopped-cell rule). dst may be q itself at first order.
 
     Returns (Σ_rows upslope mass flux, Σ_rows downslope mass flux, CFL rate of the
     written state or 0 unless ``want_rate``)."""
-    dt = fp[F_DT]
-    dx = fp[F_DX]
-    dy = fp[F_DY]
-    g = fp[F_G]
+    nx, ny = q.shape[2] - 2 * NG, q.shape[1] - 2 * NG
     gc = fp[F_GC]
-    g_sin = fp[F_GSIN]
-    h_dry = fp[F_HDRY]
-    q_in = fp[F_QIN]
-    h_in = fp[F_HIN]
-    beta = fp[F_BETA]
-    cd = fp[F_CD]
-    p0, p1, p2, p3, p4 = _unpack(p)
-    nyt, nxt = q.shape[1], q.shape[2]
-    nx, ny = nxt - 2 * NG, nyt - 2 * NG
     fill_ghosts(q, bc, two_d)
-    held_lo, held_hi = (1, nyt - 1) if two_d else (NG, nyt - NG)
-    rx = dt / dx
-    ry = dt / dy
-    rdx = 1.0 / dx
-    rdy = 1.0 / dy
-    dtgs = dt * g_sin
-    inflow = bc[0] == _INFLOW and q_in > 0.0
-    fin0 = q_in
-    fin1 = 0.0
-    if inflow:
-        fin1 = q_in * (q_in / h_in) + 0.5 * gc * h_in * h_in
-    reach = 2 if order == 2 else 1  # rows beyond j whose primitives a y-face needs
-    if two_d:
-        r_next = NG - reach
-        while r_next <= NG - 1 + reach:
-            _prep_row(q, prim, inert, r_next, held_lo, held_hi, chid, dx, dy, gc, g_sin,
-                      h_dry, kind, p, beta, two_d)
-            r_next += 1
-        if order == 2:
-            _yslopes(q, prim, gyb, NG - 1, nx, limiter)
-            _yslopes(q, prim, gyb, NG, nx, limiter)
-        _yfaces(q, prim, inert, gyb, NG - 1, nx, gc, order, limiter)
-    else:
-        _prep_row(q, prim, inert, NG, held_lo, held_hi, chid, dx, dy, gc, g_sin, h_dry,
-                  kind, p, beta, two_d)
-        r_next = NG + 1
+    reach = 2 if order == 2 else 1
+    r_next = _start_sweep(q, prim, inert, rows, chid, fp, order, limiter, two_d, mu_static, p)
     f_lo = 0.0
     f_hi = 0.0
     rate = 0.0
-    s = NG - 1  # first x face: between cells NG-1 and NG
     for j in range(NG, NG + ny):
-        if two_d:
-            while r_next <= j + reach:
-                _prep_row(q, prim, inert, r_next, held_lo, held_hi, chid, dx, dy, gc, g_sin,
-                          h_dry, kind, p, beta, two_d)
-                r_next += 1
-        k = j & 3
-        oa = 0 if j & 1 else 6  # y faces above the row (and below: ob)
-        ob = 6 - oa
-        # fluxes of the row first (branch-free loops over 1-D views, vectorised): x faces
-        # i | i+1 into gyb[3:6], y faces above the row into gyb[oa:oa+3]
-        if order == 2:
-            _slopes(q[0, j, s - 1:], q[0, j, s:], q[0, j, s + 1:], prim[k, 0, s - 1:],
-                    prim[k, 0, s:], prim[k, 0, s + 1:], prim[k, 1, s - 1:], prim[k, 1, s:],
-                    prim[k, 1, s + 1:], gyb[17, s:], gyb[18, s:], gyb[19, s:], nx + 2, limiter)
-            _faces2(q[0, j, s:], q[0, j, s + 1:], prim[k, 0, s:], prim[k, 0, s + 1:],
-                    prim[k, 1, s:], prim[k, 1, s + 1:], gyb[17, s:], gyb[17, s + 1:],
-                    gyb[18, s:], gyb[18, s + 1:], gyb[19, s:], gyb[19, s + 1:], inert[k, s:],
-                    inert[k, s + 1:], gyb[3, s:], gyb[4, s:], gyb[5, s:], nx + 1, gc)
-        else:
-            _faces(q[0, j, s:], q[0, j, s + 1:], q[0, j, s - 1:], q[0, j, s + 2:],
-                   prim[k, 0, s:], prim[k, 0, s + 1:], prim[k, 0, s - 1:], prim[k, 0, s + 2:],
-                   prim[k, 1, s:], prim[k, 1, s + 1:], prim[k, 1, s - 1:], prim[k, 1, s + 2:],
-                   prim[k, 2, s:], prim[k, 2, s + 1:], inert[k, s:], inert[k, s + 1:],
-                   gyb[3, s:], gyb[4, s:], gyb[5, s:], nx + 1, gc, order, limiter)
-        if inflow:
-            gyb[3, NG - 1] = fin0
-            gyb[4, NG - 1] = fin1
-            gyb[5, NG - 1] = 0.0
-        f_lo += gyb[3, NG - 1]
-        f_hi += gyb[3, NG + nx - 1]
+        while two_d and r_next <= j + reach:
+            _prepare_row(q, prim, inert, r_next, chid, fp, two_d, mu_static, p)
+            r_next += 1
+        _xfluxes(q, prim, inert, rows, j, gc, order, limiter)
+        _inflow_face(rows, fp, bc)
+        f_lo += rows[XF, NG - 1]
+        f_hi += rows[XF, NG + nx - 1]
         if two_d:
             if order == 2:
-                _yslopes(q, prim, gyb, j + 1, nx, limiter)
-            _yfaces(q, prim, inert, gyb, j, nx, gc, order, limiter)
-        # explicit update (vectorised), implicit friction, write (vectorised)
-        _explicit_row(q[0, j, NG:], q[1, j, NG:], q[2, j, NG:], gyb[3, s:], gyb[3, NG:],
-                      gyb[4, s:], gyb[4, NG:], gyb[5, s:], gyb[5, NG:], gyb[ob, NG:],
-                      gyb[ob + 1, NG:], gyb[ob + 2, NG:], gyb[oa, NG:], gyb[oa + 1, NG:],
-                      gyb[oa + 2, NG:], gyb[9, NG:], gyb[10, NG:], gyb[11, NG:], nx, rx, ry,
-                      dtgs, two_d)
-        if kind == 0:
-            nbad = _halley_mu_i_row(gyb[9, NG:], gyb[10, NG:], gyb[11, NG:],
-                                    prim[k, 0, NG:], prim[k, 1, NG:], chid[j, NG:],
-                                    gyb[15, NG:], gyb[12, NG:], nx, h_dry, p0, p1, p2, p3, p4,
-                                    dt, gc, beta, cd)
-            # the rare cells where the two vectorised steps did not converge: the
-            # safeguarded scalar solve from the same warm start
-            for i in range(NG, NG + nx if nbad > 0 else NG):
-                if gyb[12, i] == 0.0:
-                    hn = gyb[9, i]
-                    mx = gyb[10, i]
-                    my = gyb[11, i]
-                    m = math.sqrt(mx * mx + my * my)
-                    uo = prim[k, 0, i]
-                    vo = prim[k, 1, i]
-                    sg = _fspeed_mu_i(p0, p1, p2, hn, m, dt, gc,
-                                      _lfac(0, p0, p1, p2, p3, p4, hn, gc, g), chid[j, i],
-                                      beta, cd, math.sqrt(uo * uo + vo * vo))
-                    gyb[15, i] = sg * hn / m
-        else:
-            _speeds_row(gyb[9, NG:], gyb[10, NG:], gyb[11, NG:], prim[k, 0, NG:],
-                        prim[k, 1, NG:], gyb[12, NG:], gyb[13, NG:], gyb[14, NG:], nx, kind,
-                        p0, p1, p2, p3, p4, gc, g)
-            _friction_row(gyb[9, NG:], gyb[12, NG:], gyb[13, NG:], gyb[14, NG:],
-                          chid[j, NG:], gyb[15, NG:], nx, h_dry, kind, p0, p1, p2, p3, p4, dt,
-                          gc, beta, cd)
-        _write_row(gyb[9, NG:], gyb[10, NG:], gyb[11, NG:], gyb[15, NG:], dst[0, j, NG:],
-                   dst[1, j, NG:], dst[2, j, NG:], gyb[16, NG:], nx, average, want_rate, h_dry,
-                   gc, rdx, rdy, two_d)
-        if want_rate:
-            for i in range(NG, NG + nx):
-                a = gyb[16, i]
-                if a > rate:  # (a NaN rate is ignored, as before)
-                    rate = a
+                _yslopes(q, prim, rows, j + 1, limiter)
+            _yfluxes(q, prim, inert, rows, j, gc, order)
+        _explicit_update(q, rows, j, fp, two_d)
+        _friction_row(prim, rows, chid, j, fp, prefactor, mu_dmu, mu_static, solve_fast, solve,
+                      p)
+        rate = max(rate, _write_cells(rows, dst, j, fp, average, want_rate, two_d))
     return f_lo, f_hi, rate
 
 
 @njit(**_JIT)
-def _step(q, q1, prim, inert, gyb, chid, fp, bc, order, limiter, two_d, kind, p):
+def step(q, q1, prim, inert, rows, chid, fp, bc, order, limiter, two_d, prefactor, mu_dmu,
+         mu_static, solve_fast, solve, p):
     """One time step in place on q: forward Euler (order 1) or SSP-RK2 (order 2).
 
-    Called with constant ``order`` and ``kind`` by the per-law entry points of
-    :data:`STEP_KERNELS`, so that numba compiles one specialisation per (law, order) with
-    the law's formula inlined. Returns the time-weighted sums over rows of the mass fluxes
-    through the upslope and downslope faces [m²/s], and the CFL rate
-    max((|u|+c)/dx + (|v|+c)/dy) of the new state [1/s].
+    Parameters
+    ----------
+    q : ndarray (3, ny+4, nx+4)
+        h [m], hu, hv [m²/s] with two ghost layers; updated in place.
+    q1, prim, inert, rows : ndarray
+        Work arrays of :func:`kernel_arrays`.
+    chid : ndarray (ny+4, nx+4)
+        χ D [1/m] with ghosts.
+    fp : ndarray (N_FPAR,)
+        dt, dx, dy, g, g cosθ, g sinθ, h_dry, q_in, h_in, β, C_d (slots ``F_*``).
+    bc : ndarray of int64 (4,)
+        Boundary codes x_lo, x_hi, y_lo, y_hi.
+    order, limiter, two_d : int, int, bool
+        1 or 2; 0 minmod, 1 MC; 2D or 1D.
+    prefactor, mu_dmu, mu_static, solve_fast, solve : numba functions
+        The friction law's compiled pieces (:class:`pillarflow.laws.LawKernels`).
+    p : ndarray
+        The law's parameter vector.
+
+    Returns
+    -------
+    f_lo, f_hi, rate : float
+        The time-weighted sums over rows of the mass fluxes through the upslope and
+        downslope faces [m²/s], and the CFL rate max((|u|+c)/dx + (|v|+c)/dy) of the new
+        state [1/s].
     """
     if order == 1:
-        return _stage(q, q, False, True, prim, inert, gyb, chid, fp, bc, order, limiter,
-                      two_d, kind, p)
-    f_lo, f_hi, _ = _stage(q, q1, False, False, prim, inert, gyb, chid, fp, bc, order,
-                           limiter, two_d, kind, p)
-    g_lo, g_hi, rate = _stage(q1, q, True, True, prim, inert, gyb, chid, fp, bc, order,
-                              limiter, two_d, kind, p)
+        return _stage(q, q, False, True, prim, inert, rows, chid, fp, bc, 1, limiter, two_d,
+                      prefactor, mu_dmu, mu_static, solve_fast, solve, p)
+    f_lo, f_hi, _ = _stage(q, q1, False, False, prim, inert, rows, chid, fp, bc, 2, limiter,
+                           two_d, prefactor, mu_dmu, mu_static, solve_fast, solve, p)
+    g_lo, g_hi, rate = _stage(q1, q, True, True, prim, inert, rows, chid, fp, bc, 2, limiter,
+                              two_d, prefactor, mu_dmu, mu_static, solve_fast, solve, p)
     return 0.5 * (f_lo + g_lo), 0.5 * (f_hi + g_hi), rate
-
-
-# one entry point per friction law (compiled on first use, cached): the law code and the
-# order are constants inside, so no per-cell dispatch remains
-
-
-@njit(**_JIT)
-def _step_mu_i(q, q1, prim, inert, gyb, chid, fp, bc, order, limiter, two_d, p):
-    if order == 1:
-        return _step(q, q1, prim, inert, gyb, chid, fp, bc, 1, limiter, two_d, 0, p)
-    return _step(q, q1, prim, inert, gyb, chid, fp, bc, 2, limiter, two_d, 0, p)
-
-
-@njit(**_JIT)
-def _step_pouliquen_forterre(q, q1, prim, inert, gyb, chid, fp, bc, order, limiter, two_d,
-                             p):
-    if order == 1:
-        return _step(q, q1, prim, inert, gyb, chid, fp, bc, 1, limiter, two_d, 1, p)
-    return _step(q, q1, prim, inert, gyb, chid, fp, bc, 2, limiter, two_d, 1, p)
-
-
-@njit(**_JIT)
-def _step_coulomb(q, q1, prim, inert, gyb, chid, fp, bc, order, limiter, two_d, p):
-    if order == 1:
-        return _step(q, q1, prim, inert, gyb, chid, fp, bc, 1, limiter, two_d, 2, p)
-    return _step(q, q1, prim, inert, gyb, chid, fp, bc, 2, limiter, two_d, 2, p)
-
-
-@njit(**_JIT)
-def _step_voellmy(q, q1, prim, inert, gyb, chid, fp, bc, order, limiter, two_d, p):
-    if order == 1:
-        return _step(q, q1, prim, inert, gyb, chid, fp, bc, 1, limiter, two_d, 3, p)
-    return _step(q, q1, prim, inert, gyb, chid, fp, bc, 2, limiter, two_d, 3, p)
-
-
-STEP_KERNELS = (_step_mu_i, _step_pouliquen_forterre, _step_coulomb, _step_voellmy)
-"""Step kernels by friction-law code: ``STEP_KERNELS[kind](q, q1, prim, inert, gyb, chid,
-fp, bc, order, limiter, two_d, p)`` (see :func:`_step`)."""
 
 
 @njit(**_JIT)
@@ -852,11 +587,10 @@ def max_rate(q, dx, dy, gc, h_dry, two_d):
 
 
 def kernel_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
-    """Work arrays of a step for a field shape (with ghosts): the stage-1 state ``q1``,
-    the ring of four rows of primitives ``prim`` and inert flags ``inert``, and the row
-    buffers ``gyb``: rows 0-2 and 6-8 the ring of two rows of y-face fluxes, 3-5 the x-face
-    fluxes of the row, 9-16 the explicit update, friction and rate of the row's cells,
-    17-19 the x slopes and 20-25 the ring of two rows of y slopes (order 2)."""
+    """Work arrays of :func:`step` for a field shape (ny+4, nx+4), in the order of its
+    arguments: the stage-1 state ``q1``; the ring of four rows of primitives ``prim``
+    (slots P_U, P_V, P_C) and of inert flags ``inert``; the row buffers ``rows`` (named
+    rows XF, YF, HN, MXN, MYN, FAC, OK, RATE, SX, SY of this module)."""
     nxt = shape[1]
     return {"q1": np.zeros((3, *shape)), "prim": np.zeros((4, 3, nxt)),
-            "inert": np.zeros((4, nxt), dtype=np.bool_), "gyb": np.zeros((26, nxt))}
+            "inert": np.zeros((4, nxt), dtype=np.bool_), "rows": np.zeros((N_ROWS, nxt))}

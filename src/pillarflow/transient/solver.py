@@ -128,7 +128,6 @@ class Solver:
     _dfield: np.ndarray = field(init=False, repr=False)
     _chid: np.ndarray = field(init=False, repr=False)
     _work: dict = field(init=False, repr=False)
-    _kind: int = field(init=False, repr=False)
     _lawp: np.ndarray = field(init=False, repr=False)
     _codes: np.ndarray = field(init=False, repr=False)
     _fpar: np.ndarray = field(init=False, repr=False)
@@ -154,8 +153,7 @@ class Solver:
         fill_field_ghosts(self._dfield, self._codes, g.dims)
         self._chid = self._chi * self._dfield
         self._work = nb.kernel_arrays(g.shape)
-        self._kind, self._lawp = self.friction.kernel_spec()
-        self._lawp = np.ascontiguousarray(self._lawp, dtype=float)
+        self._lawp = np.ascontiguousarray(self.friction.kernel_params(), dtype=float)
         self._fpar = np.zeros(nb.N_FPAR)
         gr = self.params.setup.g_m_s2
         self._fpar[[nb.F_DX, nb.F_DY, nb.F_G, nb.F_GC, nb.F_GSIN, nb.F_HDRY, nb.F_BETA,
@@ -222,9 +220,10 @@ class Solver:
             fp[nb.F_DT] = dt
             fp[nb.F_QIN] = inflow_q_m2_s
             fp[nb.F_HIN] = inflow_h_m
-            f_lo, f_hi, rate = nb.STEP_KERNELS[self._kind](
-                state.q, w["q1"], w["prim"], w["inert"], w["gyb"], self._chid, fp,
-                self._codes, s.order, int(s.limiter), g.dims == 2, self._lawp)
+            f_lo, f_hi, rate = nb.step(
+                state.q, w["q1"], w["prim"], w["inert"], w["rows"], self._chid, fp,
+                self._codes, s.order, int(s.limiter), g.dims == 2, *self.friction.KERNELS,
+                self._lawp)
             state.time_s += dt
             self._rate = rate
             self._rate_key = self._key(state)

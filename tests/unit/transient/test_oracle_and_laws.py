@@ -17,7 +17,6 @@ from pillarflow.transient import (
     State,
     make_friction,
 )
-from pillarflow.transient import numerics_numba as nb
 
 
 def _run(backend, law, order, dims, limiter):
@@ -79,7 +78,7 @@ def test_numba_equals_oracle_on_a_flowing_periodic_layer(law, order, limiter):
 @pytest.mark.parametrize("law", sorted(FRICTION_LAWS))
 def test_kernel_friction_equals_physics_functions(law):
     f = make_friction(law)
-    kind, p = f.kernel_spec()
+    k, p = f.KERNELS, f.kernel_params()
     theta = math.radians(29.0)
     g = 9.81
     gc = g * math.cos(theta)
@@ -90,17 +89,18 @@ def test_kernel_friction_equals_physics_functions(law):
                                                                                      chid))
         dref = f.dmu_dspeed(np.full(s.shape, h), s, theta_rad=theta, g_m_s2=g,
                             chi_d=np.full(s.shape, chid))
-        got = np.array([nb.mu_law(kind, p, h, si, gc, g, chid) for si in s])
+        a = k.prefactor(p, h, gc, g)
+        got = np.array([k.mu_dmu(p, h, si, a, chid) for si in s])
         assert np.allclose(got[:, 0], ref, rtol=1e-13, atol=0)
         assert np.allclose(got[:, 1], dref, rtol=1e-10, atol=1e-14)
-        assert nb.mu_static(kind, p, h, chid) == pytest.approx(
+        assert k.mu_static(p, h, chid) == pytest.approx(
             float(f.mu_static(np.array(h), chi_d=np.array(chid))), rel=1e-14)
 
 
 @pytest.mark.parametrize("law", sorted(FRICTION_LAWS))
 def test_implicit_friction_root_against_brentq_and_never_reverses(law):
     f = make_friction(law)
-    kind, p = f.kernel_spec()
+    k, p = f.KERNELS, f.kernel_params()
     theta = math.radians(29.0)
     g = 9.81
     gc = g * math.cos(theta)
@@ -111,20 +111,27 @@ def test_implicit_friction_root_against_brentq_and_never_reverses(law):
                         chi_d=np.array(chid)))
         return gc * h * (mu + beta * chid * h) + cd * chid * h * s * s
 
+    a = k.prefactor(p, h, gc, g)
     for m in (1e-7, 1e-5, 1e-4, 1e-3, 5e-3):
-        s = nb.friction_speed(kind, p, h, m, dt, gc, g, chid, beta, cd)
+        s = k.solve(k.mu_dmu, k.mu_static, p, h, m, dt, gc, a, chid, beta, cd, -1.0)
+        s_fast, ok = k.solve_fast(p, h, m, dt, gc, a, chid, beta, cd, -1.0)
         assert s >= 0.0  # never reverses
         if m <= dt * tau(0.0):
             assert s == 0.0  # stops
+            assert not ok or s_fast == 0.0
         else:
             ref = brentq(lambda x, m=m: h * x + dt * tau(x) - m, 0.0, m / h, xtol=1e-16,
                          rtol=1e-15)
             assert s == pytest.approx(ref, rel=1e-11)
+            if ok:  # an accepted fast solve is the same root
+                assert s_fast == pytest.approx(ref, rel=1e-11)
 
 
 def test_bad_friction_name_lists_choices():
-    with pytest.raises(ParameterError, match="mu_i, pouliquen_forterre, coulomb, voellmy"):
+    with pytest.raises(ParameterError, match="valid choices") as err:
         make_friction("glue")
+    for name in FRICTION_LAWS:
+        assert name in str(err.value)
 
 
 def test_pouliquen_forterre_hstop_is_papers_law():
