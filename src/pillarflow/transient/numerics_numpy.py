@@ -1,10 +1,12 @@
 """Plain NumPy implementation of the scheme of :mod:`~pillarflow.transient.numerics_numba`.
 
 Kept as the test oracle: array slicing instead of loops, the friction laws evaluated
-through the physics functions of :mod:`pillarflow.physics` (via the law objects) and the
-forest drag through :func:`pillarflow.physics.forest_drag_per_area`. Same signature as the
-numba ``ssp_step`` except that the law is an object (``law``) and the forest is given as
-the two fields χ [m⁻²] and D [m].
+through their vectorised physics methods (``law.mu``, ``law.dmu_dspeed``,
+``law.mu_static``, which call :mod:`pillarflow.physics`) rather than their compiled pieces,
+the implicit friction by a vectorised safeguarded Newton for every law, and the forest drag
+through :func:`pillarflow.physics.forest_drag_per_area`. :func:`ssp_step` does what
+:func:`pillarflow.transient.numerics_numba.step` does, with the law as an object and the
+forest as the two fields χ [m⁻²] and D [m].
 """
 
 from __future__ import annotations
