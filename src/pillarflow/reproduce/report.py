@@ -20,7 +20,12 @@ from .._fs import atomic_write, atomic_write_text
 
 @dataclass(frozen=True, slots=True)
 class ParameterRow:
-    """One line of the comparison table: published, recovered ± σ, and the truth."""
+    """One line of the comparison table: published, recovered ± σ, and the truth.
+
+    ``name`` is the machine key (JSON), ``label`` the name for people shown in the report,
+    ``published_error`` the error the paper quotes (None: none quoted), ``note`` why the
+    published value and the virtual truth differ (or why there is no truth).
+    """
 
     name: str
     unit: str
@@ -29,6 +34,9 @@ class ParameterRow:
     std: float | None
     truth: float | None
     ci95: tuple[float, float] | None = None
+    label: str = ""
+    published_error: float | None = None
+    note: str = ""
 
     @property
     def z_score(self) -> float | None:
@@ -47,7 +55,8 @@ class ParameterRow:
             "name": self.name, "unit": self.unit, "published": self.published,
             "recovered": self.recovered, "std": self.std, "truth": self.truth,
             "ci95": list(self.ci95) if self.ci95 else None, "z_score": self.z_score,
-            "within_3_sigma": self.within_3_sigma,
+            "within_3_sigma": self.within_3_sigma, "label": self.label or self.name,
+            "published_error": self.published_error, "note": self.note,
         }
 
 
@@ -61,6 +70,42 @@ def _fmt(v: Any, digits: int = 4) -> str:
             return "–"
         return f"{v:.{digits}g}"
     return html.escape(str(v))
+
+
+def decimals_for(std: float | None) -> int | None:
+    """Decimal places that show σ with one significant digit (two when it starts with 1).
+
+    The value and its interval are then printed to the same place: 23.3 ± 0.033 → "23.30 ±
+    0.03", 0.3479 ± 0.0544 → "0.35 ± 0.05", 1.507 ± 0.0142 → "1.507 ± 0.014".
+    """
+    if std is None or not math.isfinite(std) or std <= 0:
+        return None
+    e = math.floor(math.log10(std))
+    sig = 2 if std / 10.0**e < 2.0 else 1
+    dec = sig - 1 - e
+    # rounding may carry σ to the next power of ten (0.096 → 0.1)
+    if round(std, dec) >= 10.0 ** (e + 1) and sig == 1:
+        dec -= 1
+    return max(dec, 0)
+
+
+def fmt_fixed(v: float | None, dec: int | None, digits: int = 4) -> str:
+    """``v`` with ``dec`` decimals (``digits`` significant ones when ``dec`` is None)."""
+    if v is None or not math.isfinite(v):
+        return "–"
+    if dec is None:
+        return f"{v:.{digits}g}"
+    return f"{v:.{dec}f}"
+
+
+def fmt_pm(v: float | None, std: float | None) -> str:
+    """``'23.30 ± 0.03'``: the value to the place of its σ (:func:`decimals_for`)."""
+    dec = decimals_for(std)
+    if v is None:
+        return "–"
+    if dec is None:
+        return fmt_fixed(v, None)
+    return f"{fmt_fixed(v, dec)} ± {fmt_fixed(std, dec)}"
 
 
 def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> Path:
@@ -79,11 +124,20 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> Path:
     return path
 
 
+#: columns of the tables shown in the report (the CSV beside it has them all), with headers
+REPORT_COLUMNS: dict[str, str] = {
+    "chi_per_cm2": "χ (cm⁻²)", "theta_deg": "θ (°)", "h_over_d": "h/d",
+    "hstop_over_d": "h_stop/d", "true_hstop_over_d": "true h_stop/d",
+    "Q_tilde": "Q̃", "Q_tilde_std": "σ(Q̃)", "n_repeats": "repeats", "gate_mm": "H (mm)",
+    "U_m_s": "U (m/s)", "Fr": "Fr", "I_b": "I_b",
+}
+
+
 def _table_html(rows: Sequence[dict[str, Any]], max_rows: int = 400) -> str:
     if not rows:
         return "<p><em>(empty)</em></p>"
-    cols = list(rows[0])
-    head = "".join(f"<th>{html.escape(c)}</th>" for c in cols)
+    cols = [c for c in REPORT_COLUMNS if c in rows[0]] or list(rows[0])
+    head = "".join(f"<th>{html.escape(REPORT_COLUMNS.get(c, c))}</th>" for c in cols)
     body = "\n".join(
         "<tr>" + "".join(f"<td>{_fmt(r.get(c))}</td>" for c in cols) + "</tr>"
         for r in rows[:max_rows]
@@ -93,19 +147,28 @@ def _table_html(rows: Sequence[dict[str, Any]], max_rows: int = 400) -> str:
 
 
 def parameter_table_html(rows: Sequence[ParameterRow]) -> str:
-    head = ("<tr><th>parameter</th><th>unit</th><th>published</th><th>recovered ± σ</th>"
-            "<th>95 % interval</th><th>virtual lab truth</th><th>(rec − truth)/σ</th></tr>")
+    """The comparison table: names for people, digits to the place of σ, the paper's error."""
+    head = ("<tr><th>parameter</th><th>unit</th><th>published</th><th>paper's error</th>"
+            "<th>recovered ± σ</th><th>95 % interval</th><th>virtual lab truth</th>"
+            "<th>(rec − truth)/σ</th><th>note</th></tr>")
     lines = []
     for r in rows:
-        rec = "–" if r.recovered is None else (
-            f"{_fmt(r.recovered)} ± {_fmt(r.std, 2)}" if r.std is not None else _fmt(r.recovered))
-        ci = "–" if not r.ci95 else f"[{_fmt(r.ci95[0])}, {_fmt(r.ci95[1])}]"
+        dec = decimals_for(r.std)
+        rec = "–" if r.recovered is None else fmt_pm(r.recovered, r.std)
+        ci = "–" if not r.ci95 else (f"[{fmt_fixed(r.ci95[0], dec)}, "
+                                     f"{fmt_fixed(r.ci95[1], dec)}]")
+        err = "none quoted" if r.published_error is None else f"± {r.published_error:g}"
+        if r.published is None:
+            err = "–"
         z = r.z_score
         cls = "" if z is None else (' class="ok"' if abs(z) <= 3 else ' class="bad"')
+        truth = "–" if r.truth is None else fmt_fixed(
+            r.truth, None if dec is None else max(dec, 0) + 1, 5)
         lines.append(
-            f"<tr><td>{html.escape(r.name)}</td><td>{html.escape(r.unit)}</td>"
-            f"<td>{_fmt(r.published)}</td><td>{rec}</td><td>{ci}</td><td>{_fmt(r.truth)}</td>"
-            f"<td{cls}>{_fmt(z, 2)}</td></tr>")
+            f"<tr><td>{html.escape(r.label or r.name)}</td><td>{html.escape(r.unit)}</td>"
+            f"<td>{_fmt(r.published)}</td><td>{err}</td><td>{rec}</td><td>{ci}</td>"
+            f"<td>{truth}</td><td{cls}>{'–' if z is None else f'{z:+.1f}'}</td>"
+            f"<td class='txt'>{html.escape(r.note)}</td></tr>")
     return f"<table><thead>{head}</thead><tbody>{''.join(lines)}</tbody></table>"
 
 
@@ -113,7 +176,8 @@ _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1100px;
 margin:2em auto;padding:0 1em;color:#222;line-height:1.45}
 h1{font-size:1.6em} h2{margin-top:1.8em;border-bottom:1px solid #ddd}
-table{border-collapse:collapse;font-size:.88em;margin:.6em 0}
+table{border-collapse:collapse;font-size:.88em;margin:.6em 0;max-width:100%}
+td.txt{text-align:left;font-size:.85em;color:#444;max-width:26em}
 td,th{border:1px solid #ccc;padding:3px 7px;text-align:right} th{background:#f2f2f2}
 td:first-child,th:first-child{text-align:left}
 td.ok{background:#e6f4e6} td.bad{background:#fbe3e3}

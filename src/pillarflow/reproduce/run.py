@@ -22,7 +22,7 @@ from ..fitting.core import check_n_boot
 from ..lab import analyse_run
 from ..params import PAPER, ModelParams
 from ..physics import tan_theta1_of_chi
-from . import cache
+from . import cache, table
 from .figures import write_figures
 from .pipeline import (
     CampaignOutputs,
@@ -358,7 +358,7 @@ def _reproduce_in(out_dir: Path, plan: Plan, *, resumed: bool, boots: int, jobs:
     for _, path, rows in tables:
         write_csv(path, rows)
         written[path.stem] = str(path)
-    rows = parameter_rows(out)
+    rows = table.parameter_rows(out)  # names for people, the paper's errors, notes
     write_csv(out_dir / "parameters.csv", [r.to_dict() for r in rows])
     written["parameters"] = str(out_dir / "parameters.csv")
     figures = write_figures(out, out_dir / "figures", gate_results)
@@ -369,7 +369,7 @@ def _reproduce_in(out_dir: Path, plan: Plan, *, resumed: bool, boots: int, jobs:
         "through a forest of obstacles (virtual replay)", intro_html=_intro(out, wall),
         parameter_rows=rows, figures=figures,
         tables=[(c, p, r) for c, p, r in tables[:2]],
-        sections_html=[("Method and checks", _methods(out))])
+        sections_html=[("Method and checks", table.methods_html(out))])
     written["report"] = str(report)
     fits = {"hstop": out.stop_fit.to_dict(), "flow_inertial": out.flow_fit_inertial.to_dict(),
             "flow_noninertial": out.flow_fit_noninertial.to_dict(),

@@ -46,6 +46,39 @@ def _figure(*size: float) -> Figure:
     return fig
 
 
+def densities(chi_per_cm2: np.ndarray) -> np.ndarray:
+    """The distinct densities, merged within 1e-6 cm⁻² (one legend entry per forest)."""
+    return np.unique(np.round(np.asarray(chi_per_cm2, dtype=float), 6))
+
+
+def _same(chi_per_cm2: np.ndarray, c: float) -> np.ndarray:
+    return np.abs(np.asarray(chi_per_cm2, dtype=float) - c) <= 1e-6
+
+
+#: inset positions tried, in axes fractions (x0, y0, width, height)
+_INSET_SLOTS = ((0.62, 0.25, 0.34, 0.40), (0.40, 0.50, 0.30, 0.40), (0.62, 0.06, 0.34, 0.36),
+                (0.10, 0.08, 0.30, 0.36), (0.36, 0.25, 0.30, 0.40))
+
+
+def free_slot(ax, x: np.ndarray, y: np.ndarray, slots=_INSET_SLOTS,
+              pad: float = 0.03) -> tuple[float, float, float, float]:
+    """The inset position (axes fractions) that covers the fewest data points of ``ax``.
+
+    Call after the limits are set; the points (x, y) are in data coordinates.
+    """
+    ax.get_xlim(), ax.get_ylim()  # apply pending autoscaling before reading the limits
+    pts = ax.transLimits.transform(np.column_stack([np.asarray(x, float),
+                                                    np.asarray(y, float)]))
+    best, best_n = slots[0], None
+    for x0, y0, w, h in slots:
+        inside = ((pts[:, 0] > x0 - pad) & (pts[:, 0] < x0 + w + pad)
+                  & (pts[:, 1] > y0 - pad) & (pts[:, 1] < y0 + h + pad))
+        n = int(np.sum(inside))
+        if best_n is None or n < best_n:
+            best, best_n = (x0, y0, w, h), n
+    return best
+
+
 def plot_hstop_fit(data: StoppingData, result: StoppingFitResult) -> Figure:
     """h_stop/d against θ per density with the fitted curves; inset tan θ1(χ) (Fig. 2)."""
     fig = _figure(6.0, 4.5)
@@ -55,7 +88,7 @@ def plot_hstop_fit(data: StoppingData, result: StoppingFitResult) -> Figure:
     theta2, lam = per.value("theta2_deg"), per.value("lambda")
     for i, chi in enumerate(result.chi_per_cm2):
         col, mk = density_style(chi, i)
-        m = data.chi_per_cm2 == chi
+        m = _same(data.chi_per_cm2, chi)
         yerr = None if data.hstop_std_over_d is None else data.hstop_std_over_d[m]
         ax.errorbar(data.theta_deg[m], data.hstop_over_d[m], yerr=yerr, fmt=mk, color=col,
                     mfc="none", label=f"χ = {chi:g} cm⁻²")
@@ -67,7 +100,10 @@ def plot_hstop_fit(data: StoppingData, result: StoppingFitResult) -> Figure:
     ax.set_ylabel("$h_{stop}/d$")
     ax.set_ylim(0, 1.3 * float(np.max(data.hstop_over_d)))
     ax.legend(frameon=False, fontsize=8, loc="upper right")
-    ins = ax.inset_axes([0.42, 0.45, 0.3, 0.4])
+    # the inset goes where it hides no data point (Fig. 2's inset hid the χ = 1 points);
+    # the legend's corner (upper right) is reserved
+    slots = [s for s in _INSET_SLOTS if not (s[0] + s[2] > 0.7 and s[1] + s[3] > 0.75)]
+    ins = ax.inset_axes(free_slot(ax, data.theta_deg, data.hstop_over_d, slots))
     chis = np.array(result.chi_per_cm2)
     t1 = np.tan(np.radians([per.value(theta1_name(c)) for c in chis]))
     sd = np.array([per[theta1_name(c)].std for c in chis])
@@ -100,19 +136,28 @@ def _model_q(theta_deg: np.ndarray, h_over_d: np.ndarray, chi: float,
 
 def plot_flow_fit(data: FlowData, *, inertial: FitResult | None = None,
                   noninertial: FitResult | None = None, theta_deg: float = 29.5,
-                  theta_tol_deg: float = 0.26) -> Figure:
+                  theta_tol_deg: float = 0.26, slope_rows: np.ndarray | None = None,
+                  slope_h_over_d: float | None = None) -> Figure:
     """(a) Q̃ against h/d at θ ≈ ``theta_deg``; (b) Q̃/(h/d)^{5/2} against θ (Fig. 6).
 
     Dashed lines: the C_d = 0 fit (``noninertial``); solid lines: the inertial fit. In (b)
-    the model is drawn at the mean h/d of each density's points.
+    the model is drawn at the mean h/d of each density's points. ``slope_rows`` (a boolean
+    mask of the rows of the slope series at fixed h, e.g. h ≈ 10 d) restricts (b) to that
+    series, so the thickness series at ``theta_deg`` does not pile up in it;
+    ``slope_h_over_d`` names that h in the title.
     """
     fig = _figure(10.0, 4.2)
     ax_a, ax_b = fig.subplots(1, 2)
     fits = [(r, ls) for r, ls in ((noninertial, "--"), (inertial, "-")) if r is not None]
-    for i, chi in enumerate(np.unique(data.chi_per_cm2)):
+    in_b = (np.ones(len(data), dtype=bool) if slope_rows is None
+            else np.asarray(slope_rows, dtype=bool))
+    for i, chi in enumerate(densities(data.chi_per_cm2)):
         col, mk = density_style(float(chi), i)
-        m = data.chi_per_cm2 == chi
-        at = m & (np.abs(data.theta_deg - theta_deg) <= theta_tol_deg)
+        m_all = _same(data.chi_per_cm2, chi)
+        at = m_all & (np.abs(data.theta_deg - theta_deg) <= theta_tol_deg)
+        m = m_all & in_b
+        if not np.any(m):
+            m = m_all
         err = data.Q_tilde_std
         ax_a.errorbar(data.h_over_d[at], data.Q_tilde[at],
                       yerr=None if err is None else err[at], fmt=mk, color=col, mfc="none",
@@ -121,8 +166,8 @@ def plot_flow_fit(data: FlowData, *, inertial: FitResult | None = None,
         ax_b.errorbar(data.theta_deg[m], data.Q_tilde[m] / scale,
                       yerr=None if err is None else err[m] / scale, fmt=mk, color=col,
                       mfc="none")
-        hd = np.linspace(max(1.0, data.h_over_d[m].min() * 0.8), data.h_over_d[m].max() * 1.1,
-                         200)
+        hd = np.linspace(max(1.0, data.h_over_d[m_all].min() * 0.8),
+                         data.h_over_d[m_all].max() * 1.1, 200)
         th = np.linspace(data.theta_deg[m].min() - 1.0, data.theta_deg[m].max() + 1.0, 200)
         h_mean = float(np.mean(data.h_over_d[m]))
         for res, ls in fits:
@@ -135,7 +180,8 @@ def plot_flow_fit(data: FlowData, *, inertial: FitResult | None = None,
     ax_a.set_title(f"(a) θ = {theta_deg:g}°", fontsize=9)
     ax_b.set_xlabel("θ [°]")
     ax_b.set_ylabel("$\\tilde Q/(h/d)^{5/2}$")
-    ax_b.set_title("(b)  dashed: $C_d$ = 0, solid: inertial", fontsize=9)
+    at_h = "" if slope_h_over_d is None else f" at h ≈ {slope_h_over_d:g} d"
+    ax_b.set_title(f"(b){at_h}  dashed: $C_d$ = 0, solid: inertial", fontsize=9)
     ax_a.legend(frameon=False, fontsize=8)
     return fig
 
@@ -147,9 +193,9 @@ def plot_scaling_fit(data: FlowData, result: FitResult,
     fig = _figure(5.5, 4.2)
     ax = fig.add_subplot()
     x = pouliquen_abscissa(data, params)
-    for i, chi in enumerate(np.unique(data.chi_per_cm2)):
+    for i, chi in enumerate(densities(data.chi_per_cm2)):
         col, mk = density_style(float(chi), i)
-        m = (data.chi_per_cm2 == chi) & (x > 0)
+        m = _same(data.chi_per_cm2, chi) & (x > 0)
         ax.plot(x[m], data.Q_tilde[m], mk, color=col, mfc="none", label=f"χ = {chi:g} cm⁻²")
     xx = np.linspace(0, float(x.max()) * 1.05, 10)
     b = result.value("b")
