@@ -124,15 +124,19 @@ def add_terrain_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentPars
     laws = friction_laws()
     r.add_argument("--friction", default=None,
                    help=f"basal friction law: {'|'.join(laws)} (default voellmy)")
-    seen: set[str] = set()
+    owners: dict[str, list[str]] = {}
+    texts: dict[str, str] = {}
     for law, params in laws.items():
         for name, text in params:
-            if name in seen:
-                continue
-            seen.add(name)
-            r.add_argument("--" + name.replace("_", "-"), dest=_law_flag_dest(name),
-                           type=float, default=None, metavar="X",
-                           help=f"{text} (--friction {law})")
+            owners.setdefault(name, []).append(law)
+            texts.setdefault(name, text)
+    snow = {"mu": "0.155", "xi_m_s2": "4000"}   # pipeline.VOELLMY_SNOW_DEFAULTS
+    for name, used_by in owners.items():
+        extra = (f"; terrain default {snow[name]} (AvaFrame's snow value)"
+                 if name in snow and "voellmy" in used_by else "")
+        r.add_argument("--" + name.replace("_", "-"), dest=_law_flag_dest(name),
+                       type=float, default=None, metavar="X",
+                       help=f"{texts[name]} (--friction {'|'.join(used_by)}{extra})")
     r.add_argument("--mu-raster", help="raster of μ (RAMMS-style spatial friction)")
     r.add_argument("--xi-raster", help="raster of ξ [m/s²] (spatial friction)")
     r.add_argument("--flow-density-kg-m3", type=float, default=None,
