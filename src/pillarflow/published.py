@@ -77,6 +77,23 @@ SPACINGS_M = (20e-3, 14e-3, 10e-3)
 DENSITIES_PER_CM2 = (0.0, 0.25, 0.51, 1.00)
 """The pillar densities χ of the study [cm⁻²] (Sec. II.A; 0 is the bare plane)."""
 
+# ------------------------------------------------------------- the protocol (Sec. II.A-B)
+THICKNESS_SERIES_THETA_DEG = 29.5
+"""Slope of the thickness series [deg] (Sec. II.A; Figs. 3b, 6a)."""
+THICKNESS_SERIES_H_OVER_D = (5.0, 22.0)
+"""Range of h/d of the thickness series (Sec. II.A: 60 experiments)."""
+THICKNESS_SERIES_N = 60
+SLOPE_SERIES_THETA_DEG = (24.5, 32.5, 0.5)
+"""First slope, last slope and step [deg] of the slope series at h ≈ 10 d (Sec. II.A)."""
+SLOPE_SERIES_H_OVER_D = 10.0
+SLOPE_SERIES_N = 45
+MIN_REPEATS = 3
+"""Each experiment is repeated at least this many times (Sec. II.B)."""
+FIG3A_GATE_MM = 5.5
+FIG3A_CHI_PER_CM2 = 0.51
+FIG3A_THETA_DEG = (28.0, 32.0, 0.5)
+"""Fig. 3a caption: gate H = 5.5 mm, χ = 0.51 cm⁻², nine slopes from 28.0° to 32.0° by 0.5°."""
+
 # ------------------------------------------------------- the stopping law (Sec. II.B, Fig. 2)
 THETA1_DEG = {
     0.0: _v("theta1_deg", 22.2, None, "Sec. II.B; Fig. 2 caption", "θ1 (χ = 0)"),

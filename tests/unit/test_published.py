@@ -167,3 +167,30 @@ def test_help_texts_quote_the_published_values():
     sub = next(a for a in parser._actions if a.dest == "command")
     helps = {a.dest: a.help for a in sub.choices["predict"]._actions}
     assert pub.BETA.text() in helps["beta"] and pub.CD.text() in helps["cd"]
+
+
+def test_protocol_as_the_paper_states_it(paper):
+    # Sec. II.A: the thickness series and the slope series
+    m = re.search(rf"set of {NUM} experiments where the slope is constant \$\\theta = {NUM}"
+                  rf"\^\\circ\$ and where the mean layer thickness is varied between {NUM} "
+                  rf"and {NUM} times", paper)
+    assert m is not None
+    assert int(m.group(1)) == pub.THICKNESS_SERIES_N
+    assert float(m.group(2)) == pub.THICKNESS_SERIES_THETA_DEG
+    assert (float(m.group(3)), float(m.group(4))) == pub.THICKNESS_SERIES_H_OVER_D
+    m = re.search(rf"realize {NUM} experiments where the inclination is varied between "
+                  rf"\${NUM}\^\\circ\$ and \${NUM}\^\\circ\$ by steps of \${NUM}\^\\circ\$",
+                  paper)
+    assert m is not None and int(m.group(1)) == pub.SLOPE_SERIES_N
+    assert tuple(float(g) for g in m.groups()[1:]) == pub.SLOPE_SERIES_THETA_DEG
+    assert re.search(r"around ten grain diameters", paper) and pub.SLOPE_SERIES_H_OVER_D == 10
+    assert re.search(r"at least three times", paper) and pub.MIN_REPEATS == 3
+    # Fig. 3a caption
+    m = re.search(rf"\(\$H={NUM}\$~mm\), a pillar density \(\$\\chi={NUM}\$~cm", paper)
+    assert m is not None
+    assert (float(m.group(1)), float(m.group(2))) == (pub.FIG3A_GATE_MM, pub.FIG3A_CHI_PER_CM2)
+    m = re.search(rf"nine different slope angles from \${NUM}\^\\circ\$ to \${NUM}\^\\circ\$ by "
+                  rf"steps of \${NUM}\^\\circ\$", paper)
+    assert m is not None and tuple(float(g) for g in m.groups()) == pub.FIG3A_THETA_DEG
+    lo, hi, step = pub.FIG3A_THETA_DEG
+    assert round((hi - lo) / step) + 1 == 9

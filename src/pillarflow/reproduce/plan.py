@@ -13,12 +13,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import published
 from ..params import PAPER, PER_CM2, ModelParams
 from ..physics import hstop, tan_theta1_of_chi
 from ..steady import solve_steady
 
-PAPER_DENSITIES_PER_CM2: tuple[float, ...] = (0.0, 0.25, 0.51, 1.00)
-"""Pillar densities of the paper's forests (Sec. II.A)."""
+PAPER_DENSITIES_PER_CM2: tuple[float, ...] = published.DENSITIES_PER_CM2
+"""Pillar densities of the paper's forests (Sec. II.A, from :mod:`pillarflow.published`)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,19 +107,24 @@ def paper_plan(*, quick: bool = False, truth: ModelParams = PAPER, seed: int = 2
     repeats each; stopping curves with 9 slopes per density. Quick: 5 thicknesses and 5
     slopes per density, two repeats, 5 stopping slopes per density.
     """
-    n_h, n_rep, n_stop = (5, 2, 5) if quick else (15, 3, 9)
+    n_h, n_rep, n_stop = (5, 2, 5) if quick else (15, published.MIN_REPEATS, 9)
+    theta_h = published.THICKNESS_SERIES_THETA_DEG
+    h_lo, h_hi = published.THICKNESS_SERIES_H_OVER_D
+    t_lo, t_hi, t_step = published.SLOPE_SERIES_THETA_DEG
+    h_slope = published.SLOPE_SERIES_H_OVER_D
     rng = np.random.default_rng(seed)
     flow: list[FlowRun] = []
     for chi in PAPER_DENSITIES_PER_CM2:
         # the averaged model arrests thick layers in dense forests (h >= h_arrest, the
         # paper's noted failure): the virtual lab cannot sustain those runs
-        conditions = [(29.5, float(h), "thickness") for h in np.linspace(5, 22, n_h)
-                      if _flows(29.5, float(h), chi, truth)]
-        slopes = [float(t) for t in np.arange(24.5, 32.51, 0.5) if _flows(t, 10.0, chi, truth)]
+        conditions = [(theta_h, float(h), "thickness") for h in np.linspace(h_lo, h_hi, n_h)
+                      if _flows(theta_h, float(h), chi, truth)]
+        slopes = [float(t) for t in np.arange(t_lo, t_hi + t_step / 50, t_step)
+                  if _flows(t, h_slope, chi, truth)]
         if quick:
             idx = np.unique(np.linspace(0, len(slopes) - 1, 5).round().astype(int))
             slopes = [slopes[i] for i in idx]
-        conditions += [(float(t), 10.0, "slope") for t in slopes]
+        conditions += [(float(t), h_slope, "slope") for t in slopes]
         for theta, h, series in conditions:
             for rep in range(n_rep):
                 run_id = f"flow_chi{chi:.2f}_th{theta:.1f}_h{h:.2f}_r{rep}"
@@ -130,9 +136,11 @@ def paper_plan(*, quick: bool = False, truth: ModelParams = PAPER, seed: int = 2
             stop.append(StopRun(f"stop_chi{chi:.2f}_th{theta:.1f}", float(theta), chi,
                                 int(rng.integers(2**31))))
     # Fig. 3a: H = 5.5 mm, chi = 0.51 cm^-2, nine slopes from 28° to 32° (paper Sec. II.B)
-    gate_angles = np.arange(28.0, 32.01, 1.0 if quick else 0.5)
-    gate = tuple(GateRun(f"gate_H5.5_chi0.51_th{t:.1f}", float(t), 0.51, 5.5, 8.0,
-                         int(rng.integers(2**31))) for t in gate_angles)
+    g_lo, g_hi, g_step = published.FIG3A_THETA_DEG
+    gate_mm, gate_chi = published.FIG3A_GATE_MM, published.FIG3A_CHI_PER_CM2
+    gate_angles = np.arange(g_lo, g_hi + g_step / 50, 2 * g_step if quick else g_step)
+    gate = tuple(GateRun(f"gate_H{gate_mm:g}_chi{gate_chi:.2f}_th{t:.1f}", float(t), gate_chi,
+                         gate_mm, 8.0, int(rng.integers(2**31))) for t in gate_angles)
     return Plan(tuple(flow), tuple(stop), gate, truth, quick, seed)
 
 
