@@ -110,6 +110,12 @@ def balance_residual(
     u = np.asarray(velocity_m_s, dtype=float)
     h = np.asarray(thickness_m, dtype=float)
     chi = np.asarray(chi_m2, dtype=float)
+    with np.errstate(invalid="ignore", over="ignore"):  # inf (accelerating) is masked below
+        return _residual(u, h, theta, chi, p, g, where, law)
+
+
+def _residual(u, h, theta, chi, p, g, where, law):
+    """The residual of :func:`balance_residual` on arrays."""
     i_b = bagnold_inertial_number(u, h, theta_rad=theta, grain_diameter_m=p.grains.diameter_m,
                                   phi=p.grains.phi, g_m_s2=g)
     if law is None:

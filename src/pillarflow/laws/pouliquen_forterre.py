@@ -191,12 +191,13 @@ class PouliquenForterreFriction(FrictionLawBase):
           k = 0 it is Pouliquen's flow rule Fr = β_PF h (B − tan θ1)/(L (tan θ2 − B)),
           i.e. Fr = β_PF h/h_stop(θ) at χ = 0, accelerating where B ≥ tan θ2.
         """
-        th, h, chi = (np.ascontiguousarray(a, dtype=float) for a in np.broadcast_arrays(
-            *(np.asarray(x, dtype=float) for x in (theta_rad, h_m, chi_m2))))
+        th, h, chi = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                           for x in (theta_rad, h_m, chi_m2)))
         shape = th.shape
+        th, h, chi = (np.ascontiguousarray(a).reshape(-1) for a in (th, h, chi))
         u = np.empty(th.size)
         code = np.empty(th.size, dtype=np.int8)
-        _steady_kernel(th.reshape(-1), h.reshape(-1), chi.reshape(-1), self.tan_theta1,
+        _steady_kernel(th, h, chi, self.tan_theta1,
                        self.tan_theta2, self.lambda_ * self.grain_diameter_m, self.beta_pf,
                        self.alpha * self.grain_diameter_m, beta, cd, pillar_diameter_m,
                        g_m_s2, u, code)
