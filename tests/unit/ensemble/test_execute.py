@@ -152,3 +152,24 @@ def test_steady_ensemble_quantiles_match_a_direct_loop():
          for i in range(40)]
     assert res.values["Q_tilde"] == q
     assert res.scalars["Q_tilde"]["p50"] == pytest.approx(float(np.median(q)), rel=1e-12)
+
+
+def test_probability_rasters_read_back_with_their_georeference(serial):
+    import rasterio
+    import xarray as xr
+
+    res, out = serial
+    p = res.probability["pressure_gt_1kPa"]
+    with rasterio.open(out / "probability_pressure_gt_1kPa.tif") as src:
+        assert np.allclose(src.read(1), p)
+        assert src.transform.c == 1000.0 and src.transform.f == 5000.0
+        assert src.transform.a == 10.0 and src.transform.e == -10.0
+        assert src.crs.to_epsg() == 2056
+    with rasterio.open(out / "probability_pressure_gt_1kPa.asc") as src:
+        assert np.allclose(src.read(1), p, atol=1e-6)
+    with xr.open_dataset(out / "ensemble_maps.nc", engine="h5netcdf") as ds:
+        assert np.allclose(ds["probability_pressure_gt_30kPa"].values,
+                           res.probability["pressure_gt_30kPa"])
+        assert ds["peak_pressure_kPa_p50"].shape == p.shape
+        assert ds.attrs["members_done"] == 24
+    assert (out / "runout_m_cdf.csv").read_text().startswith("runout_m,cdf")

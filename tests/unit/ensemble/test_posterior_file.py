@@ -1,0 +1,47 @@
+"""Reading a fit's posterior from fit JSON (current and full-covariance formats)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pillarflow.ensemble.posterior import load_posterior
+from pillarflow.errors import DataFormatError
+
+FLOW = {"kind": "flow", "I0": 0.35, "I0_std": 0.007, "beta": 1.5, "beta_std": 0.018,
+        "cd": 2.8, "cd_std": 0.15, "free": ["I0", "beta", "cd"],
+        "correlation": {"names": ["I0", "beta", "cd"],
+                        "matrix": [[1, 0.76, 0.58], [0.76, 1, 0.04], [0.58, 0.04, 1]]}}
+
+
+def test_reproduce_style_file_picks_the_inertial_flow_fit(tmp_path):
+    p = tmp_path / "fits.json"
+    p.write_text(json.dumps({"hstop": {"kind": "hstop"}, "flow_noninertial":
+                             {**FLOW, "free": ["I0", "beta"], "correlation":
+                              {"names": ["I0", "beta"], "matrix": [[1, 0.5], [0.5, 1]]}},
+                             "flow_inertial": FLOW}))
+    post = load_posterior(p)
+    assert post.names == ("i0", "beta", "cd")
+    assert np.allclose(post.std, [0.007, 0.018, 0.15])
+    assert post.correlation[0, 1] == pytest.approx(0.76)
+    assert load_posterior(p, "flow_noninertial").names == ("i0", "beta")
+
+
+def test_full_covariance_format(tmp_path):
+    cov = [[4e-4, 1e-4], [1e-4, 9e-2]]
+    p = tmp_path / "fit.json"
+    p.write_text(json.dumps({"kind": "flow", "param_names": ["beta", "cd"],
+                             "values": [1.4, 2.9], "covariance": cov}))
+    post = load_posterior(p)
+    assert post.names == ("beta", "cd") and np.allclose(post.cov, cov)
+    assert np.allclose(post.mean, [1.4, 2.9])
+
+
+@pytest.mark.parametrize("text", ["not json", "[1, 2]", '{"a": 1}',
+                                  '{"kind": "flow", "free": ["beta"]}'])
+def test_not_a_fit_result_is_refused(tmp_path, text):
+    p = tmp_path / "bad.json"
+    p.write_text(text)
+    with pytest.raises(DataFormatError) as exc:
+        load_posterior(p)
+    assert "\n" not in str(exc.value)
