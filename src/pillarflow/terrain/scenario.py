@@ -60,9 +60,10 @@ class TerrainScenario:
 
     def __post_init__(self) -> None:
         shape = self.H.shape
-        self.hmax = np.zeros(shape)
+        h0 = self.H * self.geo.cos
+        self.hmax = h0.copy()  # the release counts: a pile at rest has its own peak
         self.smax = np.zeros(shape)
-        self.tarr = np.full(shape, np.nan)
+        self.tarr = np.where(h0 > self.arrival_thickness_m, 0.0, np.nan)
         self.detr = np.zeros(shape)
         self.broken = np.zeros(shape, dtype=np.bool_)
         self.work = kn.work_arrays(shape)
