@@ -221,6 +221,12 @@ class TerrainCase:
                           mu=None if mu is None else mu.values,
                           xi_m_s2=None if xi is None else xi.values, notes=tuple(notes))
 
+    def load_forest(self, dem: Raster) -> tuple[ForestInputs | None, list[str]]:
+        """Only the forest, on ``dem``'s grid (no release needed), and the notes said."""
+        self._check_forest_combination()
+        notes: list[str] = []
+        return self._load_forest(dem, notes), notes
+
     def _on_grid(self, spec: Spec, what: str, dem: Raster) -> Raster:
         """A raster file on the DEM's grid (resampled if asked), or a uniform number."""
         if isinstance(spec, (int, float)) or _is_number(spec):
