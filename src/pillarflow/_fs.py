@@ -286,11 +286,11 @@ def read_text(path: str | os.PathLike, what: str = "table", *,
                                       f"{len(head)} bytes), not a {what}")
             data = head + fh.read(max_bytes + 1 - len(head))
     except FileNotFoundError:
-        raise DataFormatError(f"{src}: no such file") from None
+        raise DataFormatError(f"cannot read {src!r}: no such file") from None
     except PermissionError:
-        raise DataFormatError(f"{src}: permission denied") from None
+        raise DataFormatError(f"cannot read {src!r}: permission denied") from None
     except OSError as exc:
-        raise DataFormatError(f"{src}: cannot be read: {os_error_text(exc)}") from None
+        raise DataFormatError(f"cannot read {src!r}: {os_error_text(exc)}") from None
     if len(data) > max_bytes:
         raise DataFormatError(f"{src}: larger than a {what} can be "
                               f"({max_bytes / 2**20:.0f} MiB at most)")
@@ -333,3 +333,37 @@ def distinct_inputs(paths: Sequence[str | os.PathLike], what: str = "FILE") -> N
             raise ParameterError(f"{what} {str(raw)!r} is the same file as {seen[key]!r}; give "
                                  "each input once (a repeat is a separate run file)")
         seen[key] = str(raw)
+
+
+@contextlib.contextmanager
+def open_npz(path: str | os.PathLike, what: str = "checkpoint") -> Iterator[Any]:
+    """``numpy.load`` of an ``.npz`` file whose damage is one :class:`DataFormatError`.
+
+    A file cut by a killed run, overwritten by something else or missing a field raises
+    ``DataFormatError("<what> '<path>' is damaged ...")`` instead of a zip, EOF or key error
+    (inside the ``with`` block too). Pickled objects are never loaded.
+    """
+    import zipfile
+
+    import numpy as np
+
+    src = str(path)
+    hint = "remove it (or drop --resume) to start again"
+    try:
+        data = np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise DataFormatError(f"{what} {src!r}: no such file") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise DataFormatError(f"{what} {src!r} is damaged or not a NumPy archive "
+                              f"({type(exc).__name__}); {hint}") from None
+    try:
+        with data:
+            yield data
+    except (KeyError, ValueError, EOFError, OSError, zipfile.BadZipFile) as exc:
+        from .errors import PillarflowError
+
+        if isinstance(exc, PillarflowError):
+            raise
+        raise DataFormatError(f"{what} {src!r} is damaged or incomplete "
+                              f"({type(exc).__name__}: {' '.join(str(exc).split())[:80]}); "
+                              f"{hint}") from None

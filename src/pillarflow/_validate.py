@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Sequence
 from typing import Any
 
@@ -26,6 +27,29 @@ from .errors import (
 
 #: share of the machine's available memory one request may take
 MEMORY_SHARE = 0.5
+
+_FLOAT_RE = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
+
+
+def strict_float(text: str) -> float:
+    """A finite decimal number written the plain way (``29.5``, ``-1e-3``, ``.5``).
+
+    Python's ``float`` also accepts ``29_5`` (as 295), ``nan``, ``inf``, ``1e999`` (as inf)
+    and other spellings; none of these is a value a user means in a CLI option or a table
+    cell, so all are refused.
+
+    Raises
+    ------
+    ValueError
+        The text is not such a number, or is too large for a float.
+    """
+    t = text.strip()
+    if not _FLOAT_RE.fullmatch(t):
+        raise ValueError(f"{text!r} is not a number")
+    v = float(t)
+    if not math.isfinite(v):
+        raise ValueError(f"{text!r} is too large for a float (|x| < 1.8e308)")
+    return v
 
 
 def fmt(value: Any) -> str:

@@ -3,44 +3,23 @@
 from __future__ import annotations
 
 import argparse
-import math
 import re
 
 import numpy as np
 
 from .._fs import check_outputs, check_writable, figure_path
 from .._jsonio import dumps, to_jsonable
+from .._validate import strict_float
 from ..errors import ParameterError
 
 __all__ = ["add_json_flag", "check_outputs", "check_writable", "cli_float", "cli_int",
            "cli_nonnegative_int", "figure_path", "parse_values", "print_json", "strict_float",
            "to_jsonable"]
 
-_FLOAT_RE = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
 _INT_RE = re.compile(r"[+-]?\d{1,18}")
 
 #: the most points a value list or range may give one option
 MAX_VALUES = 1_000_000
-
-
-def strict_float(text: str) -> float:
-    """A finite decimal number written the plain way (``29.5``, ``-1e-3``, ``.5``).
-
-    Python's ``float`` also accepts ``29_5`` (as 295), ``nan``, ``inf``, ``1e999`` (as inf)
-    and surrounding blanks; none of these is a value a user means, so all are refused.
-
-    Raises
-    ------
-    ValueError
-        The text is not such a number, or is too large for a float.
-    """
-    t = text.strip()
-    if not _FLOAT_RE.fullmatch(t):
-        raise ValueError(f"{text!r} is not a number")
-    v = float(t)
-    if not math.isfinite(v):
-        raise ValueError(f"{text!r} is too large for a float (|x| < 1.8e308)")
-    return v
 
 
 def cli_float(text: str) -> float:
@@ -119,3 +98,25 @@ def _check_count(flag: str, text: str, num: int, max_values: int) -> None:
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true",
                         help="print one JSON document on stdout (logs go to stderr)")
+
+
+#: memory of one row of a CLI table: inputs, results, Python floats, CSV/JSON text [bytes]
+BYTES_PER_TABLE_ROW = 2000
+
+
+def value_grid(*axes: np.ndarray) -> list[np.ndarray]:
+    """Every combination of the axes (``meshgrid``, ``ij``), refused if it cannot fit.
+
+    Raises
+    ------
+    RequestTooLargeError
+        With the number of rows and the memory estimate.
+    """
+    from .._validate import check_memory
+
+    n = 1
+    for a in axes:
+        n *= int(np.size(a))
+    check_memory(f"a table of {n:.3g} rows", n * BYTES_PER_TABLE_ROW,
+                 hint="ask for fewer values per option")
+    return np.meshgrid(*axes, indexing="ij")

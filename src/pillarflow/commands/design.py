@@ -5,9 +5,10 @@ from __future__ import annotations
 import argparse
 import math
 
+from .._validate import check_range
 from ..design import M2_PER_HECTARE, critical_density, flux_ratio_point
 from ..errors import ParameterError
-from ..params import PAPER, PER_CM2, apply_overrides
+from ..params import PAPER, PER_CM2, RANGES, apply_overrides
 from ._common import add_json_flag, print_json
 from .predict import add_override_flags, overrides_from
 
@@ -42,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
                              "valid range: 0 < theta_deg < 90")
     theta = math.radians(args.theta_deg)
     h_m = args.h_m if args.h_m is not None else args.h_over_d * params.grains.diameter_m
+    check_range("h_m", h_m, 0.0, RANGES["h_m"][1], high_inclusive=True)  # a physical layer
     if not params.drag.cd or args.inertial:
         use = params
     else:

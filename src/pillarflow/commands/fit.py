@@ -13,9 +13,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from .._fs import save_figure
 from ..params import PAPER
 from ..published import help_text
-from ._common import add_json_flag, check_writable, print_json
+from ._common import add_json_flag, check_outputs, figure_path, print_json
 from ._paramflags import plain_text
 
 
@@ -88,7 +89,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _plot_target(args: argparse.Namespace) -> Path | None:
-    return None if args.plot is None else check_writable(args.plot, args.force, "--plot")
+    """The figure file that will be written (``fig`` → ``fig.png``), checked before the fit."""
+    if args.plot is None:
+        return None
+    inputs = [p for p in (args.file, getattr(args, "stopping", None)) if p is not None]
+    return check_outputs([("--plot", figure_path(args.plot))], force=args.force,
+                         inputs=inputs)[0]
 
 
 def _emit(args: argparse.Namespace, doc: dict, text: str) -> None:
@@ -99,7 +105,7 @@ def _emit(args: argparse.Namespace, doc: dict, text: str) -> None:
 
 
 def _save(fig, path: Path) -> None:
-    fig.savefig(path, dpi=150)
+    save_figure(fig, path, dpi=150)
     print(f"wrote {path}", file=sys.stderr)
 
 

@@ -8,10 +8,9 @@ import io
 import sys
 from pathlib import Path
 
-import numpy as np
-
+from .._fs import atomic_write_text
 from ..steady import predict
-from ._common import add_json_flag, check_writable, parse_values, print_json
+from ._common import add_json_flag, check_writable, parse_values, print_json, value_grid
 from ._lawflags import add_friction_flags, friction_from
 from ._paramflags import add_param_flags, param_overrides
 
@@ -48,20 +47,20 @@ COLUMNS = ("theta_deg", "h_over_d", "chi_per_cm2", "state", "Q_tilde", "U_m_s", 
 
 
 def run(args: argparse.Namespace) -> int:
+    out = None if args.out is None else check_writable(args.out, args.force)  # before work
     theta = parse_values("theta_deg", args.theta_deg)
     h_key = "h_m" if args.h_m is not None else "h_over_d"
     hd = parse_values(h_key, getattr(args, h_key))
     chi = parse_values("chi_per_cm2", args.chi_per_cm2)
     friction, law_values = friction_from(args)
-    grid = np.meshgrid(theta, hd, chi, indexing="ij")
+    grid = value_grid(theta, hd, chi)
     single = grid[0].size == 1
     inputs = [g.ravel() for g in grid]
     pred = predict(inputs[0], chi_per_cm2=inputs[2], **{h_key: inputs[1]}, friction=friction,
                    friction_params=law_values, **overrides_from(args))
     table = pred.to_dict()
     if args.out is not None:
-        path = check_writable(args.out, args.force)
-        path.write_text(_csv(table))
+        atomic_write_text(out, _csv(table))
     if args.json:
         doc = {k: (v[0] if single else v) for k, v in table.items()}
         doc["units"] = {"theta_deg": "degree", "h_over_d": "grain diameters",

@@ -10,9 +10,10 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from .._fs import distinct_inputs, save_figure
 from ..errors import ParameterError
 from ..params import PAPER
-from ._common import add_json_flag, check_writable, print_json
+from ._common import add_json_flag, check_outputs, figure_path, print_json
 from .predict import add_override_flags, overrides_from
 
 
@@ -93,10 +94,11 @@ def run(args: argparse.Namespace) -> int:
             "one of them (h_mm = h_over_d × d)")
     params = PAPER.replace(**overrides_from(args))
     options = PlateauOptions(smooth_s=args.smooth_s, min_plateau_s=args.min_plateau_s)
-    outputs = [(args.plot, "--plot"), (args.out, "--out"), (args.runs_out, "--runs-out")]
-    for path, flag in outputs:
-        if path is not None:
-            check_writable(path, args.force, flag)
+    plot = figure_path(args.plot) if args.plot is not None else None
+    outputs = [(plot, "--plot"), (args.out, "--out"), (args.runs_out, "--runs-out")]
+    distinct_inputs(args.files, "FILE.csv")
+    check_outputs([(flag, path) for path, flag in outputs], force=args.force,
+                  inputs=args.files)
     conditions = {"theta_deg": args.theta_deg, "chi_per_cm2": args.chi_per_cm2,
                   "h_over_d": args.h_over_d, "h_mm": args.h_mm, "gate_mm": args.gate_mm}
     results = []
@@ -114,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         from ..viz.lab_plots import plot_runs
 
-        plot_runs(results).savefig(args.plot, dpi=150)
+        save_figure(plot_runs(results), plot, dpi=150)
     if args.json:
         doc: dict[str, Any] = {}
         runs = [{k: r.to_dict()[k] for k in RUN_JSON_KEYS} for r in results]

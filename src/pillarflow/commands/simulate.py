@@ -16,7 +16,7 @@ from ..transient.scenarios.lab import (
     run_lab,
     scale_metadata,
 )
-from ._common import add_json_flag, check_writable, print_json
+from ._common import add_json_flag, check_outputs, print_json
 
 JSON_KEYS = ("Q_plateau_kg_s", "Q_tilde", "h_center_over_d", "Fr", "mass_balance_rel_error",
              "wall_s", "cell_updates_per_s")
@@ -109,20 +109,20 @@ def run(args: argparse.Namespace) -> int:
     ckpt = None
     if args.out is not None:
         ckpt = args.out.with_name(args.out.name + ".ckpt.npz")
-        if not args.resume:
-            check_writable(args.out, args.force)
-    if args.scale_csv is not None and not args.resume:
-        check_writable(args.scale_csv, args.force, "--scale-csv")
+    # every output checked before the run; --resume may replace them only when it continues
+    # a checkpointed run (with no checkpoint it is a fresh run and needs --force)
+    replace = args.force or (args.resume and ckpt is not None and ckpt.is_file())
+    check_outputs([("--out", args.out), ("--scale-csv", args.scale_csv)], force=replace)
     result = run_lab(cfg, checkpoint_path=ckpt, checkpoint_every_s=args.checkpoint_every_s,
                      resume=args.resume, progress=sys.stderr)
     mass = noise.apply(result.dataset["mass_kg"].values)
     if args.out is not None:
         ds = result.dataset.assign(mass_read_kg=("time_s", mass, {
             "long_name": "scale reading (with the noise model)", "units": "kg"}))
-        write_netcdf(ds, args.out, force=args.force or args.resume)
+        write_netcdf(ds, args.out, force=replace)
     if args.scale_csv is not None:
         write_scale_csv(args.scale_csv, result.dataset["time_s"].values, mass,
-                        scale_metadata(result), force=args.force or args.resume)
+                        scale_metadata(result), force=replace)
     s = result.summary
     if args.json:
         doc = {k: s[k] for k in JSON_KEYS}

@@ -38,7 +38,10 @@ import numpy as np
 from scipy import stats
 from scipy.optimize import least_squares
 
-from ..errors import ConvergenceError, ParameterError
+from ..errors import ConvergenceError, ParameterError, RequestTooLargeError
+
+#: most bootstrap resamples one fit may take (each is a full refit)
+MAX_N_BOOT = 100_000
 
 ResidualFn = Callable[[np.ndarray], np.ndarray]
 
@@ -138,8 +141,13 @@ def resample_rows(strata: np.ndarray, n_boot: int, rng: np.random.Generator) -> 
 
 def check_n_boot(n_boot: int) -> int:
     """0 (no bootstrap) or at least 20 resamples."""
-    if not isinstance(n_boot, (int, np.integer)) or (n_boot != 0 and n_boot < 20):
+    if (isinstance(n_boot, (bool, np.bool_)) or not isinstance(n_boot, (int, np.integer))
+            or (n_boot != 0 and n_boot < 20)):
         raise ParameterError(f"n_boot = {n_boot!r} must be 0 (no bootstrap) or an integer >= 20")
+    if n_boot > MAX_N_BOOT:  # each resample is a full refit: refuse what cannot end
+        raise RequestTooLargeError(f"n_boot = {int(n_boot)} resamples (each a full refit) is "
+                                   f"more than one fit may take; valid range: 20 <= n_boot <= "
+                                   f"{MAX_N_BOOT} (or 0)")
     return int(n_boot)
 
 

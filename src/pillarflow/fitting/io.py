@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from .._fs import read_text
+from .._validate import strict_float
 from ..errors import DataFormatError
 
 STOPPING_COLUMNS = ("chi_per_cm2", "theta_deg", "hstop_over_d")
@@ -34,11 +36,13 @@ FLOW_OPTIONAL = ("Q_tilde_std",)
 _RANGES: dict[str, tuple[float, float, bool]] = {
     "chi_per_cm2": (0.0, np.inf, True),
     "theta_deg": (0.0, 90.0, False),
-    "hstop_over_d": (0.0, np.inf, False),
-    "hstop_std_over_d": (0.0, np.inf, False),
-    "h_over_d": (0.0, np.inf, False),
-    "Q_tilde": (0.0, np.inf, False),
-    "Q_tilde_std": (0.0, np.inf, False),
+    "hstop_over_d": (0.0, 1e6, False),
+    # a standard deviation below 1e-9 of a dimensionless O(1..100) value is no measurement
+    # (and 1/sigma^2 of 1e-300 overflows the weights)
+    "hstop_std_over_d": (1e-9, 1e6, True),
+    "h_over_d": (0.0, 1e7, False),
+    "Q_tilde": (0.0, 1e12, False),
+    "Q_tilde_std": (1e-9, 1e12, True),
 }
 
 
@@ -52,7 +56,7 @@ def _column(name: str, values: Any, source: str) -> np.ndarray:
     if np.any(bad_nan):
         row = int(np.flatnonzero(bad_nan)[0])
         raise DataFormatError(
-            f"{source}: column {name!r} row {row + 1} is {arr[row]!r}; "
+            f"{source}: column {name!r} row {row + 1} is {float(arr[row])!r}; "
             "every value must be a finite number")
     ok = (arr >= low if low_incl else arr > low) & (arr < high)
     if not np.all(ok):
@@ -60,7 +64,7 @@ def _column(name: str, values: Any, source: str) -> np.ndarray:
         lo = "<=" if low_incl else "<"
         rng = f"{low:g} {lo} {name}" + (f" < {high:g}" if np.isfinite(high) else "")
         raise DataFormatError(
-            f"{source}: column {name!r} row {row + 1} = {arr[row]!r} is out of range; "
+            f"{source}: column {name!r} row {row + 1} = {float(arr[row])!r} is out of range; "
             f"valid range: {rng}")
     return arr
 
@@ -180,10 +184,7 @@ class FlowData:
 def _read_csv(path: str | Path) -> tuple[dict[str, list[str]], str]:
     path = Path(path)
     source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise DataFormatError(f"cannot read {source!r}: {exc.strerror or exc}") from None
+    text = read_text(path, "table")
     rows = list(csv.reader(line for line in text.splitlines() if line.strip()
                            and not line.lstrip().startswith("#")))
     if not rows:
@@ -199,6 +200,9 @@ def _read_csv(path: str | Path) -> tuple[dict[str, list[str]], str]:
     return cols, source
 
 
+_MISSING = ("nan", "")
+
+
 def _numeric(cols: dict[str, list[str]], wanted: tuple[str, ...], source: str
              ) -> dict[str, np.ndarray]:
     out = {}
@@ -208,7 +212,8 @@ def _numeric(cols: dict[str, list[str]], wanted: tuple[str, ...], source: str
         values = []
         for i, text in enumerate(cols[name]):
             try:
-                values.append(float(text))
+                values.append(strict_float(text) if text.lower() not in _MISSING
+                              else float("nan"))
             except ValueError:
                 raise DataFormatError(
                     f"{source}: column {name!r} row {i + 1} = {text!r} is not a number"

@@ -51,6 +51,14 @@ KNOWN_METADATA = ("theta_deg", "chi_per_cm2", "gate_mm", "h_over_d", "h_mm", "ru
 #: fraction of backward time steps above which the time column is rejected, not sorted
 MAX_BACKWARD_FRACTION = 0.05
 
+#: largest |mass| a scale can read [kg] (10 000 t) and |time stamp| [s] (about 30 years)
+MAX_SCALE_KG = 1e7
+MAX_TIME_S = 1e9
+
+#: Froude number above which a steady flow rate is not a dense granular flow down an
+#: incline (the paper's flows have Fr < 2; dense inclined flows stay below about 10)
+MAX_PLAUSIBLE_FROUDE = 20.0
+
 _META_RE = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_.\-]*)\s*[=:]\s*(.*?)\s*$")
 _UNIT_SUFFIX_RE = re.compile(r"^([-+0-9.eE]+)\s*([A-Za-z]+)$")
 _ALIASES = {
@@ -353,6 +361,7 @@ def read_scale_record(path: str | Path) -> ScaleRecord:
         m[k] = _parse_number(fields[im], unit, src, lineno, mass_col)
         lines[k] = lineno
     m = m * MASS_COLUMNS[mass_col]
+    _check_magnitudes(src, t, m, lines)
     bad = ~(np.isfinite(t) & np.isfinite(m))
     if np.any(bad):
         first = ", ".join(str(v) for v in lines[bad][:5])
@@ -365,6 +374,37 @@ def read_scale_record(path: str | Path) -> ScaleRecord:
     t, m = _repair_time(t, m, lines, src, notes)
     return ScaleRecord(time_s=t, mass_kg=m, metadata=metadata, source=src,
                        warnings=tuple(notes))
+
+
+def _check_magnitudes(src: str, t: np.ndarray, m: np.ndarray, lines: np.ndarray) -> None:
+    """Refuse masses or times no scale or clock gives (|m| > 1e7 kg, |t| > 1e9 s)."""
+    for name, arr, limit, unit in (("mass", m, MAX_SCALE_KG, "kg"),
+                                   ("time_s", t, MAX_TIME_S, "s")):
+        with np.errstate(invalid="ignore"):
+            bad = np.abs(arr) > limit
+        if np.any(bad):
+            k = int(np.flatnonzero(bad)[0])
+            raise DataFormatError(
+                f"{src}:{int(lines[k])}: {name} = {float(arr[k]):g} {unit} is beyond what a "
+                f"scale record holds (|value| <= {limit:g} {unit}); check the column's unit")
+
+
+def check_plausible_flow(src: str, q_kg_s: float, froude: float, h_m: float,
+                         theta_deg: float, mass_column: str = "mass_kg",
+                         notes: list[str] | None = None) -> None:
+    """Warn when a measured flow rate is not a dense granular flow given the metadata.
+
+    The Froude number Fr = U/√(g h cos θ) of the run's flow rate, thickness and slope is
+    compared with :data:`MAX_PLAUSIBLE_FROUDE`; far above it, the likely cause is a mass
+    column in grams under a ``mass_kg`` header (a factor 1000 in Q and in Fr).
+    """
+    if not (math.isfinite(froude) and froude > MAX_PLAUSIBLE_FROUDE):
+        return
+    warn(MetadataWarning,
+         f"{src}: Q = {q_kg_s:.4g} kg/s with h = {h_m * 1e3:.3g} mm at {theta_deg:g} deg gives "
+         f"Fr = {froude:.3g}, not a dense granular flow (Fr <= {MAX_PLAUSIBLE_FROUDE:g}); are "
+         f"the masses in grams under a {mass_column!r} header? (name the column 'mass_g')",
+         notes)
 
 
 def _repair_time(t: np.ndarray, m: np.ndarray, lines: np.ndarray, src: str,

@@ -26,7 +26,7 @@ from ..params import PAPER, ModelParams
 from .derivative import FlowRateSeries, despike, flow_rate, median_step
 from .derived import derived_quantities, q_tilde_scale_kg_s
 from .plateau import PlateauOptions, SteadyWindow, detect_steady_window, fit_steady_flow_rate
-from .records import ScaleRecord, read_scale_record
+from .records import ScaleRecord, check_plausible_flow, read_scale_record
 from .warnings import DataRepairWarning, MetadataWarning, NoPlateauWarning, warn
 
 #: a step longer than this many median steps (and than GAP_MIN_S) is a dropout
@@ -249,6 +249,8 @@ def analyse_run(record: ScaleRecord | str | Path, *, theta_deg: float | None = N
     tare = float(np.median(mc[first][:n_tare])) if np.any(first) else float(mc[0])
     scale = q_tilde_scale_kg_s(params)
     derived = derived_quantities(q, cond["h_mm"] * 1e-3, cond["theta_deg"], params)
+    check_plausible_flow(src, q, float(derived["Fr"]), cond["h_mm"] * 1e-3, cond["theta_deg"],
+                         notes=notes)
     series = RunSeries(time_s=tc, mass_kg=mc, spikes=np.flatnonzero(~keep), flow=flow,
                        window=window)
     return RunResult(

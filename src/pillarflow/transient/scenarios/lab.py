@@ -34,6 +34,7 @@ from typing import Any, TextIO
 import numpy as np
 import xarray as xr
 
+from ..._limits import check_forest_range, check_lab_request, lab_range
 from ..._validate import check_range, scalar
 from ...errors import ConvergenceError, ParameterError, PillarflowError
 from ...params import PAPER, PER_CM2, ModelParams
@@ -56,7 +57,7 @@ class BeverlooDischarge:
     k: float = 1.5
 
     def __post_init__(self) -> None:
-        check_range("discharge_coefficient", scalar("coefficient", self.coefficient), 0.0)
+        lab_range("discharge_coefficient", self.coefficient)
         check_range("discharge_k", scalar("k", self.k), 0.0, low_inclusive=True)
 
     def mass_flux_per_width_kg_m_s(self, gate_m: float, *, rho_kg_m3: float, g_m_s2: float,
@@ -76,9 +77,9 @@ class PrescribedInflow:
     velocity_m_s: float | None = None
 
     def __post_init__(self) -> None:
-        check_range("inflow_thickness_m", scalar("thickness_m", self.thickness_m), 0.0)
+        lab_range("inflow_thickness_m", self.thickness_m)
         if self.velocity_m_s is not None:
-            check_range("inflow_velocity_m_s", scalar("velocity_m_s", self.velocity_m_s), 0.0)
+            lab_range("inflow_velocity_m_s", self.velocity_m_s)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -115,18 +116,17 @@ class LabConfig:
         check_range("theta_deg", scalar("theta_deg", self.theta_deg), 0.0, 90.0)
         check_range("chi_per_cm2", scalar("chi_per_cm2", self.chi_per_cm2), 0.0,
                     1.0 / (PER_CM2 * self.params.drag.pillar_diameter_m**2), low_inclusive=True)
-        check_range("gate_mm", scalar("gate_mm", self.gate_mm), 0.0)
-        check_range("reservoir_kg", scalar("reservoir_kg", self.reservoir_kg), 0.0,
-                    low_inclusive=True)
+        for name in ("gate_mm", "reservoir_kg", "tail_s", "sample_hz", "snapshot_every_s"):
+            lab_range(name, getattr(self, name))
         if self.t_end_s is not None:
-            check_range("t_end_s", scalar("t_end_s", self.t_end_s), 0.0)
-        check_range("sample_hz", scalar("sample_hz", self.sample_hz), 0.0)
-        check_range("snapshot_every_s", scalar("snapshot_every_s", self.snapshot_every_s), 0.0)
+            lab_range("t_end_s", self.t_end_s)
+        check_forest_range(self.forest_x_m, self.params.setup.length_m)
         FrictionName.parse(self.friction)
         if self.dims not in (1, 2):
             raise ParameterError(f"dims = {self.dims!r}; valid choices: 1, 2")
         if self.nx < 4:
             raise ParameterError(f"nx = {self.nx!r} must be >= 4")
+        check_lab_request(self)  # memory and work estimated before the run
 
     @property
     def theta_rad(self) -> float:
