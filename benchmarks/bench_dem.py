@@ -15,7 +15,7 @@ import json
 import tempfile
 from pathlib import Path
 
-from pillarflow.commands.dem import execute
+from pillarflow.dem.launch import execute
 from pillarflow.dem.runner import RunControl
 from pillarflow.dem.setup import cell_config
 
