@@ -26,6 +26,7 @@ from . import cache, table
 from .figures import write_figures
 from .pipeline import (
     CampaignOutputs,
+    Ticker,
     analyse_campaign,
     measure_stopping,
     simulate_flow_runs,
@@ -338,6 +339,7 @@ def _reproduce_in(out_dir: Path, plan: Plan, *, resumed: bool, boots: int, jobs:
     gate_dir = out_dir / "runs" / "gate"
     gate_dir.mkdir(parents=True, exist_ok=True)
     gate_results = []
+    ticker = Ticker(progress, "virtual lab: gate runs (Fig. 3a)", len(plan.gate_runs)).start()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PillarflowWarning)
         for g in plan.gate_runs:
@@ -345,6 +347,7 @@ def _reproduce_in(out_dir: Path, plan: Plan, *, resumed: bool, boots: int, jobs:
             if not cache.is_valid(path):
                 cache.seal(run_gate(g, truth, path, settings))
             gate_results.append(analyse_run(path, params=truth))
+            ticker.tick()
     stop_rows = measure_stopping(plan, settings, progress=progress)
     out = analyse_campaign(plan, paths, stop_rows, n_boot=boots,
                            n_draws=40 if quick else 200, n_simulated=n_sim, progress=progress)
