@@ -47,7 +47,11 @@ def _fmt(v: Any) -> str:
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, float):
-        return "–" if not math.isfinite(v) else f"{v:.5g}"
+        if not math.isfinite(v):
+            return "–"
+        if 1e4 <= abs(v) < 1e9:
+            return f"{v:,.0f}".replace(",", "\u2009")   # thin space between thousands
+        return f"{v:.5g}"
     return html.escape(str(v))
 
 
