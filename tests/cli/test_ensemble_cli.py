@@ -116,3 +116,21 @@ def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (out / "members.csv").read_text() == (ref / "members.csv").read_text()
     assert (out / "Q_tilde_cdf.csv").read_text() == (ref / "Q_tilde_cdf.csv").read_text()
+
+
+def test_design_with_posterior_and_confidence(tmp_path, capsys):
+    from pillarflow.cli import main
+
+    fits = _fits(tmp_path)
+    base = ["design", "--theta-deg", "29.5", "--h-over-d", "10", "--target-ratio", "0.667",
+            "--posterior", str(fits), "--draws", "200", "--json"]
+    assert main([*base, "--confidence", "0.95"]) == 0
+    hi = json.loads(capsys.readouterr().out)
+    assert main([*base, "--confidence", "0.5"]) == 0
+    mid = json.loads(capsys.readouterr().out)
+    assert hi["confidence"] == 0.95 and hi["n_used"] == 200
+    # more confidence needs more trees; the median is near the best-fit density
+    assert hi["chi_c_m2"] > mid["chi_c_m2"]
+    assert mid["chi_c_m2"] == pytest.approx(mid["chi_c_point_m2"], rel=0.05)
+    assert main([*base[:-1], "--confidence", "1.2"]) == 2
+    assert "confidence" in capsys.readouterr().err

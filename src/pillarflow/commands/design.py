@@ -32,6 +32,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-inertial", dest="inertial", action="store_false",
                    help="neglect the inertial drag (C_d = 0, the paper's closed form)")
     add_override_flags(p)
+    p.add_argument("--posterior", default=None,
+                   help="fit result JSON (fit flow --json or reproduce's fits.json): the "
+                        "density reaching --target-ratio with --confidence over the fit's "
+                        "posterior")
+    p.add_argument("--posterior-fit", default=None,
+                   help="which fit of the posterior file (default: the inertial flow fit)")
+    p.add_argument("--confidence", type=float, default=0.95,
+                   help="wanted probability of reaching the target, 0 < C < 1 (default 0.95)")
+    p.add_argument("--draws", type=int, default=1000,
+                   help="posterior draws for --posterior (default 1000)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the posterior draws")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -48,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
         use = params
     else:
         use = params.replace(cd=0.0)
+    if getattr(args, "posterior", None) is not None:
+        return _run_with_posterior(args, theta, h_m, use)
     if args.target_ratio is not None:
         res = critical_density(theta, h_m, args.target_ratio, params=use,
                                inertial=args.inertial)
@@ -71,4 +84,26 @@ def run(args: argparse.Namespace) -> int:
         print_json(doc)
     else:
         print(text)
+    return 0
+
+
+def _run_with_posterior(args: argparse.Namespace, theta: float, h_m: float, use) -> int:
+    """``--posterior``: the density reaching the target with ``--confidence`` (issue 14)."""
+    from ..ensemble.design import design_with_confidence
+    from ..ensemble.posterior import load_posterior
+
+    if args.target_ratio is None:
+        raise ParameterError("--posterior needs --target-ratio (the density reaching a "
+                             "target with a confidence)")
+    post = load_posterior(args.posterior, args.posterior_fit)
+    res = design_with_confidence(theta, h_m, args.target_ratio, post,
+                                 confidence=args.confidence, params=use,
+                                 inertial=args.inertial, n_draws=args.draws, seed=args.seed)
+    if args.json:
+        print_json(res.to_dict())
+    else:
+        print(f"chi_c = {res.chi_m2:.4g} m^-2 = {res.chi_per_cm2:.4g} cm^-2 reaches "
+              f"Q(chi)/Q(0) <= {res.target_ratio:.4g} with {res.confidence:.0%} confidence "
+              f"(95% interval {res.chi_ci95_m2[0]:.4g}-{res.chi_ci95_m2[1]:.4g} m^-2 from "
+              f"{res.n_used} draws; best-fit value {res.chi_point_m2:.4g} m^-2)")
     return 0
