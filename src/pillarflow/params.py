@@ -303,23 +303,16 @@ class ModelParams:
         return apply_overrides(self, overrides)
 
     def to_dict(self) -> dict[str, float]:
-        """Flat dictionary with units in the keys (the inverse of :meth:`replace`)."""
-        return {
-            "theta1_deg": self.friction.theta1_deg,
-            "theta2_deg": self.friction.theta2_deg,
-            "i0": self.friction.i0,
-            "lambda": self.stopping.lambda_,
-            "alpha": self.stopping.alpha,
-            "beta": self.drag.beta,
-            "cd": self.drag.cd,
-            "pillar_diameter_m": self.drag.pillar_diameter_m,
-            "grain_diameter_m": self.grains.diameter_m,
-            "rho_grain_kg_m3": self.grains.rho_grain_kg_m3,
-            "phi": self.grains.phi,
-            "width_m": self.setup.width_m,
-            "length_m": self.setup.length_m,
-            "g_m_s2": self.setup.g_m_s2,
-        }
+        """Flat dictionary with units in the keys (the inverse of :meth:`replace`).
+
+        Built from the one key table :data:`OVERRIDE_KEYS` (angles back to degrees).
+        """
+        out: dict[str, float] = {}
+        for key in OVERRIDE_KEYS:
+            part, attr, _ = _OVERRIDES[key]
+            value = float(getattr(getattr(self, part), attr))
+            out[key] = math.degrees(value) if key.endswith("_deg") else value
+        return out
 
 
 PAPER = ModelParams()
