@@ -20,6 +20,7 @@ from ..fitting.results import FitResult, StoppingFitResult, theta1_name
 from ..fitting.scaling import pouliquen_abscissa
 from ..params import PAPER, PER_CM2, ModelParams
 from ..physics import tan_theta1_of_chi
+from ..published import B_POULIQUEN
 from ..steady import solve_steady
 
 PAPER_STYLE: dict[float, tuple[tuple[float, float, float], str]] = {
@@ -200,7 +201,8 @@ def plot_scaling_fit(data: FlowData, result: FitResult,
     xx = np.linspace(0, float(x.max()) * 1.05, 10)
     b = result.value("b")
     ax.plot(xx, b * xx, "k-", label=f"b = {b:.3g}")
-    ax.plot(xx, 0.14 * xx, "k:", lw=1, label="Pouliquen 1999: 0.14")
+    b_pub = B_POULIQUEN.value
+    ax.plot(xx, b_pub * xx, "k:", lw=1, label=f"Pouliquen 1999: {b_pub:g}")
     for i, r in enumerate(per_density):
         chis = r.extra.get("densities", [])
         if len(chis) == 1:
