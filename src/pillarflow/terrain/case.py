@@ -129,9 +129,14 @@ class TerrainCase:
         flag = {k: "--" + k.replace("_", "-") for k in FOREST_KEYS}
         if not given:
             return
-        if "forest_nd_per_m" in given and len(given) > 1:
-            raise ParameterError("--forest-nd-per-m gives the forest alone; drop "
-                                 + ", ".join(flag[k] for k in sorted(given - {"forest_nd_per_m"})))
+        if "forest_nd_per_m" in given:
+            extra = given - {"forest_nd_per_m", "tree_diameter_m", "tree_diameter_cm"}
+            if extra or len(given) > 2:
+                raise ParameterError("--forest-nd-per-m gives the forest alone (a diameter "
+                                     "may go with it, for tree breakage); drop "
+                                     + ", ".join(flag[k] for k in sorted(given - {
+                                         "forest_nd_per_m"})))
+            return
         if "forest_mask" in given:
             if "stems_per_ha" not in given or "tree_diameter_m" not in given:
                 raise ParameterError("--forest-mask needs --stems-per-ha N and "
@@ -227,6 +232,20 @@ class TerrainCase:
         notes: list[str] = []
         return self._load_forest(dem, notes), notes
 
+    def _diameter_m(self, get: Any) -> np.ndarray:
+        """The diameter raster in metres, with the unit checks of the module."""
+        if self.tree_diameter_m is not None:
+            d = get("tree_diameter_m").values
+            _check_diameter_m(float(d.max()), "--tree-diameter-m")
+            return d
+        d_cm = get("tree_diameter_cm").values
+        positive = d_cm[d_cm > 0]
+        if positive.size and positive.max() < MIN_TREE_DIAMETER_CM:
+            raise ParameterError(
+                f"--tree-diameter-cm = {self.tree_diameter_cm!r}: the largest tree is "
+                f"{positive.max():g} cm; these look like metres: use --tree-diameter-m")
+        return d_cm / 100.0
+
     def _on_grid(self, spec: Spec, what: str, dem: Raster) -> Raster:
         """A raster file on the DEM's grid (resampled if asked), or a uniform number."""
         if isinstance(spec, (int, float)) or _is_number(spec):
@@ -272,7 +291,9 @@ class TerrainCase:
         if self.forest_nd_per_m is not None:
             nd = get("forest_nd_per_m").values
             notes.append("forest given as n D [1/m]")
-            return ForestInputs(nd_per_m=nd)
+            diam = self._diameter_m(get) if (self.tree_diameter_m is not None
+                                             or self.tree_diameter_cm is not None) else None
+            return ForestInputs(nd_per_m=nd, diameter_m=diam)
         if self.forest_mask is not None:
             mask = get("forest_mask").values
             if not np.all(np.isin(mask, (0.0, 1.0))):
@@ -290,17 +311,7 @@ class TerrainCase:
             n = get("forest_stems_per_m2").values
         else:
             return None
-        if self.tree_diameter_m is not None:
-            d = get("tree_diameter_m").values
-            _check_diameter_m(float(d.max()), "--tree-diameter-m")
-        else:
-            d_cm = get("tree_diameter_cm").values
-            positive = d_cm[d_cm > 0]
-            if positive.size and positive.max() < MIN_TREE_DIAMETER_CM:
-                raise ParameterError(
-                    f"--tree-diameter-cm = {self.tree_diameter_cm!r}: the largest tree is "
-                    f"{positive.max():g} cm; these look like metres: use --tree-diameter-m")
-            d = d_cm / 100.0
+        d = self._diameter_m(get)
         nd = n * d
         where_n_only = (n > 0) & (d == 0)
         if np.any(where_n_only):
@@ -448,12 +459,13 @@ def _check_release(release: Raster, dem: Raster) -> None:
 
 
 def _check_finite_nonneg(r: Raster, what: str, *, strict: bool = False) -> None:
+    """NODATA (NaN) cells take the law's value (the solver's rule); others must be in range."""
     v = r.values
-    bad = ~np.isfinite(v) | ((v <= 0) if strict else (v < 0))
+    bad = np.isinf(v) | ((v <= 0) if strict else (v < 0))
     if np.any(bad):
         rng = "> 0" if strict else ">= 0"
-        raise ParameterError(f"{what} = {r.source!r} has {int(bad.sum())} cells NODATA or out "
-                             f"of range; valid range: {rng}")
+        raise ParameterError(f"{what} = {r.source!r} has {int(bad.sum())} cells out of range; "
+                             f"valid range: {rng} (NODATA cells take the law's value)")
 
 
 def _toml_value(value: Any) -> str:

@@ -98,7 +98,7 @@ def test_negative_density_is_refused(files, tmp_path):
 @pytest.mark.parametrize("kw, needle", [
     ({"forest_stems_per_ha": 800.0}, "needs --tree-diameter-m or --tree-diameter-cm"),
     ({"tree_diameter_m": 0.2}, "needs --forest-stems-per-ha"),
-    ({"forest_nd_per_m": 0.02, "tree_diameter_cm": 20.0}, "alone"),
+    ({"forest_nd_per_m": 0.02, "forest_stems_per_ha": 20.0}, "alone"),
     ({"forest_mask": "m.asc"}, "needs --stems-per-ha"),
     ({"forest_stems_per_ha": 800.0, "forest_stems_per_m2": 0.08, "tree_diameter_m": 0.2},
      "one of"),
@@ -197,3 +197,24 @@ def test_bundled_norway_data_reads_with_its_quirks():
     with pytest.raises(ParameterError, match="centimetres"):
         TerrainCase(dem=case.dem, release=case.release, forest_stems_per_ha=800.0,
                     tree_diameter_m=case.tree_diameter_cm).load()
+
+
+def test_nd_with_a_diameter_for_breakage(files):
+    case = TerrainCase(dem=files["dem"], release=files["release"], forest_nd_per_m=0.02,
+                       tree_diameter_cm="30")
+    f = case.load().forest
+    np.testing.assert_allclose(f.nd_per_m, 0.02)
+    np.testing.assert_allclose(f.diameter_m, 0.3)
+    assert f.stems_per_m2 is None
+
+
+def test_friction_rasters_nodata_takes_the_law_value_negative_refused(files, tmp_path):
+    mu = np.full(GRID.shape, 0.2)
+    mu[0, 0] = np.nan
+    inputs = TerrainCase(dem=files["dem"], release=files["release"],
+                         mu_raster=_write(tmp_path, "mu.asc", mu)).load()
+    assert np.isnan(inputs.mu[0, 0]) and inputs.mu[1, 1] == 0.2
+    mu[1, 1] = -0.1
+    with pytest.raises(ParameterError, match="--mu-raster.*out of range"):
+        TerrainCase(dem=files["dem"], release=files["release"],
+                    mu_raster=_write(tmp_path, "mu2.asc", mu)).load()
