@@ -47,3 +47,25 @@ def test_every_command_is_walked():
     for cmd in ("predict", "design", "process", "fit hstop", "fit flow", "fit scaling",
                 "simulate", "reproduce", "dem run", "dem calibrate"):
         assert f"pillarflow {cmd}" in names, cmd
+
+
+@pytest.mark.parametrize("command", ["predict", "design", "process"])
+def test_every_model_parameter_is_a_flag(command):
+    from pillarflow.commands._paramflags import param_overrides
+    from pillarflow.params import OVERRIDE_KEYS, PAPER
+
+    parser = dict(PARSERS)[f"pillarflow {command}"]
+    flags = {s for a in parser._actions for s in a.option_strings}
+    for key in OVERRIDE_KEYS:
+        assert "--" + key.replace("_", "-") in flags, (command, key)
+    # each flag reaches the parameter objects: every key given, PAPER.replace takes them all
+    argv = {"predict": ["--theta-deg", "30", "--h-over-d", "10"],
+            "design": ["--theta-deg", "30", "--h-m", "1", "--target-ratio", "0.5"],
+            "process": ["x.csv"]}[command]
+    values = {k: v * 1.01 for k, v in PAPER.to_dict().items()}
+    for key, value in values.items():
+        argv += ["--" + key.replace("_", "-"), repr(value)]
+    ns = parser.parse_args(argv)
+    got = PAPER.replace(**param_overrides(ns)).to_dict()
+    for key, value in values.items():
+        assert got[key] == pytest.approx(value, rel=1e-12), key
