@@ -157,7 +157,7 @@ def parameter_table_html(rows: Sequence[ParameterRow]) -> str:
         rec = "–" if r.recovered is None else fmt_pm(r.recovered, r.std)
         ci = "–" if not r.ci95 else (f"[{fmt_fixed(r.ci95[0], dec)}, "
                                      f"{fmt_fixed(r.ci95[1], dec)}]")
-        err = "none quoted" if r.published_error is None else f"± {r.published_error:g}"
+        err = "none" if r.published_error is None else f"± {r.published_error:g}"
         if r.published is None:
             err = "–"
         z = r.z_score
@@ -167,7 +167,7 @@ def parameter_table_html(rows: Sequence[ParameterRow]) -> str:
         lines.append(
             f"<tr><td>{html.escape(r.label or r.name)}</td><td>{html.escape(r.unit)}</td>"
             f"<td>{_fmt(r.published)}</td><td>{err}</td><td>{rec}</td><td>{ci}</td>"
-            f"<td>{truth}</td><td{cls}>{'–' if z is None else f'{z:+.1f}'}</td>"
+            f"<td>{truth}</td><td{cls}>{'–' if z is None else f'{round(z, 1) + 0.0:+.1f}'}</td>"
             f"<td class='txt'>{html.escape(r.note)}</td></tr>")
     return f"<table><thead>{head}</thead><tbody>{''.join(lines)}</tbody></table>"
 
@@ -177,7 +177,8 @@ body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:11
 margin:2em auto;padding:0 1em;color:#222;line-height:1.45}
 h1{font-size:1.6em} h2{margin-top:1.8em;border-bottom:1px solid #ddd}
 table{border-collapse:collapse;font-size:.88em;margin:.6em 0;max-width:100%}
-td.txt{text-align:left;font-size:.85em;color:#444;max-width:26em}
+td{white-space:nowrap} td.txt{white-space:normal;text-align:left;font-size:.85em;
+color:#444;min-width:14em}
 td,th{border:1px solid #ccc;padding:3px 7px;text-align:right} th{background:#f2f2f2}
 td:first-child,th:first-child{text-align:left}
 td.ok{background:#e6f4e6} td.bad{background:#fbe3e3}

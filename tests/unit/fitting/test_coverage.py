@@ -1,32 +1,46 @@
-"""Coverage: over many seeds the 95 % intervals contain the true value ≈ 95 % of the time.
+"""Coverage of the standard-error intervals: over many seeds ±1.96 σ holds the truth ≈ 95 %.
 
 Independent route: the truth is known (the parameters that drew the synthetic data); the
-fraction of seeds whose interval contains it is compared with the nominal 0.95. With 200
-seeds the binomial standard deviation is 1.5 %, so [0.88, 0.99] is a loose, stable band.
+fraction of seeds whose interval contains it is compared with the nominal 0.95 in a
+TWO-SIDED band. With 200 seeds the binomial standard deviation is 1.5 %, so [0.90, 0.99]
+fails intervals that are too narrow (σ missing an error source) as well as too wide.
+The bootstrap intervals are tested the same way in ``test_coverage_bootstrap.py``.
 """
 
 import math
 
 import numpy as np
-import pytest
 
 from pillarflow import PAPER
 from pillarflow.fitting import (
     FlowData,
-    fit_flow,
     fit_flow_sequence,
     fit_hstop_per_density,
+    fit_linear_law,
     fit_scaling,
     pouliquen_abscissa,
     synthetic_flow,
     synthetic_stopping,
 )
+from pillarflow.fitting.angles import FrictionAngles
 
 Z95 = 1.959963984540054
+BAND = (0.90, 0.99)
+N_SEEDS = 200
+
+# (θ1, θ2) uncertainty of a stopping fit, about what fit_hstop gives on the paper's campaign
+ANGLE_STD_DEG = (0.15, 0.8)
+ANGLE_CORR = 0.5
 
 
 def _rate(hits):
     return float(np.mean(hits))
+
+
+def _angle_cov():
+    s1, s2 = ANGLE_STD_DEG
+    c = ANGLE_CORR * s1 * s2
+    return np.array([[s1**2, c], [c, s2**2]])
 
 
 def test_standard_error_coverage_hstop():
@@ -34,59 +48,105 @@ def test_standard_error_coverage_hstop():
              "theta1_deg[chi=1]": math.degrees(math.atan(math.tan(math.radians(22.2))
                                                          + 10.2 * 1e4 * 9e-7))}
     hits = {k: [] for k in truth}
-    for seed in range(200):
+    for seed in range(N_SEEDS):
         data = synthetic_stopping(seed=1000 + seed, chi_per_cm2=(0.0, 1.0))
         res = fit_hstop_per_density(data, n_boot=0)
+        assert res.weights == "used"  # the stated 0.7 d noise is the true one
         for k, t in truth.items():
             e = res[k]
             hits[k].append(abs(e.value - t) <= Z95 * e.std)
     for k, h in hits.items():
-        assert 0.88 <= _rate(h) <= 0.99, (k, _rate(h))
+        assert BAND[0] <= _rate(h) <= BAND[1], (k, _rate(h))
 
 
-def test_standard_error_coverage_flow_sequence():
-    hits = {"I0": [], "beta": [], "cd": []}
+def test_standard_error_coverage_flow_with_propagated_angles():
+    """θ1, θ2 are fixed at an uncertain stopping-fit estimate (drawn about the truth); the
+    flow fit's σ must carry that uncertainty. Without it I0's coverage collapses."""
     truth = {"I0": 0.35, "beta": 1.5, "cd": 3.0}
-    for seed in range(200):
+    cov = _angle_cov()
+    rng = np.random.default_rng(7)
+    hits = {k: [] for k in truth}
+    hits_fixed = []
+    for seed in range(N_SEEDS):
         data = synthetic_flow(seed=2000 + seed, chi_per_cm2=(0.0, 0.51),
                               h_scan_over_d=(5.0, 7.0, 9.0, 11.0),
                               theta_scan_deg=(27.0, 28.5, 30.0, 31.5, 33.0))
-        res = fit_flow_sequence(data, n_boot=0)
+        t1, t2 = rng.multivariate_normal([22.2, 36.6], cov)
+        res = fit_flow_sequence(data, n_boot=0, angles=FrictionAngles(t1, t2, cov))
         for k, t in truth.items():
             hits[k].append(abs(res.value(k) - t) <= Z95 * res[k].std)
+        # the same fit without the angles' uncertainty (today's CLI): σ too small
+        s_fit = math.sqrt(res.covariance[0, 0] - _angle_var_i0(res))
+        hits_fixed.append(abs(res.value("I0") - 0.35) <= Z95 * s_fit)
     for k, h in hits.items():
-        assert 0.88 <= _rate(h) <= 0.99, (k, _rate(h))
+        assert BAND[0] <= _rate(h) <= BAND[1], (k, _rate(h))
+    assert _rate(hits_fixed) < 0.85, _rate(hits_fixed)
 
 
-def test_bootstrap_coverage_scaling_slope():
-    """Percentile bootstrap (1000 resamples, vectorised) of Pouliquen's slope b."""
+def _angle_var_i0(res) -> float:
+    """The angle part of var(I0), S Σθ Sᵀ, from the joint covariance (column I0 = Σθ Sᵀ)."""
+    c = np.asarray(res.extra["joint"]["covariance"], dtype=float)
+    a = c[:2, :2]
+    s_row = np.linalg.solve(a, c[:2, 2])  # Σθ Sᵀ = column -> Sᵀ
+    return float(s_row @ a @ s_row)
+
+
+def test_standard_error_coverage_linear_law_with_correlated_theta1():
+    """GLS with the θ1 covariance (the per-density θ1 share θ2 and λ: correlated).
+
+    Closed form, so 1000 seeds (binomial sd 0.7 %)."""
+    chi = np.array([0.0, 0.25, 0.51, 1.0])
+    x = chi * 1e4 * 2e-3 * 450e-6
+    tan_true = 0.4081 + 10.2 * x
+    th_true = np.degrees(np.arctan(tan_true))
+    sd = np.array([0.15, 0.12, 0.10, 0.08])
+    corr = 0.6 + 0.4 * np.eye(4)
+    cov = corr * np.outer(sd, sd)
+    rng = np.random.default_rng(11)
+    hits = {"tan_theta1_0": [], "alpha": []}
+    for _ in range(1000):
+        th = rng.multivariate_normal(th_true, cov)
+        res = fit_linear_law(chi, th, theta1_cov_deg2=cov, n_boot=0)
+        for k, t in (("tan_theta1_0", 0.4081), ("alpha", 10.2)):
+            hits[k].append(abs(res.value(k) - t) <= Z95 * res[k].std)
+    for k, h in hits.items():
+        assert BAND[0] <= _rate(h) <= BAND[1], (k, _rate(h))
+
+
+def test_refused_weights_keep_coverage():
+    """Q_tilde_std 30 times too small: the fit refuses the weights (and says so); its σ,
+    now from the scatter, still covers. Accepting them gave σ 30 times too small."""
     th = np.linspace(25.0, 32.0, 25)
     hd = np.linspace(6.0, 14.0, 25)
     cols = {"chi_per_cm2": np.zeros(25), "theta_deg": th, "h_over_d": hd}
     x = pouliquen_abscissa(FlowData.from_columns({**cols, "Q_tilde": np.ones(25)}))
     hits = []
-    for seed in range(200):
-        rng = np.random.default_rng(3000 + seed)
+    for seed in range(N_SEEDS):
+        rng = np.random.default_rng(5000 + seed)
         q = 0.14 * x * np.exp(0.04 * rng.standard_normal(25))
-        res = fit_scaling(FlowData.from_columns({**cols, "Q_tilde": q}), n_boot=1000,
-                          seed=seed)
-        lo, hi = res["b"].ci95
-        hits.append(lo <= 0.14 <= hi)
-    assert 0.88 <= _rate(hits) <= 0.99, _rate(hits)
+        data = FlowData.from_columns({**cols, "Q_tilde": q, "Q_tilde_std": 0.04 / 30 * q})
+        res = fit_scaling(data, n_boot=0)
+        assert res.weights == "refused" and not res.weighted
+        assert any("refused" in w for w in res.warnings)
+        hits.append(abs(res.value("b") - 0.14) <= Z95 * res["b"].std)
+    assert BAND[0] <= _rate(hits) <= BAND[1], _rate(hits)
 
 
-@pytest.mark.parametrize("n_seeds", [60])
-def test_bootstrap_coverage_i0(n_seeds):
-    """Percentile case bootstrap of the nonlinear I0 fit (solve_steady at chi = 0)."""
-    hits = []
-    for seed in range(n_seeds):
-        data = synthetic_flow(seed=4000 + seed, chi_per_cm2=(0.0,),
-                              h_scan_over_d=(5.0, 7.0, 9.0, 11.0, 13.0),
-                              theta_scan_deg=(26.0, 27.5, 29.0, 30.5, 32.0, 33.5),
-                              with_std=False)
-        res = fit_flow(data, free=("i0",), params=PAPER.replace(i0=0.3), n_boot=100,
-                       seed=seed)
-        lo, hi = res["I0"].ci95
-        hits.append(lo <= 0.35 <= hi)
-    # 60 seeds: binomial sd 2.8 %, hence the wider band
-    assert 0.85 <= _rate(hits) <= 1.0, _rate(hits)
+def test_flow_sequence_weights_refused_on_inconsistent_std(flow_data):
+    """A table whose Q_tilde_std is far below the scatter (reduced χ² ≫ 1, the reproduce
+    table's case): refused with a warning, the estimate is the unweighted one, σ matches."""
+    cols = {"chi_per_cm2": flow_data.chi_per_cm2, "theta_deg": flow_data.theta_deg,
+            "h_over_d": flow_data.h_over_d, "Q_tilde": flow_data.Q_tilde}
+    tiny = FlowData.from_columns({**cols, "Q_tilde_std": 1e-4 * flow_data.Q_tilde})
+    plain = FlowData.from_columns(cols)
+    a = fit_flow_sequence(tiny, n_boot=0, params=PAPER)
+    b = fit_flow_sequence(plain, n_boot=0, params=PAPER)
+    assert a.weights == "refused" and b.weights == "none"
+    assert sum("inconsistent with the scatter" in w for w in a.warnings) == 2
+    for k in ("I0", "beta", "cd"):
+        assert a.value(k) == b.value(k)
+        assert a[k].std == b[k].std
+    # with its own (correct) std the weights are kept
+    ok = fit_flow_sequence(flow_data, n_boot=0)
+    assert ok.weights == "used"
+    assert not any("inconsistent" in w for w in ok.warnings)
