@@ -3,6 +3,7 @@
 import csv
 import json
 
+import numpy as np
 import pytest
 
 from pillarflow.cli import main
@@ -83,3 +84,96 @@ def test_bad_file_exit_2(files, capsys):
     assert main(["fit", "hstop", str(bad), "--json"]) == 2
     err = capsys.readouterr()
     assert err.out == "" and "hstop_over_d" in err.err
+
+
+def test_fit_flow_json_carries_the_full_covariance(files, capsys):
+    """Issue 11: names, values, std and the covariance in param_names order, so a
+    posterior N(values, covariance) can be drawn (pillarflow ensemble --posterior)."""
+    _, stop, flow = files
+    doc = _json(capsys, ["fit", "flow", str(flow), "--json", "--n-boot", "0",
+                         "--stopping", str(stop)])
+    names = doc["param_names"]
+    assert names == ["I0", "beta", "cd"]
+    cov = np.array(doc["covariance"], dtype=float)
+    assert cov.shape == (3, 3) and np.allclose(cov, cov.T)
+    assert np.all(np.linalg.eigvalsh(cov) > 0)
+    for i, n in enumerate(names):
+        assert doc["values"][i] == doc[n]
+        assert np.sqrt(cov[i, i]) == pytest.approx(doc[f"{n}_std"], rel=1e-12)
+        assert doc["std"][i] == doc[f"{n}_std"]
+    # the theta1/theta2 uncertainty of the stopping fit is in it (and said to be)
+    assert doc["angles"]["source"] == "stopping fit"
+    assert doc["angles"]["theta2_std_deg"] > 0
+    assert doc["joint"]["param_names"] == ["theta1_deg", "theta2_deg", *names]
+    assert not any("held fixed without an uncertainty" in w for w in doc["warnings"])
+    hstop = _json(capsys, ["fit", "hstop", str(stop), "--json", "--n-boot", "0"])
+    p = len(hstop["param_names"])
+    assert p == 6 and np.array(hstop["covariance"]).shape == (p, p)
+    for sub in ("per_density", "linear_law", "global_alpha"):
+        d = hstop[sub]
+        assert np.array(d["covariance"]).shape == (len(d["param_names"]),) * 2
+
+
+def test_cli_and_api_give_the_same_estimate_and_error(files, capsys):
+    """One treatment: the CLI's --stopping route is the API's angles=fit_hstop(...)."""
+    from pillarflow import fitting as pf
+    _, stop, flow = files
+    doc = _json(capsys, ["fit", "flow", str(flow), "--json", "--n-boot", "20", "--seed", "3",
+                         "--stopping", str(stop)])
+    sf = pf.fit_hstop(pf.read_stopping_csv(stop), n_boot=20, seed=3)
+    res = pf.fit_flow_sequence(pf.read_flow_csv(flow), params=sf.params, angles=sf,
+                               n_boot=20, seed=3)
+    for n in ("I0", "beta", "cd"):
+        assert doc[n] == res.value(n)
+        assert doc[f"{n}_std"] == res[n].std
+        assert doc[f"{n}_ci95"] == list(res[n].ci95)
+
+
+def test_fit_flow_warns_and_refuses_inconsistent_weights(tmp_path, capsys):
+    """Issue 11: Q_tilde_std far below the scatter gave redchi2 = 5.6e7 and beta ± 3e-5 with
+    warnings = []. Now the weights are refused, said in warnings, and σ matches the
+    bootstrap spread."""
+    data = synthetic_flow(seed=2)
+    path = tmp_path / "flow.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["chi_per_cm2", "theta_deg", "h_over_d", "Q_tilde", "Q_tilde_std"])
+        for row in zip(data.chi_per_cm2, data.theta_deg, data.h_over_d, data.Q_tilde,
+                       strict=True):
+            w.writerow([*row, 1e-5 * row[3]])
+    doc = _json(capsys, ["fit", "flow", str(path), "--json", "--n-boot", "100",
+                         "--theta1-std-deg", "0.1", "--theta2-std-deg", "0.5"])
+    assert doc["weights"] == "refused" and doc["weighted"] is False
+    assert any("refused" in w for w in doc["warnings"])
+    assert doc["redchi2"] < 10
+    lo, hi = doc["beta_ci95"]
+    assert lo < doc["beta"] < hi
+    # the interval and ±1.96 σ agree (same error sources) to within 35 %
+    assert (hi - lo) / (2 * 1.96 * doc["beta_std"]) == pytest.approx(1.0, abs=0.35)
+    sc = _json(capsys, ["fit", "scaling", str(path), "--json", "--n-boot", "100"])
+    assert sc["weights"] == "refused" and any("refused" in w for w in sc["warnings"])
+
+
+def test_fit_flow_stopping_conflicts_with_angle_flags(files, capsys):
+    _, stop, flow = files
+    assert main(["fit", "flow", str(flow), "--stopping", str(stop), "--theta2-deg",
+                 "36"]) == 2
+    err = capsys.readouterr().err
+    assert "--stopping" in err and "--theta2-deg" in err and "Traceback" not in err
+
+
+def test_fit_scaling_survives_a_density_with_one_point(tmp_path, capsys):
+    """A density with a single usable point gets no slope, and the command still runs."""
+    data = synthetic_flow(seed=3)
+    path = tmp_path / "flow.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["chi_per_cm2", "theta_deg", "h_over_d", "Q_tilde"])
+        for row in zip(data.chi_per_cm2, data.theta_deg, data.h_over_d, data.Q_tilde,
+                       strict=True):
+            w.writerow(row)
+        w.writerow([0.75, 31.0, 10.0, 5.0])
+    doc = _json(capsys, ["fit", "scaling", str(path), "--json", "--n-boot", "0"])
+    lone = [d for d in doc["per_density"] if d["chi_per_cm2"] == 0.75]
+    assert lone and lone[0]["b"] is None
+    assert any("0.75" in w for w in doc["warnings"])
