@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ParameterError
-from ..transient.friction import FrictionName
+from ..laws import format_law_spec
 from ..transient.output import ScaleNoise, write_netcdf, write_scale_csv
 from ..transient.scenarios.lab import (
     BeverlooDischarge,
@@ -17,6 +17,7 @@ from ..transient.scenarios.lab import (
     scale_metadata,
 )
 from ._common import add_json_flag, check_outputs, print_json
+from ._lawflags import add_friction_flags, friction_from
 
 JSON_KEYS = ("Q_plateau_kg_s", "Q_tilde", "h_center_over_d", "Fr", "mass_balance_rel_error",
              "wall_s", "cell_updates_per_s")
@@ -54,8 +55,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ny", type=int, default=None, help="cells across (2D)")
     p.add_argument("--order", type=int, choices=[1, 2], default=2,
                    help="spatial order: 2 = MUSCL + SSP-RK2 (default), 1 = first order")
-    p.add_argument("--friction", default="mu_i",
-                   help=f"basal friction law: {'|'.join(m.value for m in FrictionName)}")
     p.add_argument("--discharge-coefficient", type=float, default=0.35,
                    help="C of the gate law q = C ρ √g (H − k d)^(3/2) (default 0.35)")
     p.add_argument("--inflow-thickness-mm", type=float, default=None,
@@ -81,12 +80,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="restart from the checkpoint next to --out if there is one")
     p.add_argument("--checkpoint-every-s", type=float, default=60.0,
                    help="wall-clock seconds between checkpoints (with --out)")
+    add_friction_flags(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
 
 def config_from(args: argparse.Namespace) -> LabConfig:
-    FrictionName.parse(args.friction)
+    friction = format_law_spec(*friction_from(args))
     inflow = None
     if args.inflow_thickness_mm is not None:
         inflow = PrescribedInflow(thickness_m=args.inflow_thickness_mm * 1e-3,
@@ -96,7 +96,7 @@ def config_from(args: argparse.Namespace) -> LabConfig:
     return LabConfig(
         theta_deg=args.theta_deg, chi_per_cm2=args.chi_per_cm2, gate_mm=args.gate_mm,
         reservoir_kg=args.reservoir_kg, t_end_s=args.t_end_s, dims=args.dims, nx=args.nx,
-        ny=args.ny, friction=args.friction, order=args.order,
+        ny=args.ny, friction=friction, order=args.order,
         forest_x_m=tuple(args.forest_x_m) if args.forest_x_m else None,
         discharge=BeverlooDischarge(coefficient=args.discharge_coefficient),
         inflow=inflow, sample_hz=args.sample_hz, run_id=args.run_id)

@@ -8,11 +8,13 @@ from .registry import (
     FrictionLawBase,
     LawKernels,
     Param,
+    format_law_spec,
     get_law,
     law_names,
     make_law,
+    parse_law_spec,
     register_law,
 )
 
-__all__ = ["FROM_MODEL", "FrictionLawBase", "LawKernels", "Param", "get_law", "law_names",
-           "make_law", "register_law"]
+__all__ = ["FROM_MODEL", "FrictionLawBase", "LawKernels", "Param", "format_law_spec",
+           "get_law", "law_names", "make_law", "parse_law_spec", "register_law"]

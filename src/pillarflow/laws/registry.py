@@ -221,8 +221,45 @@ def get_law(name: str) -> type:
     return _REGISTRY[key]
 
 
+def parse_law_spec(spec: str) -> tuple[str, dict[str, float]]:
+    """``"voellmy:mu=0.2,xi_m_s2=1000"`` → ``("voellmy", {"mu": 0.2, "xi_m_s2": 1000.0})``.
+
+    A law spec is the law name, optionally followed by ``:`` and comma-separated
+    ``parameter=value`` pairs (public parameter names); it is how a law with its parameters
+    travels as one string (a config field, a NetCDF attribute). The name is checked against
+    the registry; the values are checked when the law is built.
+    """
+    if not isinstance(spec, str):
+        raise ParameterError(f"friction = {spec!r} is not valid; valid choices: "
+                             f"{', '.join(law_names())}")
+    name, _, rest = spec.partition(":")
+    cls = get_law(name)
+    values: dict[str, float] = {}
+    for item in filter(None, (t.strip() for t in rest.split(","))):
+        key, eq, text = item.partition("=")
+        try:
+            values[key.strip()] = float(text)
+        except ValueError:
+            raise ParameterError(
+                f"friction = {spec!r}: {item!r} is not 'parameter=number'; parameters of "
+                f"{cls.name}: {', '.join(cls.param_names())}") from None
+        if not eq:
+            raise ParameterError(f"friction = {spec!r}: {item!r} is not 'parameter=number'")
+    return cls.name, values
+
+
+def format_law_spec(name: str, values: dict[str, float]) -> str:
+    """The law spec of :func:`parse_law_spec` (``name`` alone without values)."""
+    if not values:
+        return name
+    return name + ":" + ",".join(f"{k}={float(v)!r}" for k, v in sorted(values.items()))
+
+
 def make_law(name: str, params: ModelParams = PAPER, **values: Any) -> FrictionLawBase:
     """An instance of law ``name`` with public parameter values (defaults for ``params``).
+
+    ``name`` may be a law spec ``"name:param=value,..."`` (:func:`parse_law_spec`); keyword
+    values then override the spec's.
 
     Examples
     --------
@@ -230,4 +267,5 @@ def make_law(name: str, params: ModelParams = PAPER, **values: Any) -> FrictionL
     >>> law.values()
     {'mu': 0.2, 'xi_m_s2': 1000.0}
     """
-    return get_law(name).from_values(params, **values)
+    base, spec_values = parse_law_spec(name)
+    return get_law(base).from_values(params, **{**spec_values, **values})

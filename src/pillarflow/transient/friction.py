@@ -14,7 +14,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import ParameterError
-from ..laws import LawKernels, get_law, law_names
+from ..laws import LawKernels, get_law, law_names, parse_law_spec
 from ..laws.coulomb import CoulombFriction
 from ..laws.mu_i import MuIFriction
 from ..laws.pouliquen_forterre import PouliquenForterreFriction
@@ -51,7 +51,10 @@ class _LawName(str, enum.Enum):
         if not isinstance(name, str):
             raise ParameterError(f"friction = {name!r} is not valid; valid choices: "
                                  f"{', '.join(m.value for m in cls)}")
-        return cls(get_law(name).name)
+        name_part, values = parse_law_spec(name)
+        if values:
+            get_law(name_part).from_values(PAPER, **values)  # the values are checked here
+        return cls(name_part)
 
 
 FrictionName = _LawName("FrictionName", [(n.upper(), n) for n in law_names()],
@@ -75,20 +78,25 @@ def make_friction(
 ) -> FrictionLaw:
     """Build a friction law by name, with defaults taken from ``params``.
 
-    ``law_values`` are the law's public parameters (``Param`` names of the registry, e.g.
-    ``mu=0.2, xi_m_s2=1000`` for Voellmy). The keywords ``coulomb_delta_deg``,
-    ``voellmy_mu_coulomb``, ``voellmy_xi_m_s2``, ``beta_pf`` and ``shift_theta1_with_chi``
+    ``name`` is a law name or a law spec ``"voellmy:mu=0.2,xi_m_s2=1000"``
+    (:func:`pillarflow.laws.parse_law_spec`: how a law with its parameters travels as one
+    string, e.g. ``LabConfig.friction``). ``law_values`` are the law's public parameters
+    (``Param`` names of the registry, e.g. ``mu=0.2, xi_m_s2=1000`` for Voellmy). The
+    keywords ``coulomb_delta_deg``, ``voellmy_mu_coulomb``, ``voellmy_xi_m_s2``,
+    ``beta_pf`` and ``shift_theta1_with_chi``
     (θ1 of Pouliquen–Forterre shifted with χ by the model's α) are the older spellings.
     Coulomb and Voellmy default to μ = tan θ1 of the parameters (the friction of a layer
     near arrest); Voellmy's ξ defaults to 1000 m/s² (a common avalanche-code value).
     """
     key = name.value if isinstance(name, enum.Enum) else name
-    cls = get_law(key)
+    base, spec_values = parse_law_spec(key)
+    cls = get_law(base)
     legacy = {"coulomb": {"delta_deg": coulomb_delta_deg},
               "voellmy": {"mu": voellmy_mu_coulomb, "xi_m_s2": voellmy_xi_m_s2},
               "pouliquen_forterre": {
                   "beta_pf": beta_pf,
                   "alpha_theta1": params.stopping.alpha if shift_theta1_with_chi else None}}
-    values = {k: v for k, v in legacy.get(cls.name, {}).items() if v is not None}
+    values = dict(spec_values)
+    values.update({k: v for k, v in legacy.get(cls.name, {}).items() if v is not None})
     values.update({k: v for k, v in law_values.items() if v is not None})
     return cls.from_values(params, **values)
