@@ -45,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the posterior draws")
     add_json_flag(p)
     p.set_defaults(func=run)
+    from .design_map import attach_map_subcommand  # `design map`: a forest map, per cell
+
+    attach_map_subcommand(p)
 
 
 def run(args: argparse.Namespace) -> int:

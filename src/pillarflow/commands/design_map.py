@@ -105,3 +105,27 @@ def run(args: argparse.Namespace) -> int:
               f"{doc['median_deficit_stems_per_ha'] or 0:.4g} stems/ha missing); wrote "
               f"{args.out}")
     return 0
+
+
+class _MapSubcommand(argparse._SubParsersAction):
+    """Sub-parsers of ``design`` whose choice frees the parent's own required options.
+
+    ``pillarflow design --theta-deg ...`` (the point question) keeps its required flags;
+    ``pillarflow design map ...`` is a different question whose flags are its own.
+    """
+
+    def __call__(self, parser, namespace, values, option_string=None):  # noqa: D102
+        for action in parser._actions:
+            action.required = False
+        for group in parser._mutually_exclusive_groups:
+            group.required = False
+        super().__call__(parser, namespace, values, option_string)
+
+
+def attach_map_subcommand(design_parser: argparse.ArgumentParser) -> None:
+    """Add ``map`` under the ``design`` parser (the rest of ``design`` unchanged)."""
+    design_parser.register("action", "map_parsers", _MapSubcommand)
+    sub = design_parser.add_subparsers(action="map_parsers", dest="design_question",
+                                       metavar="{map}", required=False,
+                                       parser_class=type(design_parser))
+    add_design_map_parser(sub)

@@ -105,3 +105,22 @@ def test_design_map_command(tmp_path, capsys):
                            params=PAPER.replace(pillar_diameter_m=0.3, cd=0.0))
     assert ratio[2, 3] == pytest.approx(ref, rel=1e-6)
     assert read_raster(out / "deficit_stems_per_ha.asc").grid == GRID
+
+
+def test_design_map_through_the_cli_and_point_design_unchanged(tmp_path, capsys):
+    from pillarflow.cli import main
+    from pillarflow.terrain.bundled import field_data_path
+
+    d = field_data_path("norway_forest_20m")
+    out = tmp_path / "dm"
+    assert main(["design", "map", "--dem", str(d / "dem.asc"),
+                 "--forest-stems-per-ha", str(d / "stems_per_ha.asc"),
+                 "--tree-diameter-cm", str(d / "diameter_cm.asc"), "--h-m", "1",
+                 "--target-ratio", "0.667", "--out", str(out), "--json", "--no-maps"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["forest_area_m2"] > 0 and doc["steady_area_m2"] > 0
+    assert read_raster(out / "flux_ratio.tif").grid.shape == (85, 85)
+    # the point question of `design` keeps its required flags
+    assert main(["design", "--h-m", "1", "--target-ratio", "0.5"]) == 2
+    assert "--theta-deg" in capsys.readouterr().err
+    assert main(["design", "map", "--h-m", "1"]) == 2
