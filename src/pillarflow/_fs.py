@@ -179,10 +179,12 @@ def check_outputs(outputs: Iterable[tuple[str, str | os.PathLike | None]], *, fo
         path = Path(raw)
         flag = _flag(what)
         shown = f"{flag} = {str(path)!r}"
-        if str(raw) == "" or path.name in ("", ".", ".."):
+        if str(raw) == "" or "\0" in str(raw):
             raise OutputError(f"{shown} is not a file name")
         if path.is_dir():
             raise OutputError(f"{shown} is a directory; give a file name")
+        if path.name in ("", ".", ".."):
+            raise OutputError(f"{shown} is not a file name")
         if path.exists() or path.is_symlink():
             if not path.is_file():
                 raise OutputError(f"{shown} exists and is not a regular file; refusing to "
@@ -272,6 +274,8 @@ def read_text(path: str | os.PathLike, what: str = "table", *,
     """
     path = Path(path)
     src = str(path)
+    if "\0" in src or not src:
+        raise DataFormatError(f"{src!r} is not a file name")
     try:
         if path.is_dir():
             raise DataFormatError(f"{src}: is a directory, not a {what}")
@@ -327,7 +331,7 @@ def distinct_inputs(paths: Sequence[str | os.PathLike], what: str = "FILE") -> N
         try:
             st = p.stat()
             key: tuple[int, int] | str = (st.st_dev, st.st_ino)
-        except OSError:
+        except (OSError, ValueError):
             key = os.path.abspath(p)
         if key in seen:
             raise ParameterError(f"{what} {str(raw)!r} is the same file as {seen[key]!r}; give "

@@ -87,6 +87,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _innermost(parser: argparse.ArgumentParser,
+               args: argparse.Namespace) -> argparse.ArgumentParser:
+    """The sub-command's parser that ``args`` went through (for its name in errors)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            chosen = getattr(args, action.dest, None)
+            if chosen in action.choices:
+                return _innermost(action.choices[chosen], args)
+    return parser
+
+
 def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 
@@ -110,7 +121,11 @@ def _run(args: argparse.Namespace) -> tuple[int, list[warnings.WarningMessage]]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)  # usage errors: one line and SystemExit(2)
+    if argv is not None and any("\0" in str(a) for a in argv):
+        parser.error("an argument contains a NUL byte")
+    args, extra = parser.parse_known_args(argv)  # usage errors: one line, SystemExit(2)
+    if extra:
+        _innermost(parser, args).error(f"unrecognized arguments: {' '.join(extra)}")
     name = str(args.command)
     if getattr(args, "fit_kind", None):
         name += f" {args.fit_kind}"

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .._fs import read_text
 from ..errors import DataFormatError, ParameterError
 from ..params import PAPER, ModelParams
 from ..physics.rheology import bagnold_inertial_number, mu_of_i
@@ -106,11 +107,13 @@ def load_results(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
         if path.is_dir():
             path = path / "result.json"
         try:
-            doc = json.loads(path.read_text())
+            doc = json.loads(read_text(path, "DEM result"))
+            if not isinstance(doc, dict):
+                raise DataFormatError(f"{str(path)!r} is not a DEM result (a JSON object)")
             config = path.parent / "config.json"
             if "contact" not in doc and config.exists():  # older runs: from their config
                 doc["contact"] = json.loads(config.read_text())["config"]["contact"]
-        except (OSError, json.JSONDecodeError, KeyError) as exc:
+        except (OSError, json.JSONDecodeError, KeyError, TypeError) as exc:
             raise DataFormatError(f"cannot read a DEM result from {str(path)!r}: {exc}") \
                 from None
         out.append(doc)
