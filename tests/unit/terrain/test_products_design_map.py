@@ -121,6 +121,9 @@ def test_design_map_through_the_cli_and_point_design_unchanged(tmp_path, capsys)
     assert doc["forest_area_m2"] > 0 and doc["steady_area_m2"] > 0
     assert read_raster(out / "flux_ratio.tif").grid.shape == (85, 85)
     # the point question of `design` keeps its required flags
-    assert main(["design", "--h-m", "1", "--target-ratio", "0.5"]) == 2
-    assert "--theta-deg" in capsys.readouterr().err
-    assert main(["design", "map", "--h-m", "1"]) == 2
+    for argv, needle in ((["design", "--h-m", "1", "--target-ratio", "0.5"], "--theta-deg"),
+                         (["design", "map", "--h-m", "1"], "--dem")):
+        with pytest.raises(SystemExit) as exc:        # a usage error: one line, exit 2
+            main(argv)
+        assert exc.value.code == 2
+        assert needle in capsys.readouterr().err
