@@ -226,3 +226,13 @@ def test_resume_after_an_interruption_gives_the_same_result(tmp_path, capsys, mo
     np.testing.assert_array_equal(read_raster(part / "peak_pressure_kPa.asc").values,
                                   read_raster(full / "peak_pressure_kPa.asc").values)
     assert not (part / "checkpoint.npz").exists()
+
+
+def test_resume_of_a_finished_run_needs_force(demo_run, capsys):
+    code, _, _, out = demo_run
+    assert code == 0
+    before = (out / "peak_pressure_kPa.asc").read_text()
+    assert main(["simulate", "terrain", "--resume", "--out", str(out), "--no-maps"]) == 2
+    err = capsys.readouterr().err
+    assert "no checkpoint" in err and "--force" in err and len(err.strip().splitlines()) == 1
+    assert (out / "peak_pressure_kPa.asc").read_text() == before

@@ -163,12 +163,18 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
     track = (read_path_line(case.path_line) if case.path_line else
              thalweg(inputs.elevation_m, inputs.grid, inputs.release_thickness_m))
     check_out_dir(out, force=force, resume=resume)
+    ckpt = out / CHECKPOINT_FILE
+    if resume and not ckpt.exists() and not force and out.is_dir():
+        done = [p.name for p in out.iterdir() if p.name not in (CASE_FILE, DirectoryLock.NAME)]
+        if done:
+            raise OutputError(f"--resume: {str(out)!r} holds no checkpoint (the run finished, "
+                              "or never got to its first one); pass --force to run it again "
+                              "from the start")
     out.mkdir(parents=True, exist_ok=True)
     lock = DirectoryLock(out).acquire()
     try:
         case_toml = case.to_toml()
         atomic_write_text(out / CASE_FILE, case_toml)
-        ckpt = out / CHECKPOINT_FILE
         result = (solver or solve)(case, inputs, progress=progress, checkpoint_path=ckpt,
                                    resume=resume and ckpt.exists())
         forest = inputs.forest
