@@ -93,6 +93,8 @@ def test_script_is_built_from_the_readme():
     assert ". .venv/bin/activate" in script  # the README activates the venv before use
     assert "pip install" not in script  # the set-up commands are not re-run
     assert "pillarflow process examples/scale_records/" in script
+    for name in ("steady_forest", "forest_design", "virtual_lab_run"):
+        assert f"python examples/{name}.py" in script, name
 
 
 @pytest.mark.skipif(not (ROOT / ".venv" / "bin" / "activate").is_file(),
@@ -112,5 +114,5 @@ def test_readme_runs_as_written(tmp_path):
     assert res.returncode == 0, res.stderr[-4000:]
     assert "Traceback" not in res.stderr
     # what the blocks wrote, where the README says they write it
-    for name in ("table.csv", "fig3a.png", "tidy.csv", "run.nc", "M.csv"):
+    for name in ("table.csv", "fig3a.png", "tidy.csv", "run.nc", "M.csv", "steady_forest.png"):
         assert (tmp_path / name).is_file(), name
