@@ -294,6 +294,8 @@ def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, di
             if hn <= h_dry:
                 MX[r, i] = 0.0
                 MY[r, i] = 0.0
+                if c * hn > hmax[r, i]:
+                    hmax[r, i] = c * hn
                 continue
             gc2h = g * c * c * hn
             mx -= dt * gc2h * px[r, i]
@@ -325,10 +327,15 @@ def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, di
                         s = solve(mu_dmu, mu_static, p, h, mt, dt, gc, a, chid, beta, cde,
                                   s_guess)
                     mu_b = mu_dmu(p, h, s, a, chid)[0]
-                # kinetic energy removed by friction + drag, split by their stresses at s
+                # work of friction + drag over the step, backward Euler: dt τ(s) s =
+                # h s (s* − s); a cell that stops loses its ½ h s*²; split by the two
+                # stresses at s
                 tb = gc * h * mu_b
                 tf = gc * h * beta * chid * h + cde * chid * h * s * s
-                de = 0.5 * h * (s_old * s_old - s * s) * area0 / c
+                if s > 0.0:
+                    de = h * s * (s_old - s) * area0 / c
+                else:
+                    de = 0.5 * h * s_old * s_old * area0 / c
                 tt = tb + tf
                 if tt > 0.0:
                     ebed += de * tb / tt
@@ -354,12 +361,12 @@ def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, di
                 if d > 0.0 and 0.5 * rho * s * s * d * h * h > mor * math.pi * d * d * d / 32.0:
                     broken[r, i] = True
                     nbd[r, i] = 0.0
+            if h > hmax[r, i]:
+                hmax[r, i] = h
             if hn > h_dry:
                 wlo = min(wlo, i)
                 whi = i + 1
                 ke += hn * s * s
-                if h > hmax[r, i]:
-                    hmax[r, i] = h
                 if s > smax[r, i]:
                     smax[r, i] = s
                 if h > harr and math.isnan(tarr[r, i]):
