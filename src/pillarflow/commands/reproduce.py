@@ -24,8 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("reproduce_out"),
                    help="output directory (default: reproduce_out)")
     p.add_argument("--quick", action="store_true",
-                   help="reduced campaign, the one the tests run (72 flow runs; measured 5 min wall, "
-                        "71 s CPU, on 2 shared cores under load)")
+                   help="reduced campaign, the one the tests run (72 flow runs; measured 5 min "
+                        "wall, 71 s CPU, on 2 shared cores under load)")
     p.add_argument("--jobs", type=int, default=1,
                    help=f"processes for the virtual runs (this machine has {os.cpu_count()})")
     p.add_argument("--n-boot", type=int, default=None,
@@ -38,6 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    print(f"pillarflow reproduce: {'quick' if args.quick else 'full'} campaign into "
+          f"{args.out} (progress below, on stderr)", file=sys.stderr, flush=True)
     from ..reproduce.run import reproduce
 
     doc = reproduce(args.out, quick=args.quick, jobs=args.jobs, force=args.force,
