@@ -33,7 +33,9 @@ def _probe(py_file: str) -> bool:
 def _warn(text: str) -> None:
     if not _STATE["warned"]:
         _STATE["warned"] = True
-        warnings.warn(text, PillarflowWarning, stacklevel=3)
+        # no source line: the warning is one line on stderr, even before the CLI starts
+        warnings.warn_explicit(text, PillarflowWarning, "pillarflow", 0,
+                               module="pillarflow._numba_cache")
 
 
 def cache_option(py_file: str) -> bool:

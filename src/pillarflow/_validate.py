@@ -70,6 +70,8 @@ def _show(value: Any) -> str:
 
 
 def _reject_kind(name: str, value: Any) -> None:
+    if value is None:
+        raise ParameterTypeError(f"{name} = None is not a number")
     if isinstance(value, (str, bytes, bytearray, np.str_, np.bytes_)):
         raise ParameterTypeError(f"{name} = {value!r} is text, not a number; pass a float")
     if isinstance(value, (bool, np.bool_)):
@@ -97,8 +99,8 @@ def as_float_array(name: str, value: Any) -> np.ndarray:
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError) as exc:  # ragged lists
-        raise ParameterTypeError(f"{name} = {value!r:.60} is not a number or an array of "
-                                 f"numbers ({exc})") from None
+        raise ParameterTypeError(f"{name} = {value!r:.60} is not a number or a regular "
+                                 f"array of numbers ({type(exc).__name__})") from None
     except OverflowError:
         raise ParameterOverflowError(f"{name} holds a number too large for a float; valid "
                                      "magnitudes are below 1.8e308") from None

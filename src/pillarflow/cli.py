@@ -105,7 +105,8 @@ def _one_line(text: object) -> str:
 def _print_warnings(command: str, caught: list[warnings.WarningMessage]) -> None:
     seen: set[str] = set()
     for w in caught:
-        line = f"pillarflow {command}: warning: {w.category.__name__}: {_one_line(w.message)}"
+        who = f"pillarflow {command}" if command else "pillarflow"
+        line = f"{who}: warning: {w.category.__name__}: {_one_line(w.message)}"
         if line not in seen:
             seen.add(line)
             print(line, file=sys.stderr)
@@ -120,7 +121,10 @@ def _run(args: argparse.Namespace) -> tuple[int, list[warnings.WarningMessage]]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
-    parser = build_parser()
+    with warnings.catch_warnings(record=True) as early:  # import-time (numba cache)
+        warnings.simplefilter("default")
+        parser = build_parser()
+    _print_warnings("", early)
     if argv is not None and any("\0" in str(a) for a in argv):
         parser.error("an argument contains a NUL byte")
     args, extra = parser.parse_known_args(argv)  # usage errors: one line, SystemExit(2)

@@ -26,12 +26,15 @@ from pathlib import Path
 from numba import njit
 from numba.core import options as _numba_options
 
+from .._numba_cache import cache_option
+
 # fast-math without 'nnan'/'ninf': NaN and infinities keep their IEEE meaning
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 # no NRT: nothing in the kernels allocates, and row views then cost no reference counting;
 # ``_nrt`` is a private numba option, so it is only passed where this numba knows it
 _NO_NRT = {"_nrt": False} if "_nrt" in vars(_numba_options.DefaultOptions) else {}
-JIT_OPTIONS = {"cache": True, "error_model": "numpy", "fastmath": FASTMATH, **_NO_NRT}
+JIT_OPTIONS = {"cache": cache_option(__file__), "error_model": "numpy", "fastmath": FASTMATH,
+               **_NO_NRT}
 """Options of every compiled kernel of the transient solver and of the law pieces."""
 
 _THIS_SOURCE = Path(__file__).read_bytes()

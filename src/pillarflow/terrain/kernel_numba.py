@@ -47,8 +47,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .._numba_cache import cache_option
+
 _FM = {"nsz", "arcp", "contract", "afn"}
-_JIT = {"cache": True, "error_model": "numpy", "fastmath": _FM}
+_JIT = {"cache": cache_option(__file__), "error_model": "numpy", "fastmath": _FM}
 
 # slots of the float parameter vector
 (F_DT, F_DX, F_G, F_HDRY, F_BETA, F_CD, F_HCAP, F_RHO, F_MOR, F_KDET, F_HARR, F_T,
