@@ -24,8 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("reproduce_out"),
                    help="output directory (default: reproduce_out)")
     p.add_argument("--quick", action="store_true",
-                   help="reduced campaign, the one the tests run (72 flow runs; measured 5 min "
-                        "wall, 71 s CPU, on 2 shared cores under load)")
+                   help="reduced campaign, the one the tests run (72 flow runs; measured 43 s "
+                        "wall, 12 s CPU, on 2 shared cores under load)")
     p.add_argument("--jobs", type=int, default=1,
                    help=f"processes for the virtual runs (this machine has {os.cpu_count()})")
     p.add_argument("--n-boot", type=int, default=None,
