@@ -354,6 +354,9 @@ def _reproduce_in(out_dir: Path, plan: Plan, *, resumed: bool, boots: int, jobs:
     stop_rows = measure_stopping(plan, settings, progress=progress)
     out = analyse_campaign(plan, paths, stop_rows, n_boot=boots,
                            n_draws=40 if quick else 200, n_simulated=n_sim, progress=progress)
+    if progress is not None:
+        print(f"writing the tables, figures and report into {out_dir} ...", file=progress,
+              flush=True)
     written: dict[str, str] = {}
     tables = [
         ("stopping thickness (virtual)", out_dir / "stopping.csv", list(out.stop_rows)),
