@@ -39,6 +39,7 @@ _CASE_FLAGS = ("dem", "release", "release_thickness_m", "demo_cell_size_m", "for
                "tree_diameter_cm", "forest_mask", "stems_per_ha", "forest_drag", "friction",
                "mu_raster", "xi_raster", "flow_density_kg_m3", "t_end_s", "ke_stop_fraction",
                "breakage_modulus_of_rupture_pa", "detrainment_k_pa", "resample", "path_line",
+               "path_half_width_m",
                "pressure_threshold_kPa", "snapshot_every_s")
 
 
@@ -103,6 +104,9 @@ def add_terrain_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentPars
                    "METHOD: bilinear, nearest, average, ...)")
     g.add_argument("--path-line", help="GeoJSON LineString along which runout is measured "
                    "(default: the thalweg from the release)")
+    g.add_argument("--path-half-width-m", type=float, default=None,
+                   help="runout counts only cells within this distance of the path [m] "
+                   "(AIMEC's corridor; default: all cells)")
     f = p.add_argument_group("forest (a raster file or a number each)")
     f.add_argument("--forest-stems-per-ha", help="stem density [stems/ha]")
     f.add_argument("--forest-stems-per-m2", help="stem density [stems/m²]")

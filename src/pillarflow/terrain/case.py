@@ -97,6 +97,7 @@ class TerrainCase:
     detrainment_k_pa: float | None = None
     resample: str | None = None
     path_line: str | None = None
+    path_half_width_m: float | None = None
     pressure_threshold_kPa: float = 1.0
     snapshot_every_s: float = 10.0
 
@@ -115,6 +116,8 @@ class TerrainCase:
         _positive("snapshot_every_s", self.snapshot_every_s)
         if self.release_thickness_m is not None:
             _positive("release_thickness_m", self.release_thickness_m)
+        if self.path_half_width_m is not None:
+            _positive("path_half_width_m", self.path_half_width_m)
         if self.demo_cell_size_m is not None:
             _positive("demo_cell_size_m", self.demo_cell_size_m)
         for name in ("breakage_modulus_of_rupture_pa", "detrainment_k_pa"):

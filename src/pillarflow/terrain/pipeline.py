@@ -179,7 +179,8 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
                                    resume=resume and ckpt.exists())
         forest = inputs.forest
         doc = summary(result, inputs.grid, track, forest,
-                      threshold_kPa=case.pressure_threshold_kPa)
+                      threshold_kPa=case.pressure_threshold_kPa,
+                      half_width_m=case.path_half_width_m)
         files = write_products(out, result, inputs.grid, track, doc)
         if maps:
             from .maps import write_maps

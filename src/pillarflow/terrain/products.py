@@ -14,7 +14,8 @@ AIMEC's ``pressureLimit``) is projected onto the path (nearest point of the poly
 arc length s from the path's start is its position along the path. ``runout_m`` is the
 largest such s, ``runout_x_m``/``runout_y_m`` the path point there and
 ``runout_elevation_m`` the terrain's elevation at that point. ``lowest_elevation_m`` is
-the lowest terrain elevation among the cells above the threshold.
+the lowest terrain elevation among the cells above the threshold. A corridor half-width
+limits the cells to those that near the path (AIMEC's domain width); by default all count.
 
 **Front against time.** With the travel-time raster T (first arrival), the front at time
 t is the largest s over the cells with T ≤ t (every cell, pressure or not).
@@ -189,14 +190,29 @@ def _cell_xy(grid: Grid) -> tuple[np.ndarray, np.ndarray]:
 
 
 def runout(peak_pressure_kPa: np.ndarray, elevation_m: np.ndarray, grid: Grid, path: Path2D,
-           threshold_kPa: float = 1.0) -> dict[str, float | None]:
-    """Runout along ``path`` of the cells whose peak pressure exceeds ``threshold_kPa``."""
+           threshold_kPa: float = 1.0, half_width_m: float | None = None,
+           ) -> dict[str, float | None]:
+    """Runout along ``path`` of the cells whose peak pressure exceeds ``threshold_kPa``.
+
+    ``half_width_m`` limits the cells to a corridor around the path (AIMEC's domain width
+    is twice it); None: every cell counts.
+    """
     hit = np.asarray(peak_pressure_kPa) > threshold_kPa
+    none = {"runout_m": None, "runout_x_m": None, "runout_y_m": None,
+            "runout_elevation_m": None, "lowest_elevation_m": None}
     if not np.any(hit):
-        return {"runout_m": None, "runout_x_m": None, "runout_y_m": None,
-                "runout_elevation_m": None, "lowest_elevation_m": None}
+        return none
     x, y = _cell_xy(grid)
-    s, _ = path.project(x[hit], y[hit])
+    s, dist = path.project(x[hit], y[hit])
+    if half_width_m is not None:
+        inside = dist <= half_width_m
+        if not np.any(inside):
+            return none
+        s = s[inside]
+        rows, cols = np.nonzero(hit)
+        keep = np.zeros_like(hit)
+        keep[rows[inside], cols[inside]] = True
+        hit = keep
     s_max = float(s.max())
     px, py = path.point_at(s_max)
     return {"runout_m": s_max, "runout_x_m": px, "runout_y_m": py,
@@ -257,11 +273,11 @@ def forest_braking(result: Any, forest: Any, grid: Grid) -> dict[str, float | No
 
 
 def summary(result: Any, grid: Grid, path: Path2D, forest: Any = None, *,
-            threshold_kPa: float = 1.0) -> dict[str, Any]:
+            threshold_kPa: float = 1.0, half_width_m: float | None = None) -> dict[str, Any]:
     """The numbers of a run (the ``--json`` document), units in the keys."""
     ppr = np.asarray(result.peak_pressure_kPa)
     doc: dict[str, Any] = {}
-    doc.update(runout(ppr, result.elevation_m, grid, path, threshold_kPa))
+    doc.update(runout(ppr, result.elevation_m, grid, path, threshold_kPa, half_width_m))
     doc["affected_area_m2"] = float(np.count_nonzero(ppr > threshold_kPa) * grid.cell_area_m2)
     doc["max_speed_m_s"] = float(np.max(result.peak_speed_m_s))
     doc["max_thickness_m"] = float(np.max(result.peak_thickness_m))
@@ -280,6 +296,7 @@ def summary(result: Any, grid: Grid, path: Path2D, forest: Any = None, *,
     doc["pressure_threshold_kPa"] = float(threshold_kPa)
     doc["path_source"] = path.source
     doc["path_length_m"] = path.length_m
+    doc["path_half_width_m"] = half_width_m
     doc.update(forest_braking(result, forest, grid))
     doc["grid"] = {k: v for k, v in grid.to_dict().items() if k != "crs_wkt"}
     return doc

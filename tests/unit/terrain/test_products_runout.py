@@ -151,3 +151,13 @@ def test_summary_and_files(tmp_path):
         assert ds["volume_out_m3"].values[-1] == 2.0
         assert json.loads(ds.attrs["summary_json"])["runout_m"] == pytest.approx(245.0)
     assert json.loads((tmp_path / "summary.json").read_text())["runout_m"] == pytest.approx(245.0)
+
+
+def test_runout_within_a_corridor():
+    x, y = _xy()
+    z = 1000.0 - 0.5 * x
+    ppr = np.where((x < 200.0) & (np.abs(y) < 30.0), 5.0, 0.0)
+    ppr[0, 45] = 5.0                       # far off the path (y = 95 m), x = 455 m
+    path = Path2D(np.array([0.0, 500.0]), np.array([0.0, 0.0]), "line")
+    assert runout(ppr, z, GRID, path)["runout_m"] == pytest.approx(455.0)
+    assert runout(ppr, z, GRID, path, half_width_m=50.0)["runout_m"] == pytest.approx(195.0)
