@@ -6,6 +6,7 @@ Each fit is a thin wrapper over a physics function — :func:`pillarflow.physics
 dict, and give ``.params`` for :func:`pillarflow.predict`. See ``docs/fitting.md``.
 """
 
+from .angles import FrictionAngles
 from .flow import FLOW_PARAMETERS, Residuals, fit_flow, fit_flow_sequence
 from .hstop import fit_hstop, fit_hstop_alpha, fit_hstop_per_density, fit_linear_law
 from .io import FlowData, StoppingData, read_flow_csv, read_stopping_csv
@@ -18,6 +19,7 @@ __all__ = [
     "Estimate",
     "FitResult",
     "FlowData",
+    "FrictionAngles",
     "Residuals",
     "StoppingData",
     "StoppingFitResult",
