@@ -236,3 +236,20 @@ def test_resume_of_a_finished_run_needs_force(demo_run, capsys):
     err = capsys.readouterr().err
     assert "no checkpoint" in err and "--force" in err and len(err.strip().splitlines()) == 1
     assert (out / "peak_pressure_kPa.asc").read_text() == before
+
+
+def test_nodata_frame_of_the_dem_is_outside_the_domain(tmp_path, capsys):
+    f = _grid_files(tmp_path)
+    dem = read_raster(f["dem"])
+    v = dem.values.copy()
+    v[:, -2:] = np.nan                    # the eastern (downhill) edge is NODATA
+    clipped = write_raster(tmp_path / "clipped.asc", v, dem.grid)
+    out = tmp_path / "o"
+    assert main(["simulate", "terrain", "--dem", str(clipped), "--release", f["rel"],
+                 "--t-end-s", "40", "--out", str(out), "--json", "--no-maps"]) == 0
+    cap = capsys.readouterr()
+    assert "24 NODATA cells outside the domain" in cap.err
+    peak = read_raster(out / "peak_thickness_m.asc")
+    assert np.all(np.isnan(peak.values[:, -2:])) and np.all(np.isfinite(peak.values[:, :-2]))
+    doc = json.loads(cap.out)
+    assert doc["mass_balance_rel_error"] < 1e-10

@@ -209,8 +209,11 @@ class TerrainCase:
         else:
             dem = read_raster(self.dem, "--dem")
             release = self._load_release(dem)
-        _check_terrain(dem)
+        dem, outside = terrain_domain(dem, notes)
         _check_release(release, dem)
+        if outside is not None and np.any(release.values[outside] > 0):
+            raise ParameterError(f"--release = {release.source!r} lies partly on NODATA "
+                                 "terrain (outside the domain)")
         forest = self._load_forest(dem, notes)
         if forest is None and self.demo:
             from .demo import demo_forest
@@ -227,7 +230,8 @@ class TerrainCase:
         return CaseInputs(grid=dem.grid, elevation_m=dem.values,
                           release_thickness_m=release.values, forest=forest,
                           mu=None if mu is None else mu.values,
-                          xi_m_s2=None if xi is None else xi.values, notes=tuple(notes))
+                          xi_m_s2=None if xi is None else xi.values, notes=tuple(notes),
+                          outside_mask=outside)
 
     def load_forest(self, dem: Raster) -> tuple[ForestInputs | None, list[str]]:
         """Only the forest, on ``dem``'s grid (no release needed), and the notes said."""
@@ -364,6 +368,7 @@ class CaseInputs:
     mu: np.ndarray | None = None
     xi_m_s2: np.ndarray | None = None
     notes: tuple[str, ...] = ()
+    outside_mask: np.ndarray | None = None
 
     @property
     def cell_size_m(self) -> float:
@@ -431,13 +436,45 @@ def _check_diameter_m(d_max: float, what: str) -> float:
     return d_max
 
 
+def terrain_domain(dem: Raster, notes: list[str]) -> tuple[Raster, np.ndarray | None]:
+    """Split the DEM's NODATA into outside the domain (allowed) and inside (an error).
+
+    NODATA cells connected (4-neighbours) to the grid's edge through NODATA are outside the
+    domain (a DEM clipped to its area of interest): they take the elevation of the nearest
+    valid cell (:func:`scipy.ndimage.distance_transform_edt`), so a flow reaching them
+    leaves the domain over a flat-ish apron; the results there are written as NODATA and
+    left out of the summary. NODATA enclosed by valid terrain is an error.
+
+    Returns the DEM (filled) and the mask of outside cells (None when there is none).
+    """
+    nan = np.isnan(dem.values)
+    if not nan.any():
+        _check_terrain(dem)
+        return dem, None
+    from scipy.ndimage import distance_transform_edt, label
+
+    lab, _ = label(nan)
+    edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+    outside = np.isin(lab, edge[edge > 0])
+    _check_terrain(Raster(np.where(outside, 0.0, dem.values), dem.grid, dem.source))
+    if outside.all():
+        raise ParameterError(f"--dem = {dem.source!r} holds no elevation (all NODATA)")
+    idx = distance_transform_edt(nan, return_distances=False, return_indices=True)
+    filled = dem.values[tuple(idx)]
+    notes.append(f"warning: --dem: {int(outside.sum())} NODATA cells outside the domain "
+                 "(connected to the grid's edge) take the nearest elevation; their results "
+                 "are NODATA")
+    return replace(dem, values=filled), outside
+
+
 def _check_terrain(dem: Raster) -> None:
     n = dem.nodata_count
     if n:
         rows, cols = np.nonzero(np.isnan(dem.values))
         raise ParameterError(
             f"--dem = {dem.source!r} has {n} NODATA/NaN cells inside the domain (first at row "
-            f"{rows[0]}, column {cols[0]}); fill or crop the terrain model")
+            f"{rows[0]}, column {cols[0]}; NODATA is allowed only where it reaches the grid's "
+            "edge); fill the terrain model there")
     if not np.all(np.isfinite(dem.values)):
         raise ParameterError(f"--dem = {dem.source!r} has infinite elevations")
 

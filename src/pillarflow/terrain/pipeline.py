@@ -178,10 +178,12 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
         result = (solver or solve)(case, inputs, progress=progress, checkpoint_path=ckpt,
                                    resume=resume and ckpt.exists())
         forest = inputs.forest
+        result = mask_outside(result, inputs.outside_mask)
         doc = summary(result, inputs.grid, track, forest,
                       threshold_kPa=case.pressure_threshold_kPa,
                       half_width_m=case.path_half_width_m)
-        files = write_products(out, result, inputs.grid, track, doc)
+        files = write_products(out, result, inputs.grid, track, doc,
+                               nodata_mask=inputs.outside_mask)
         if maps:
             from .maps import write_maps
             from .report import write_report
@@ -201,6 +203,20 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
     doc = {**doc, "out": str(out), "notes": notes}
     return CaseRun(summary=doc, result=result, inputs=inputs,
                    files=(out / CASE_FILE, *files))
+
+
+def mask_outside(result: Any, outside: Any) -> Any:
+    """The result with the cells outside the domain (NODATA terrain) emptied: no flow is
+    counted there (peak and final fields 0, travel time NaN)."""
+    if outside is None or not hasattr(result, "__dataclass_fields__"):
+        return result
+    import numpy as np
+
+    zero = {k: np.where(outside, 0.0, getattr(result, k)) for k in (
+        "peak_thickness_m", "peak_speed_m_s", "peak_pressure_kPa", "final_thickness_m",
+        "final_speed_m_s")}
+    return replace(result, travel_time_s=np.where(outside, np.nan, result.travel_time_s),
+                   **zero)
 
 
 def case_for_resume(out: Path, case: TerrainCase | None) -> TerrainCase:

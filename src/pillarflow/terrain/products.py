@@ -311,12 +311,18 @@ def front_table(result: Any, grid: Grid, path: Path2D, n: int = 200) -> dict[str
 # ------------------------------------------------------------------ files
 
 def write_products(out: Path, result: Any, grid: Grid, path: Path2D,
-                   summary_doc: dict[str, Any]) -> list[Path]:
-    """Write the rasters (ASCII + GeoTIFF), the NetCDF, the front CSV, the path and summary."""
+                   summary_doc: dict[str, Any], *,
+                   nodata_mask: np.ndarray | None = None) -> list[Path]:
+    """Write the rasters (ASCII + GeoTIFF), the NetCDF, the front CSV, the path and summary.
+
+    Cells of ``nodata_mask`` (outside the domain) are written as NODATA.
+    """
     out = Path(out)
     written: list[Path] = []
     for name in RASTER_PRODUCTS:
         values = np.asarray(getattr(result, name), float)
+        if nodata_mask is not None:
+            values = np.where(nodata_mask, np.nan, values)
         for ext in (".asc", ".tif"):
             written.append(write_raster(out / f"{name}{ext}", values, grid))
     broken = np.asarray(result.broken_stems_mask, float)

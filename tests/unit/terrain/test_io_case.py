@@ -218,3 +218,22 @@ def test_friction_rasters_nodata_takes_the_law_value_negative_refused(files, tmp
     with pytest.raises(ParameterError, match="--mu-raster.*out of range"):
         TerrainCase(dem=files["dem"], release=files["release"],
                     mu_raster=_write(tmp_path, "mu2.asc", mu)).load()
+
+
+def test_nodata_reaching_the_edge_is_outside_the_domain(files, tmp_path):
+    dem = read_raster(files["dem"]).values
+    dem[0, :3] = np.nan          # a clipped corner, connected to the edge
+    dem[1, 0] = np.nan
+    case = TerrainCase(dem=_write(tmp_path, "clip.asc", dem), release=files["release"])
+    inputs = case.load()
+    assert inputs.outside_mask.sum() == 4
+    assert any("4 NODATA cells outside the domain" in n for n in inputs.notes)
+    # filled with the nearest valid elevation: (0, 0) and (1, 0) take (1, 1)'s or (2, 0)'s
+    assert np.all(np.isfinite(inputs.elevation_m))
+    assert inputs.elevation_m[0, 2] == dem[1, 2]
+    assert inputs.elevation_m[1, 0] in (dem[1, 1], dem[2, 0])
+    # a release on the NODATA part is refused
+    rel = read_raster(files["release"]).values
+    rel[0, 1] = 1.0
+    with pytest.raises(ParameterError, match="release"):
+        TerrainCase(dem=case.dem, release=_write(tmp_path, "r.asc", rel)).load()
