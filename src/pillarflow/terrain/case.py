@@ -76,6 +76,7 @@ class TerrainCase:
     dem: str | None = None
     release: str | None = None
     release_thickness_m: float | None = None
+    dem_nodata: float | None = None
     demo: bool = False
     demo_cell_size_m: float | None = None
     forest_nd_per_m: Spec = None
@@ -208,6 +209,11 @@ class TerrainCase:
                     release.values > 0, self.release_thickness_m, 0.0))
         else:
             dem = read_raster(self.dem, "--dem")
+            if self.dem_nodata is not None:
+                dem = replace(dem, values=np.where(dem.values == self.dem_nodata, np.nan,
+                                                   dem.values))
+            else:
+                _note_zero_edges(dem, notes)
             release = self._load_release(dem)
         dem, outside = terrain_domain(dem, notes)
         _check_release(release, dem)
@@ -465,6 +471,23 @@ def terrain_domain(dem: Raster, notes: list[str]) -> tuple[Raster, np.ndarray | 
                  "(connected to the grid's edge) take the nearest elevation; their results "
                  "are NODATA")
     return replace(dem, values=filled), outside
+
+
+def _note_zero_edges(dem: Raster, notes: list[str]) -> None:
+    """Say when cells of elevation 0 reach the grid's edge of a terrain far above 0 (a NODATA
+    written as 0, as in the rotated Norwegian DEM's edge wedges)."""
+    from scipy.ndimage import label
+
+    zero = dem.values == 0.0
+    if not zero.any() or not np.nanmedian(dem.values) > 100.0:
+        return
+    lab, _ = label(zero)
+    edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+    n = int(np.isin(lab, edge[edge > 0]).sum())
+    if n:
+        notes.append(f"warning: --dem: {n} cells of elevation 0 reach the grid's edge (NODATA "
+                     "written as 0?); they are read as terrain; --dem-nodata 0 reads them as "
+                     "outside the domain")
 
 
 def _check_terrain(dem: Raster) -> None:

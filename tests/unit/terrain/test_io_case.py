@@ -237,3 +237,15 @@ def test_nodata_reaching_the_edge_is_outside_the_domain(files, tmp_path):
     rel[0, 1] = 1.0
     with pytest.raises(ParameterError, match="release"):
         TerrainCase(dem=case.dem, release=_write(tmp_path, "r.asc", rel)).load()
+
+
+def test_zero_elevation_wedge_is_said_and_dem_nodata_reads_it_as_outside(files, tmp_path):
+    dem = read_raster(files["dem"]).values
+    dem[:, 0] = 0.0                              # a wedge of zeros along the western edge
+    path = _write(tmp_path, "wedge.asc", dem)
+    plain = TerrainCase(dem=path, release=files["release"]).load()
+    assert plain.outside_mask is None and plain.elevation_m[0, 0] == 0.0
+    assert any("6 cells of elevation 0 reach the grid's edge" in n for n in plain.notes)
+    cut = TerrainCase(dem=path, release=files["release"], dem_nodata=0.0).load()
+    assert cut.outside_mask[:, 0].all() and cut.outside_mask.sum() == 6
+    np.testing.assert_array_equal(cut.elevation_m[:, 0], dem[:, 1])   # nearest valid cell
