@@ -4,8 +4,12 @@
 ``docs/terrain.md`` gives the equations, numerics, conventions and sources.
 """
 
+from .case import TerrainCase, read_case
 from .forest import Breakage, Detrainment, ForestDrag
+from .pipeline import run_case
 from .result import TerrainResult
 from .solver import run_terrain
 
-__all__ = ["Breakage", "Detrainment", "ForestDrag", "TerrainResult", "run_terrain"]
+__all__ = ["Breakage", "Detrainment", "ForestDrag", "TerrainCase", "TerrainResult",
+           "read_case", "run_case", "run_terrain"]
+# files in, files out (a case from rasters to products): TerrainCase, read_case, run_case
