@@ -115,7 +115,10 @@ def distributions_figure(path: Path, values: dict[str, list[float]]) -> Path | N
     for j, k in enumerate(names):
         v = np.asarray(values[k], float)
         v = np.sort(v[np.isfinite(v)])
-        axes[0, j].hist(v, bins=min(40, max(5, v.size // 5)), color="#4477aa")
+        span = float(v[-1] - v[0]) if v.size else 0.0
+        bins = min(40, max(5, v.size // 5)) if span > 1e-9 * max(abs(float(v[-1])), 1e-300) \
+            else 1  # a constant output: one bar
+        axes[0, j].hist(v, bins=bins, color="#4477aa")
         axes[0, j].set_title(k, fontsize=9)
         axes[1, j].step(v, np.arange(1, v.size + 1) / v.size, where="post", color="#cc6677")
         axes[1, j].set_xlabel(k, fontsize=8)

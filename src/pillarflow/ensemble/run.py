@@ -66,7 +66,8 @@ class EnsembleResult:
                 doc[k] = {q: self.scalars[k][q] for q in ("p05", "p50", "p95", "mean",
                                                           "se_mean")}
         for name, path in self.outputs.items():
-            if name.startswith("probability_") and name.endswith((".tif", ".asc")):
+            if name.startswith("probability_") and name.endswith((".tif", ".asc")) \
+                    and "_se." not in name:
                 doc[name.replace(".", "_")] = path
         doc["scalars"] = self.scalars
         doc["outputs"] = self.outputs

@@ -1,0 +1,143 @@
+"""Benchmark: ensemble throughput on 1 and 2 dask workers, and dask's cost per member.
+
+Measured in one run, on one LocalCluster per worker count (one single-threaded worker
+process per core, started and warmed up before the clock starts):
+
+1. members of ≳ 1 s (the virtual lab chute, nx = 250): N members on 1 worker and on 2
+   workers — throughput (members/s) and the speed-up T1/T2 (target ≥ 1.7 on 2 cores);
+2. dask's overhead per member on 1 worker: (wall − Σ member compute time)/N, as a share
+   of the mean member time (target ≤ 2 %); it includes scheduling, transfer of inputs and
+   results, and the streaming reduction in the client;
+3. small members (steady-model points, ~1 ms each) with and without batching into chunks:
+   the same overhead share per member, to show why chunks are needed.
+
+The load of the machine (shared) is printed with the numbers: a 2-core machine running
+other jobs cannot show the 2-worker speed-up. Prints one JSON document on stdout.
+
+Run: ``python benchmarks/bench_ensemble.py [--members 8] [--nx 250] [--steady 4000]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+
+class BusyMember:
+    """A CPU-bound member of a fixed amount of work (sorting random arrays, one thread):
+    the executor measured without the physics (for when a solver is being rebuilt)."""
+
+    name = "busy"
+    member_cost_s = 1.0
+    parameters = ("k",)
+    scalar_names = ("checksum",)
+    field_names = ()
+    thresholds: dict = {}
+    grid = None
+
+    def __init__(self, repeats: int) -> None:
+        self.repeats = repeats
+
+    def describe(self) -> dict:
+        return {"scenario": "busy", "repeats": self.repeats}
+
+    def run(self, inputs: dict):
+        from pillarflow.ensemble.members import MemberOutput
+
+        rng = np.random.default_rng(int(1e6 * float(inputs.get("k", 0.5))))
+        total = 0.0
+        for _ in range(self.repeats):
+            total += float(np.sort(rng.random(200_000))[100_000])
+        return MemberOutput({"checksum": total})
+
+
+def _warm() -> float:
+    """Import and load the compiled kernels in a worker (not timed)."""
+    from pillarflow.ensemble.members import LabScenario, SteadyScenario
+
+    t0 = time.perf_counter()
+    SteadyScenario().run({})
+    try:
+        LabScenario(config=(("theta_deg", 29.5), ("chi_per_cm2", 0.51), ("nx", 20),
+                            ("reservoir_kg", 0.5))).run({})
+    except Exception:  # noqa: BLE001 - the lab is only warmed up when it is used
+        pass
+    return time.perf_counter() - t0
+
+
+def _cluster(n: int):
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    client = Client(cluster, set_as_default=False)
+    client.run(_warm)
+    return cluster, client
+
+
+def _run(scenario, vary, n, seed, client, chunk_size=None):
+    from pillarflow.ensemble import run_ensemble
+
+    t0 = time.perf_counter()
+    res = run_ensemble(scenario, members=n, seed=seed, vary=vary, client=client,
+                       chunk_size=chunk_size, progress=None, report=False)
+    wall = time.perf_counter() - t0
+    member = float(np.sum(res.run.member_wall_s))
+    return {"members": n, "wall_s": wall, "members_per_s": n / wall,
+            "member_compute_s": member, "mean_member_s": member / n,
+            "overhead_per_member_s": (wall - member / max(res.workers, 1)) / n,
+            "failed": res.members_failed, "chunk_size": res.chunk_size}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--members", type=int, default=8, help="lab members per run")
+    ap.add_argument("--nx", type=int, default=250, help="cells of the lab chute")
+    ap.add_argument("--steady", type=int, default=4000, help="steady members")
+    ap.add_argument("--member", choices=["lab", "busy"], default="lab",
+                    help="long members: the virtual lab (default) or a fixed CPU load")
+    ap.add_argument("--busy-repeats", type=int, default=25,
+                    help="work of a busy member (25 ~ 1 s here)")
+    args = ap.parse_args()
+    out: dict = {"load_average_before": os.getloadavg(), "cores": os.cpu_count()}
+    from pillarflow.ensemble.members import LabScenario
+
+    if args.member == "lab":
+        lab = LabScenario(config=(("theta_deg", 29.5), ("chi_per_cm2", 0.51),
+                                  ("nx", args.nx)))
+        vary = ["theta_deg=28.5:30.5", "gate_mm=5:6"]
+    else:
+        lab, vary = BusyMember(args.busy_repeats), ["k=0:1"]
+    out["long_member"] = args.member
+    for w in (1, 2):
+        cluster, client = _cluster(w)
+        try:
+            out[f"lab_{w}_workers"] = _run(lab, vary, args.members, 1, client)
+            if w == 1:
+                svary = ["theta_deg=28:31", "beta=1.3:1.7", "cd=2:4"]
+                out["steady_chunked"] = _run("steady", svary, args.steady, 2, client)
+                out["steady_unchunked"] = _run("steady", svary, args.steady // 10, 2,
+                                               client, chunk_size=1)
+        finally:
+            client.close()
+            cluster.close()
+    l1, l2 = out["lab_1_workers"], out["lab_2_workers"]
+    out["speedup_2_vs_1"] = l1["wall_s"] / l2["wall_s"]
+    out["overhead_share_lab"] = l1["overhead_per_member_s"] / l1["mean_member_s"]
+    for k in ("steady_chunked", "steady_unchunked"):
+        out[f"overhead_share_{k}"] = (out[k]["overhead_per_member_s"]
+                                      / out[k]["mean_member_s"])
+    out["load_average_after"] = os.getloadavg()
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,48 @@
+"""End to end: a terrain ensemble on the demo case; a Saltelli ensemble's Sobol' indices."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pillarflow.cli import main
+from pillarflow.ensemble import run_ensemble
+
+
+def test_terrain_ensemble_on_the_demo_case(tmp_path, capsys):
+    pytest.importorskip("pillarflow.terrain.solver")
+    case = tmp_path / "case.toml"
+    case.write_text("demo = true\ndemo_cell_size_m = 40.0\nt_end_s = 150.0\n")
+    out = tmp_path / "ens"
+    status = main(["ensemble", "--scenario", "terrain", "--case", str(case), "--vary",
+                   "mu=0.14:0.2", "--vary", "forest_scale=0:2", "--members", "5",
+                   "--workers", "0", "--seed", "3", "--out", str(out), "--json",
+                   "--no-report"])
+    cap = capsys.readouterr()
+    assert status == 0, cap.err
+    doc = json.loads(cap.out)
+    assert doc["members_done"] == 5 and doc["members_failed"] == 0, doc["failures"]
+    r = doc["runout_m"]
+    assert 0 < r["p05"] <= r["p50"] <= r["p95"]
+    tif = doc["probability_pressure_gt_1kPa_tif"]
+    assert tif.endswith("probability_pressure_gt_1kPa.tif")
+    assert doc["probability_pressure_gt_1kPa_asc"].endswith(".asc")
+    import rasterio
+
+    with rasterio.open(tif) as src:
+        p = src.read(1)
+    assert np.allclose(p * 5, np.round(p * 5), atol=1e-5)  # counts over 5 members
+    assert p.max() == 1.0  # the release area is reached by every member
+    areas = np.loadtxt(out / "affected_area_m2_cdf.csv", delimiter=",", skiprows=1)[:, 0]
+    assert np.mean(areas) == pytest.approx(p.sum() * 40.0**2, rel=1e-6)  # E[area] = Σ p ΔA
+
+
+def test_sensitivity_of_the_steady_flux():
+    # Q̃ at fixed θ, h depends on h/d strongly and not at all on lambda (a stopping-law
+    # parameter the steady flux does not use): its indices must say so
+    res = run_ensemble("steady", members=256, seed=1, vary=["h_over_d=5:20", "lambda=1:2"],
+                       sensitivity=True, workers=0, progress=None)
+    assert res.members == 256 * 4
+    s = res.sensitivity["outputs"]["Q_tilde"]
+    assert s["ST"]["h_over_d"] > 0.95 and abs(s["ST"]["lambda"]) < 1e-12
+    assert s["S1"]["h_over_d"] == pytest.approx(s["ST"]["h_over_d"], abs=0.05)
