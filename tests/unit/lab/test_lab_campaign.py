@@ -118,7 +118,9 @@ def test_plots_return_figures(tmp_path):
         assert isinstance(fig, Figure)
         fig.savefig(tmp_path / "f.png")
     ax = plot_runs(runs).axes[0]
-    assert len(ax.patches) >= 2  # one shaded window per run
+    # one steady window per run, drawn as a wide band along the run's own curve
+    assert all(r.steady for r in runs)
+    assert len([ln for ln in ax.get_lines() if ln.get_linewidth() >= 5]) == 2
     assert (tmp_path / "f.png").stat().st_size > 1000
 
 
