@@ -406,7 +406,11 @@ def read_case(path: str | Path) -> TerrainCase:
     params = doc.get("friction_params", {})
     if not isinstance(params, dict):
         raise DataFormatError(f"--case = {str(path)!r}: friction_params must be a table")
-    doc["friction_params"] = {str(k): float(v) for k, v in params.items()}
+    try:
+        doc["friction_params"] = {str(k): float(v) for k, v in params.items()}
+    except (TypeError, ValueError):
+        raise DataFormatError(f"--case = {str(path)!r}: friction_params must hold numbers "
+                              f"(got {params!r})") from None
     try:
         case = TerrainCase(**doc)
     except TypeError as exc:
