@@ -120,6 +120,8 @@ BAD = [
     (["--forest-drag", "nope"], "not a drag preset"),
     (["--friction", "mu_i", "--xi-m-s2", "100"], "not a parameter of --friction mu_i"),
     (["--flow-density-kg-m3", "-5"], "flow_density_kg_m3"),
+    (["--mu", "-1"], "mu = -1"),
+    (["--friction", "coulomb", "--delta-deg", "95"], "delta_deg = 95"),
 ]
 
 

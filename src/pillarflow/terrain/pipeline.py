@@ -160,6 +160,11 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
                    friction_params=friction_params_with_defaults(case))
     inputs, notes = load_checked(case)
     notes = [*notes, *inputs.notes]
+    if solver is None:  # the solver's own parameter objects, checked before any write
+        from .forest import parse_drag
+
+        make_friction_law(case.friction, case.friction_params)
+        parse_drag(case.forest_drag)
     track = (read_path_line(case.path_line) if case.path_line else
              thalweg(inputs.elevation_m, inputs.grid, inputs.release_thickness_m))
     check_out_dir(out, force=force, resume=resume)
