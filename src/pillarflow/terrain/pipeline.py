@@ -165,6 +165,12 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
 
         make_friction_law(case.friction, case.friction_params)
         parse_drag(case.forest_drag)
+        if (inputs.mu is not None or inputs.xi_m_s2 is not None) and case.friction not in (
+                "voellmy", "coulomb"):
+            from ..errors import ParameterError
+
+            raise ParameterError(f"--mu-raster/--xi-raster go with --friction voellmy (or "
+                                 f"coulomb for mu); got --friction {case.friction}")
     track = (read_path_line(case.path_line) if case.path_line else
              thalweg(inputs.elevation_m, inputs.grid, inputs.release_thickness_m))
     check_out_dir(out, force=force, resume=resume)
