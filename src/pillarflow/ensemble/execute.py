@@ -61,7 +61,10 @@ def chunk_size_for(scenario: Scenario, n_members: int) -> int:
 
 
 def run_chunk(scenario: Scenario, items: list[tuple[int, dict[str, Any]]]) -> list[MemberRecord]:
-    """Run members one after another; a member that raises is recorded as failed."""
+    """Run members one after another (or all at once with the scenario's ``run_batch``);
+    a member that raises is recorded as failed."""
+    if hasattr(scenario, "run_batch"):
+        return _run_batch(scenario, items)
     out: list[MemberRecord] = []
     for i, inputs in items:
         t0 = time.perf_counter()
@@ -74,6 +77,25 @@ def run_chunk(scenario: Scenario, items: list[tuple[int, dict[str, Any]]]) -> li
             rec = MemberRecord(i, inputs, "failed",
                                error=f"{type(exc).__name__}: {exc}"[:MAX_ERROR_CHARS])
         rec.wall_s = time.perf_counter() - t0
+        out.append(rec)
+    return out
+
+
+def _run_batch(scenario: Scenario, items: list[tuple[int, dict[str, Any]]]
+               ) -> list[MemberRecord]:
+    t0 = time.perf_counter()
+    results = scenario.run_batch([inp for _, inp in items])
+    each = (time.perf_counter() - t0) / max(len(items), 1)
+    out = []
+    for (i, inputs), res in zip(items, results, strict=True):
+        if isinstance(res, Exception):
+            rec = MemberRecord(i, inputs, "failed",
+                               error=f"{type(res).__name__}: {res}"[:MAX_ERROR_CHARS])
+        else:
+            rec = MemberRecord(i, inputs, "done", {k: float(v) for k, v in res.scalars.items()},
+                               {k: np.asarray(v, dtype=FIELD_DTYPE)
+                                for k, v in res.fields.items()})
+        rec.wall_s = each
         out.append(rec)
     return out
 

@@ -173,3 +173,25 @@ def test_probability_rasters_read_back_with_their_georeference(serial):
         assert ds["peak_pressure_kPa_p50"].shape == p.shape
         assert ds.attrs["members_done"] == 24
     assert (out / "runout_m_cdf.csv").read_text().startswith("runout_m,cdf")
+
+
+def test_steady_batch_equals_member_by_member_runs_and_failures():
+    from pillarflow.ensemble.distributions import build_space
+
+    s = SteadyScenario()
+    smp = build_space(["theta_deg=20:40", "h_over_d=-1:30", "beta=-0.2:2", "cd=0:4",
+                       "i0=0.1:1", "theta2_deg=21:40", "chi_scale=0:3"]).sample(400, 1)
+    inputs = [smp.member(i) for i in range(400)]
+    batch = s.run_batch(inputs)
+    n_fail = 0
+    for inp, got in zip(inputs, batch, strict=True):
+        try:
+            ref = s.run(inp)
+        except Exception as exc:  # noqa: BLE001
+            n_fail += 1
+            assert isinstance(got, Exception) and str(got) == str(exc)
+            continue
+        assert not isinstance(got, Exception)
+        assert np.array_equal(np.array(list(got.scalars.values())),
+                              np.array(list(ref.scalars.values())), equal_nan=True)
+    assert 20 < n_fail < 380  # both paths exercised
