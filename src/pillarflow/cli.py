@@ -113,7 +113,10 @@ def _print_warnings(command: str, caught: list[warnings.WarningMessage]) -> None
 
 
 def _run(args: argparse.Namespace) -> tuple[int, list[warnings.WarningMessage]]:
-    with warnings.catch_warnings(record=True) as caught:
+    import numpy as np
+
+    # legacy printing: a NumPy scalar in a message reads -1.93, not np.float64(-1.93)
+    with warnings.catch_warnings(record=True) as caught, np.printoptions(legacy="1.25"):
         warnings.simplefilter("default")
         status = args.func(args)
     return int(status or 0), list(caught)

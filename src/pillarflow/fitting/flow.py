@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._enums import parse_enum
 from ..errors import ConvergenceError, DataFormatError, ParameterError
 from ..params import PAPER, PER_CM2, ModelParams
 from ..steady import solve_steady
@@ -52,14 +53,7 @@ class Residuals(enum.Enum):
 
     @classmethod
     def parse(cls, value: Residuals | str) -> Residuals:
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ParameterError(
-                f"residuals = {value!r} is not valid; choose one of "
-                f"{', '.join(m.value for m in cls)}") from None
+        return parse_enum(cls, value, "residuals")
 
 
 #: free-parameter name -> (JSON/display name, lower, upper, x_scale, unit)

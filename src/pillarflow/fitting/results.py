@@ -18,14 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from .._jsonio import to_jsonable
 from ..params import ModelParams
 
-
-def _num(v: float | None) -> float | None:
-    if v is None:
-        return None
-    v = float(v)
-    return v if math.isfinite(v) else None
+_num = to_jsonable  # the package's one JSON encoder (pillarflow._jsonio)
 
 
 @dataclass(frozen=True, slots=True)

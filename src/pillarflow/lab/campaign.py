@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from .._fs import atomic_write, check_writable
 from .._jsonio import to_plain
 from ..errors import DataFormatError, ParameterError
 from ..params import PAPER, ModelParams
@@ -138,10 +139,8 @@ class CampaignTable:
 
     def to_csv(self, path: str | Path, force: bool = False) -> Path:
         """Write as CSV (17 significant digits, ``nan`` for missing); refuses to overwrite."""
-        path = Path(path)
-        if path.exists() and not force:
-            raise ParameterError(f"path = {str(path)!r} exists; pass force=True to overwrite it")
-        with path.open("w", newline="") as fh:
+        path = check_writable(path, force, "path")
+        with atomic_write(path, newline="", what="path") as fh:
             writer = csv.writer(fh, lineterminator="\n")
             writer.writerow(self.columns)
             for row in self.rows():
