@@ -113,6 +113,49 @@ def front_figure(time_s: np.ndarray, front_s_m: np.ndarray, runout_m: float | No
     return fig
 
 
+def profile_figure(result: Any, grid: Grid, path: Any, threshold_kPa: float,
+                   runout_m: float | None) -> Any:
+    """Along the path (AIMEC's long profile): the terrain, and the largest peak pressure and
+    thickness of the cells whose nearest path point falls in each cell-wide bin of s."""
+    from matplotlib.figure import Figure
+
+    from .products import elevation_at
+
+    s_path = np.linspace(0.0, path.length_m, max(2, int(path.length_m / grid.cell_size_m)))
+    z = [elevation_at(result.elevation_m, grid, *path.point_at(float(v))) for v in s_path]
+    ppr = np.asarray(result.peak_pressure_kPa)
+    pft = np.asarray(result.peak_thickness_m)
+    wet = pft > 0
+    fig = Figure(figsize=(7.0, 4.2), dpi=110)
+    ax = fig.add_subplot()
+    ax.plot(s_path, z, color="0.3", label="terrain")
+    ax.set_xlabel("distance along the path s [m]")
+    ax.set_ylabel("elevation [m]")
+    if wet.any():
+        x, y = np.meshgrid(grid.x_centres_m(), grid.y_centres_m())
+        s_cell, _ = path.project(x[wet], y[wet])
+        edges = np.arange(0.0, path.length_m + grid.cell_size_m, grid.cell_size_m)
+        k = np.clip(np.digitize(s_cell, edges) - 1, 0, len(edges) - 2)
+        p_max = np.zeros(len(edges) - 1)
+        h_max = np.zeros(len(edges) - 1)
+        np.maximum.at(p_max, k, ppr[wet])
+        np.maximum.at(h_max, k, pft[wet])
+        mid = 0.5 * (edges[1:] + edges[:-1])
+        ax2 = ax.twinx()
+        ax2.plot(mid, p_max, color="#c62828", label="max peak pressure [kPa]")
+        ax2.plot(mid, h_max * 10, color="#1565c0", ls="--", label="max peak thickness × 10 [m]")
+        ax2.axhline(threshold_kPa, color="#c62828", lw=0.6, ls=":")
+        ax2.set_ylabel("kPa / (10 × m)")
+        h1, l1 = ax.get_legend_handles_labels()
+        h2, l2 = ax2.get_legend_handles_labels()
+        ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper right")
+    if runout_m is not None:
+        ax.axvline(runout_m, color="#d32f2f", ls="--", lw=0.8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
 def budget_figure(result: Any) -> Any:
     """Volume on the grid, out of it, detrained, and the kinetic energy against time."""
     from matplotlib.figure import Figure
@@ -140,7 +183,7 @@ def budget_figure(result: Any) -> Any:
 
 def write_maps(out: Path, result: Any, grid: Grid, *, forest_mask: np.ndarray | None,
                path_xy: tuple[np.ndarray, np.ndarray], summary_doc: dict[str, Any],
-               front: dict[str, np.ndarray]) -> dict[str, Path]:
+               front: dict[str, np.ndarray], path: Any = None) -> dict[str, Path]:
     """Save the maps and plots of a run as PNG in ``out``; returns name → file."""
     out = Path(out)
     files: dict[str, Path] = {}
@@ -153,6 +196,11 @@ def write_maps(out: Path, result: Any, grid: Grid, *, forest_mask: np.ndarray | 
     fig = front_figure(front["time_s"], front["front_s_m"], summary_doc.get("runout_m"))
     files["front_position"] = out / "front_position.png"
     fig.savefig(files["front_position"])
+    if path is not None:
+        fig = profile_figure(result, grid, path, summary_doc.get("pressure_threshold_kPa", 1.0),
+                             summary_doc.get("runout_m"))
+        files["path_profile"] = out / "path_profile.png"
+        fig.savefig(files["path_profile"])
     fig = budget_figure(result)
     files["mass_budget"] = out / "mass_budget.png"
     fig.savefig(files["mass_budget"])

@@ -202,7 +202,7 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
             figs = write_maps(out, result, inputs.grid,
                               forest_mask=None if forest is None else forest.mask,
                               path_xy=(track.x_m, track.y_m), summary_doc=doc,
-                              front=front_table(result, inputs.grid, track))
+                              front=front_table(result, inputs.grid, track), path=track)
             files.extend(figs.values())
             files.append(write_report(out / "report.html", summary_doc=doc,
                                       case_toml=case_toml, figures=figs,

@@ -80,6 +80,8 @@ def write_report(path: Path, *, summary_doc: dict[str, Any], case_toml: str,
         "peak_speed_m_s": "Peak speed.",
         "travel_time_s": "Travel time: first arrival of the flow.",
         "front_position": "Front position along the path against time.",
+        "path_profile": "Long profile along the path: terrain, and the largest peak pressure "
+                        "and thickness across the path at each distance (dotted: threshold).",
         "mass_budget": "Mass budget: volume on and off the grid; kinetic energy (dotted).",
     }
     s = summary_doc
@@ -102,7 +104,7 @@ def write_report(path: Path, *, summary_doc: dict[str, Any], case_toml: str,
         if name in figures:
             parts.append(_figure(captions[name], figures[name]))
     parts.append("<h2>Along the path and over time</h2>")
-    for name in ("front_position", "mass_budget"):
+    for name in ("path_profile", "front_position", "mass_budget"):
         if name in figures:
             parts.append(_figure(captions[name], figures[name]))
     parts.append("<h2>Case (<code>case.toml</code>: re-run with <code>pillarflow simulate "
