@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .._fs import atomic_write_text
 from .._jsonio import to_plain
 from ..errors import ParameterError, PillarflowError
 from ._lammps_loader import new_lammps
@@ -201,10 +202,11 @@ class DemRun:
                          chunk_steps=self.control.chunk_steps)
         self._open()
         if self.rank == 0:
-            data.write_text(data_text(self.system))
-            (self.out_dir / "in.lmp").write_text(deck)
-            (self.out_dir / "config.json").write_text(json.dumps(
-                {"config": self.config.to_dict(), "control": self.control.to_dict()}, indent=1))
+            atomic_write_text(data, data_text(self.system), what="data file")
+            atomic_write_text(self.out_dir / "in.lmp", deck, what="deck")
+            atomic_write_text(self.out_dir / "config.json", json.dumps(
+                {"config": self.config.to_dict(), "control": self.control.to_dict()}, indent=1),
+                what="config")
         # LAMMPS reads data files on rank 0 only, which has just written it
         self._commands(deck)
         self._after_setup()
@@ -394,7 +396,8 @@ class DemRun:
         wall = time.perf_counter() - wall0
         result = self.result(wall_s=wall, lammps_s=self.history.lammps_s - lammps0)
         if self.rank == 0:
-            (self.out_dir / "result.json").write_text(json.dumps(result.to_dict(), indent=1))
+            atomic_write_text(self.out_dir / "result.json", json.dumps(result.to_dict(),
+                                                                      indent=1), what="result")
         return result
 
     def close(self) -> None:

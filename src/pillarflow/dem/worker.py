@@ -11,6 +11,7 @@ import json
 import sys
 from pathlib import Path
 
+from .._fs import atomic_write_text
 from .inputs import DemConfig
 from .runner import DemResult, DemRun, RunControl
 from .units import ReducedUnits
@@ -20,7 +21,7 @@ def write_request(out_dir: Path, config: DemConfig, control: RunControl, units: 
                   *, resume: bool, labels: dict | None = None) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "request.json"
-    path.write_text(json.dumps({
+    atomic_write_text(path, json.dumps({
         "config": config.to_dict(), "control": control.to_dict(), "resume": resume,
         "labels": dict(labels or {}),
         "units": {"grain_diameter_m": units.grain_diameter_m,
