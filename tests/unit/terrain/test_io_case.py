@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -249,3 +251,17 @@ def test_zero_elevation_wedge_is_said_and_dem_nodata_reads_it_as_outside(files, 
     cut = TerrainCase(dem=path, release=files["release"], dem_nodata=0.0).load()
     assert cut.outside_mask[:, 0].all() and cut.outside_mask.sum() == 6
     np.testing.assert_array_equal(cut.elevation_m[:, 0], dem[:, 1])   # nearest valid cell
+
+
+SHARED = Path(__file__).resolve().parents[3].parent / "shared" / "data" / "field"
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="the source rasters (shared/data/field) absent")
+def test_bundled_files_keep_the_source_release_volume_and_forest():
+    src = read_raster(SHARED / "iseesnow_idealized" / "release1HSField5m.asc").values
+    mine = read_raster(field_data_path("iseesnow_25m", "release.asc")).values
+    # block means keep the volume: Σ h dx² over the cropped source = Σ h (5 dx)² coarse
+    assert mine.sum() * 25.0**2 == pytest.approx(src[:300, :1000].sum() * 5.0**2, rel=1e-6)
+    nd = read_raster(SHARED / "norway_forest" / "nD.asc").values[6:346, 6:346]
+    nd_mine = read_raster(field_data_path("norway_forest_20m", "nd_per_m.asc")).values
+    assert nd_mine.mean() == pytest.approx(nd.mean(), abs=1e-4)   # written to 4 decimals
