@@ -116,3 +116,39 @@ def test_readme_runs_as_written(tmp_path):
     # what the blocks wrote, where the README says they write it
     for name in ("table.csv", "fig3a.png", "tidy.csv", "run.nc", "M.csv", "steady_forest.png"):
         assert (tmp_path / name).is_file(), name
+
+
+def _claims(code: str) -> list[tuple[str, list[str]]]:
+    """(expression, the values its comment claims) for lines ``expr   # v1, v2 unit, ...``."""
+    out = []
+    for line in code.splitlines():
+        expr, sep, comment = line.partition("#")
+        if not sep or "=" in expr.replace("==", "") or not expr.strip():
+            continue
+        vals = [v.strip().split()[0] for v in comment.split(",") if v.strip()]
+        if vals and all(re.fullmatch(r"-?[0-9.]+(e-?[0-9]+)?|'[^']*'", v) for v in vals):
+            out.append((expr.strip(), vals))
+    return out
+
+
+def test_quick_start_prints_what_its_comments_claim():
+    import pillarflow as pf
+
+    blocks = [code for _, lang, code in readme_blocks(README.read_text(encoding="utf-8"))
+              if lang == "python"]
+    checked = 0
+    for code in blocks:
+        ns: dict = {"pf": pf}
+        exec(compile(code, "README.md", "exec"), ns)  # noqa: S102 - the README's own code
+        for expr, claimed in _claims(code):
+            got = eval(expr, ns)  # noqa: S307
+            got = got if isinstance(got, tuple) else (got,)
+            assert len(got) == len(claimed), expr
+            for value, text in zip(got, claimed, strict=True):
+                if text.startswith("'"):
+                    assert str(value) == text.strip("'"), (expr, value, text)
+                else:  # as many significant digits as the README prints
+                    digits = len(text.replace("-", "").replace(".", "").lstrip("0"))
+                    assert float(f"{float(value):.{digits}g}") == float(text), (expr, value)
+                checked += 1
+    assert checked >= 4
