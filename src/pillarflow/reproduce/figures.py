@@ -129,7 +129,7 @@ def write_figures(out: CampaignOutputs, fig_dir: Path, gate_runs: Sequence[Any] 
                       "windows (bands along the curves, drawn for steady runs only); inset: "
                       "Q(t) = dM/dt.", plot_runs(list(gate_runs)),
                       "fig3a_scale_records.png"))
-    items.append(("Figs. 3b and 6 — (a) Q̃ against h/d at θ = 29.5°; (b) Q̃/(h/d)^(5/2) "
+    items.append(("Figs. 3b and 6 — (a) Q̃ against h/d at θ = 29.5°; (b) Q̃/(h/d)⁵ᐟ² "
                   "against θ for the slope series at h ≈ 10 d. Dashed: the C_d = 0 fit "
                   "(Eq. 7); solid: the inertial fit (Eq. 8).",
                   plot_flow_fit(out.flow_data, inertial=out.flow_fit_inertial,
@@ -140,7 +140,7 @@ def write_figures(out: CampaignOutputs, fig_dir: Path, gate_runs: Sequence[Any] 
                   "(target h = 10 d).",
                   plot_slope_series(out.flow_table_rows, slope_rows=slope),
                   "fig4_slope_series.png"))
-    items.append(("Fig. 5 — Pouliquen's scaling: Q̃ against (h/d)^(3/2) h/h_stop(θ, χ), "
+    items.append(("Fig. 5 — Pouliquen's scaling: Q̃ against (h/d)³ᐟ² h/h_stop(θ, χ), "
                   "with the slope b fitted on the bare incline.",
                   plot_scaling_fit(out.flow_data, out.scaling_fit,
                                    params=out.stop_fit.params), "fig5_scaling.png"))
