@@ -175,7 +175,8 @@ def analyse_run(record: ScaleRecord | str | Path, *, theta_deg: float | None = N
     record : ScaleRecord or path
         The scale record (a path is read with :func:`read_scale_record`).
     theta_deg, chi_per_cm2, h_over_d, h_mm, gate_mm : float, optional
-        Run conditions; each one given overrides the record's metadata.
+        Run conditions; each one given overrides the record's metadata. ``h_over_d`` and
+        ``h_mm`` are one quantity: give at most one of them.
     params : ModelParams
         Grain, width and gravity values for Q̃, U, Fr and I_b (default the paper's lab).
     options : PlateauOptions, optional
@@ -187,6 +188,8 @@ def analyse_run(record: ScaleRecord | str | Path, *, theta_deg: float | None = N
 
     Raises
     ------
+    ParameterError
+        Both ``h_over_d`` and ``h_mm`` given.
     DataFormatError
         A record too short (in samples or in time) to hold a plateau, or a constant time
         column.
@@ -203,6 +206,10 @@ def analyse_run(record: ScaleRecord | str | Path, *, theta_deg: float | None = N
     opt = options or PlateauOptions()
     if not isinstance(params, ModelParams):
         raise ParameterError(f"params must be a ModelParams, got {type(params).__name__}")
+    if h_over_d is not None and h_mm is not None:
+        raise ParameterError(
+            f"h_over_d = {h_over_d!r} and h_mm = {h_mm!r} are both given; give one of them "
+            "(h_mm = h_over_d × d)")
     src = record.source
     notes: list[str] = list(record.warnings)
     cond = resolve_conditions(

@@ -67,3 +67,11 @@ def test_q_noise_sigma_blind_to_a_linear_trend():
     # independent samples: second differences at lag L have variance 6 σ²
     assert q_noise_sigma(noise + ramp, 50) == pytest.approx(0.01, rel=0.05)
     assert q_noise_sigma(noise, 50) == pytest.approx(0.01, rel=0.05)
+
+
+def test_h_over_d_and_h_mm_together_are_an_error(tmp_path):
+    from pillarflow.errors import ParameterError
+
+    path, _ = _record(tmp_path, lambda t: np.where((t > 5) & (t < 40), 0.2, 0.0))
+    with pytest.raises(ParameterError, match="h_over_d.*h_mm"):
+        analyse_run(path, h_mm=4.0, h_over_d=9.0)
