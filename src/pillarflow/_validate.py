@@ -28,7 +28,7 @@ from .errors import (
 #: share of the machine's available memory one request may take
 MEMORY_SHARE = 0.5
 
-_FLOAT_RE = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
+_FLOAT_RE = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?")
 
 
 def strict_float(text: str) -> float:

@@ -16,7 +16,7 @@ __all__ = ["add_json_flag", "check_outputs", "check_writable", "cli_float", "cli
            "cli_nonnegative_int", "figure_path", "parse_values", "print_json", "strict_float",
            "to_jsonable"]
 
-_INT_RE = re.compile(r"[+-]?\d{1,18}")
+_INT_RE = re.compile(r"[+-]?[0-9]{1,18}")
 
 #: the most points a value list or range may give one option
 MAX_VALUES = 1_000_000
