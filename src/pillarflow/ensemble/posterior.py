@@ -6,6 +6,10 @@ names, best values, standard errors and either the full ``covariance`` (with
 posterior is approximated by the normal N(x̂, Σ) of the Gauss–Newton covariance
 (docs/fitting.md), the usual large-sample result for least squares.
 
+A flow fit whose friction angles came with their uncertainty carries a ``joint`` block:
+(θ1, θ2, I0, β, C_d) with the covariance [[Σθ, Σθ Sᵀ], [S Σθ, C]] (S the sensitivity of
+the estimates to the angles); that joint posterior is used when present.
+
 Fit names map onto the model's parameter names: ``I0`` → ``i0``, ``theta1_0_deg`` →
 ``theta1_deg``; the others (``beta``, ``cd``, ``theta2_deg``, ``lambda``, ``alpha``) are
 already the names of :data:`pillarflow.params.OVERRIDE_KEYS`.
@@ -58,8 +62,43 @@ def _matrix(obj: Any, names: list[str], what: str, src: str) -> np.ndarray:
     return mat
 
 
-def posterior_from_fit(fit: dict[str, Any], source: str = "fit") -> Posterior:
-    """The normal posterior of one fit result dictionary (see the module docstring)."""
+def _value(fit: dict[str, Any], name: str) -> float:
+    names = list(fit.get("param_names") or [])
+    vals = fit.get("values")
+    if name in names and isinstance(vals, list) and len(vals) == len(names):
+        return float(vals[names.index(name)])
+    return float(fit[name])
+
+
+def _joint(fit: dict[str, Any], source: str) -> Posterior | None:
+    """The joint posterior of (θ1, θ2, free parameters) of a flow fit that carries one."""
+    joint = fit.get("joint")
+    if not (isinstance(joint, dict) and joint.get("param_names") and joint.get("covariance")):
+        return None
+    names = list(joint["param_names"])
+    given = [float(v) for v in (joint.get("values") or [])][:len(names)]
+    try:
+        mean = np.array(given + [_value(fit, n) for n in names[len(given):]])
+        cov = _matrix(joint["covariance"], names, "joint covariance", source)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise DataFormatError(f"--posterior = {source!r}: the joint posterior lacks an "
+                              f"entry ({exc})") from None
+    return Posterior(tuple(NAME_MAP.get(n, n) for n in names), mean, cov,
+                     source=f"{source} (joint with the friction angles)")
+
+
+def posterior_from_fit(fit: dict[str, Any], source: str = "fit", *,
+                       joint: bool = True) -> Posterior:
+    """The normal posterior of one fit result dictionary (see the module docstring).
+
+    A flow fit with a ``joint`` block (θ1, θ2 propagated from the stopping fit, with their
+    cross-covariance with I0, β, C_d; docs/fitting.md) gives that joint posterior unless
+    ``joint`` is False.
+    """
+    if joint:
+        post = _joint(fit, source)
+        if post is not None:
+            return post
     names = list(fit.get("param_names") or fit.get("free") or [])
     if not names:
         raise DataFormatError(f"--posterior = {source!r}: the fit has no free parameter")

@@ -45,3 +45,18 @@ def test_not_a_fit_result_is_refused(tmp_path, text):
     with pytest.raises(DataFormatError) as exc:
         load_posterior(p)
     assert "\n" not in str(exc.value)
+
+
+def test_joint_block_with_the_friction_angles_is_used(tmp_path):
+    cov = np.diag([0.01, 0.04, 4.9e-5, 3.2e-4, 2.2e-2])
+    cov[0, 3] = cov[3, 0] = 0.5 * np.sqrt(0.01 * 3.2e-4)
+    fit = {"kind": "flow", "param_names": ["I0", "beta", "cd"], "values": [0.35, 1.5, 2.8],
+           "covariance": cov[2:, 2:].tolist(),
+           "joint": {"param_names": ["theta1_deg", "theta2_deg", "I0", "beta", "cd"],
+                     "values": [22.2, 36.6], "covariance": cov.tolist()}}
+    p = tmp_path / "fit.json"
+    p.write_text(json.dumps(fit))
+    post = load_posterior(p)
+    assert post.names == ("theta1_deg", "theta2_deg", "i0", "beta", "cd")
+    assert np.allclose(post.mean, [22.2, 36.6, 0.35, 1.5, 2.8])
+    assert np.allclose(post.cov, cov)
