@@ -39,6 +39,7 @@ class BedGeometry:
     fx_txx, fx_txy : (ny, nx + 1) T at the x-faces (face i between columns i−1 and i)
     fy_tyy, fy_txy : (ny + 1, nx) T at the y-faces (face j between rows j−1 and j)
     gc3 : (ny, nx) g cos³θ [m/s²]
+    sgx, sgy : (ny, nx) √(g cos³θ T_xx), √(g cos³θ T_yy) [√(m)/s]: the celerities over √H
     """
 
     dx: float
@@ -54,6 +55,8 @@ class BedGeometry:
     fy_tyy: np.ndarray
     fy_txy: np.ndarray
     gc3: np.ndarray
+    sgx: np.ndarray
+    sgy: np.ndarray
 
     @property
     def bed_area_m2(self) -> np.ndarray:
@@ -111,7 +114,8 @@ def bed_geometry(elevation_m: np.ndarray, cell_size_m: float, g_m_s2: float = 9.
     txx = (1.0 - c2 * px * px) / c
     txy = -c2 * px * py / c
     tyy = (1.0 - c2 * py * py) / c
+    gc3 = np.ascontiguousarray(g_m_s2 * c2 * c)
     return BedGeometry(
         dx=dx, z=z, px=px, py=py, cos=np.ascontiguousarray(c), txx=txx, txy=txy, tyy=tyy,
         fx_txx=_faces(txx, 1), fx_txy=_faces(txy, 1), fy_tyy=_faces(tyy, 0),
-        fy_txy=_faces(txy, 0), gc3=np.ascontiguousarray(g_m_s2 * c2 * c))
+        fy_txy=_faces(txy, 0), gc3=gc3, sgx=np.sqrt(gc3 * txx), sgy=np.sqrt(gc3 * tyy))

@@ -15,17 +15,18 @@ with c = cos θ, P = ½ g c h² · c² ... written per cell as P = ½ g c³ H²,
 tensor of :mod:`~pillarflow.terrain.geometry`, |u| the tangent speed
 |u|² = |u_H|² + (∇z·u_H)², and τ the basal friction plus forest drag per bed area.
 
-One step (:func:`step`), four passes over the active rows (``prange``; each pass writes
-only its own rows' cells or faces, so the result does not depend on the thread count):
+One step (in :func:`advance`), three passes over the active rows (``prange``; each pass
+writes only its own rows' cells or faces, so the result does not depend on the thread
+count):
 
-1. primitives u_x, u_y and P of the cells that faces will read;
-2. *inert* flags: dry (H ≤ h_dry) or *held*: at rest (momentum exactly 0) and, with all
+1. primitives u_x, u_y, P and celerities of the cells that faces will read, and their
+   *inert* flags: dry (H ≤ h_dry) or *held*: at rest (momentum exactly 0) and, with all
    its faces locked, the explicit momentum M* of one step would be stopped by the implicit
    friction (c k |M*| ≤ dt τ(0), k = |u|/|u_H| along M*);
-3. face fluxes: a face between two inert cells is *locked* (no mass flux, the centred
+2. face fluxes: a face between two inert cells is *locked* (no mass flux, the centred
    pressure T ½(P_L + P_R)); every other face gets the HLL flux (Davis speeds
    u ∓ √(g c³ T_nn H), T_nn of each cell); the domain edge lets mass out, never in;
-4. update: a held cell whose four faces are locked keeps its state bitwise; every other
+3. update: a held cell whose four faces are locked keeps its state bitwise; every other
    cell takes the explicit flux update, gravity −g c² H ∇z with the new H, then the
    implicit friction and drag (backward Euler on the tangent speed: stops, never
    reverses), detrainment and breakage, and its peaks, arrival time, energies and CFL rate.
@@ -94,25 +95,6 @@ def _edge_flux(h, un, vt, p, tnn, ttn, outward, inert):
     return 0.0, tnn * p, ttn * p
 
 
-@njit(parallel=True, **_JIT)
-def _prims(H, MX, MY, U, V, P, CX, CY, gc3, txx, tyy, r0, r1, plo, phi, h_dry):
-    """u_x, u_y, P = ½ g c³ H² and the celerities √(g c³ T_xx H), √(g c³ T_yy H)."""
-    for r in prange(r0, r1):
-        for i in range(plo[r], phi[r]):
-            hh = H[r, i]
-            if hh > h_dry:
-                inv = 1.0 / hh
-                U[r, i] = MX[r, i] * inv
-                V[r, i] = MY[r, i] * inv
-            else:
-                U[r, i] = 0.0
-                V[r, i] = 0.0
-            w = gc3[r, i] * hh
-            P[r, i] = 0.5 * w * hh
-            CX[r, i] = math.sqrt(txx[r, i] * w)
-            CY[r, i] = math.sqrt(tyy[r, i] * w)
-
-
 @njit(inline="always", **_JIT)
 def _tau0(mu_static, p, use_raster, mu_r, h, gc, chid, beta):
     mus = mu_r if use_raster else mu_static(p, h, chid)
@@ -120,8 +102,11 @@ def _tau0(mu_static, p, use_raster, mu_r, h, gc, chid, beta):
 
 
 @njit(parallel=True, **_JIT)
-def _inert(H, MX, MY, P, INERT, geo_c, px, py, fx_txx, fx_txy, fy_tyy, fy_txy, nbd, mu_r,
-           r0, r1, plo, phi, fp, mu_static, p, use_raster):
+def _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_txx, fx_txy,
+           fy_tyy, fy_txy, nbd, mu_r, r0, r1, plo, phi, fp, mu_static, p, use_raster):
+    """Per cell: u_x, u_y, P = ½ g c³ H², the celerities √(g c³ T_xx H), √(g c³ T_yy H)
+    and the inert flag (dry, or held: at rest and stopped by friction with its faces
+    locked; the neighbours' P from their H)."""
     ny, nx = H.shape
     dt = fp[F_DT]
     dx = fp[F_DX]
@@ -132,31 +117,49 @@ def _inert(H, MX, MY, P, INERT, geo_c, px, py, fx_txx, fx_txy, fy_tyy, fy_txy, n
     for r in prange(r0, r1):
         for i in range(plo[r], phi[r]):
             hh = H[r, i]
+            mx0 = MX[r, i]
+            my0 = MY[r, i]
+            pc = 0.5 * gc3[r, i] * hh * hh
+            P[r, i] = pc
+            sh = math.sqrt(hh)
+            CX[r, i] = sgx[r, i] * sh
+            CY[r, i] = sgy[r, i] * sh
             if hh <= h_dry:
+                U[r, i] = 0.0
+                V[r, i] = 0.0
                 INERT[r, i] = 1
                 continue
-            if MX[r, i] != 0.0 or MY[r, i] != 0.0:
+            inv = 1.0 / hh
+            U[r, i] = mx0 * inv
+            V[r, i] = my0 * inv
+            if mx0 != 0.0 or my0 != 0.0:
                 INERT[r, i] = 0
                 continue
-            pc = P[r, i]
-            pw = 0.5 * (P[r, i - 1] + pc) if i > 0 else pc
-            pe = 0.5 * (P[r, i + 1] + pc) if i < nx - 1 else pc
-            pn = 0.5 * (P[r - 1, i] + pc) if r > 0 else pc
-            ps = 0.5 * (P[r + 1, i] + pc) if r < ny - 1 else pc
+            pw = pc
+            pe = pc
+            pn = pc
+            ps = pc
+            if i > 0:
+                pw = 0.5 * (0.5 * gc3[r, i - 1] * H[r, i - 1] ** 2 + pc)
+            if i < nx - 1:
+                pe = 0.5 * (0.5 * gc3[r, i + 1] * H[r, i + 1] ** 2 + pc)
+            if r > 0:
+                pn = 0.5 * (0.5 * gc3[r - 1, i] * H[r - 1, i] ** 2 + pc)
+            if r < ny - 1:
+                ps = 0.5 * (0.5 * gc3[r + 1, i] * H[r + 1, i] ** 2 + pc)
             c = geo_c[r, i]
             gc2h = g * c * c * hh
             mx = -k * ((fx_txx[r, i + 1] * pe - fx_txx[r, i] * pw)
                        + (fy_txy[r + 1, i] * ps - fy_txy[r, i] * pn)) - dt * gc2h * px[r, i]
             my = -k * ((fx_txy[r, i + 1] * pe - fx_txy[r, i] * pw)
                        + (fy_tyy[r + 1, i] * ps - fy_tyy[r, i] * pn)) - dt * gc2h * py[r, i]
-            m = math.sqrt(mx * mx + my * my)
+            q2 = mx * mx + my * my
             held = True
-            if m > 0.0:
-                slope = (px[r, i] * mx + py[r, i] * my) / m
-                kk = math.sqrt(1.0 + slope * slope)
-                h = c * hh
-                tau0 = _tau0(mu_static, p, use_raster, mu_r[r, i], h, g * c, nbd[r, i], beta)
-                held = c * kk * m <= dt * tau0
+            if q2 > 0.0:
+                pm = px[r, i] * mx + py[r, i] * my
+                tau0 = _tau0(mu_static, p, use_raster, mu_r[r, i], c * hh, g * c, nbd[r, i],
+                             beta)
+                held = c * math.sqrt(q2 + pm * pm) <= dt * tau0
             INERT[r, i] = 1 if held else 0
 
 
@@ -241,7 +244,7 @@ def _raster_voellmy_speed(h, m, dt, gc, g, mu_c, xi_c, chid, beta, cde):
 
 
 @njit(parallel=True, **_JIT)
-def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, diam, mu_r,
+def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam, mu_r,
             xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
             prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster):
     ny, nx = H.shape
@@ -278,10 +281,7 @@ def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, di
                     if hh > h_dry:
                         wlo = min(wlo, i)
                         whi = i + 1
-                        c = geo_c[r, i]
-                        cx = math.sqrt(txx[r, i] * gc3[r, i] * hh)
-                        cy = math.sqrt(tyy[r, i] * gc3[r, i] * hh)
-                        rate = max(rate, (cx + cy) / dx)
+                        rate = max(rate, math.sqrt(hh) * (sgx[r, i] + sgy[r, i]))
                     continue
             c = geo_c[r, i]
             ho = H[r, i]
@@ -302,59 +302,60 @@ def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, di
             gc2h = g * c * c * hn
             mx -= dt * gc2h * px[r, i]
             my -= dt * gc2h * py[r, i]
-            m = math.sqrt(mx * mx + my * my)
+            q2 = mx * mx + my * my
             h = c * hn
             gc = g * c
             chid = nbd[r, i]
             s = 0.0
-            kk = 1.0
-            if m > 0.0:
-                slope = (px[r, i] * mx + py[r, i] * my) / m
-                kk = math.sqrt(1.0 + slope * slope)
-                mt = c * kk * m
-                s_old = mt / h  # the pre-friction tangent speed
-                cde = cd * min(h, hcap) / h
+            vel = 0.0
+            if q2 > 0.0:
+                # tangent momentum h s* = c |M*| k, k = √(1 + (p·M*)²/|M*|²)
+                pm = px[r, i] * mx + py[r, i] * my
+                mt = c * math.sqrt(q2 + pm * pm)
+                cde = cd if h <= hcap else cd * hcap / h
                 if use_raster:
                     s = _raster_voellmy_speed(h, mt, dt, gc, g, mu_r[r, i], xi_r[r, i], chid,
                                               beta, cde)
                     mu_b = mu_r[r, i] + (g * s * s / xi_r[r, i]) / (gc * h)
                 else:
-                    # warm start: the tangent speed before the step
+                    # warm start: the previous tangent speed (|M| k/H, k of this step)
                     s_guess = -1.0
                     if ho > h_dry:
-                        s_guess = kk * math.sqrt(mxo * mxo + myo * myo) / ho
+                        s_guess = mt * math.sqrt((mxo * mxo + myo * myo) / q2) / (c * ho)
                     a = prefactor(p, h, gc, g)
                     s, ok = solve_fast(p, h, mt, dt, gc, a, chid, beta, cde, s_guess)
                     if not ok:
                         s = solve(mu_dmu, mu_static, p, h, mt, dt, gc, a, chid, beta, cde,
                                   s_guess)
                     mu_b = mu_dmu(p, h, s, a, chid)[0]
-                # work of friction + drag over the step, backward Euler: dt τ(s) s =
-                # h s (s* − s); a cell that stops loses its ½ h s*²; split by the two
-                # stresses at s
-                tb = gc * h * mu_b
-                tf = gc * h * beta * chid * h + cde * chid * h * s * s
+                # work of friction and drag over the step (per map area dx², so h A_bed =
+                # H dx²): backward Euler dt τ(s) s, split into its bed and forest parts; a
+                # cell that stops loses its ½ h s*², split in the ratio of τ(0)'s parts
+                fb = gc * mu_b
+                ff = gc * beta * chid * h + cde * chid * s * s
                 if s > 0.0:
-                    de = h * s * (s_old - s) * area0 / c
-                else:
-                    de = 0.5 * h * s_old * s_old * area0 / c
-                tt = tb + tf
-                if tt > 0.0:
-                    ebed += de * tb / tt
-                    efor += de * tf / tt
+                    w = s * dt * hn
+                    ebed += w * fb
+                    efor += w * ff
+                elif fb + ff > 0.0:
+                    e_stop = 0.5 * mt * mt / (c * h) / (fb + ff)
+                    ebed += e_stop * fb
+                    efor += e_stop * ff
                 if s > 0.0 and kdet > 0.0 and chid > 0.0:
                     dh = min(dt * kdet / (rho * s), h)
-                    vdet += dh * area0 / c
-                    efor += 0.5 * dh * s * s * area0 / c
+                    vdet += dh / c
+                    efor += 0.5 * dh / c * s * s
                     detr[r, i] += dh
                     h -= dh
                     hn = h / c
                     H[r, i] = hn
                 if hn <= h_dry:
                     s = 0.0
-                scale = (hn * s / kk) / m
+                inv = c / mt
+                scale = hn * s * inv  # |M| = H s / k
                 MX[r, i] = mx * scale
                 MY[r, i] = my * scale
+                vel = (abs(mx) + abs(my)) * s * inv
             else:
                 MX[r, i] = 0.0
                 MY[r, i] = 0.0
@@ -373,16 +374,12 @@ def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, di
                     smax[r, i] = s
                 if h > harr and math.isnan(tarr[r, i]):
                     tarr[r, i] = t_new
-                ux = MX[r, i] / hn
-                uy = MY[r, i] / hn
-                cx = math.sqrt(txx[r, i] * gc3[r, i] * hn)
-                cy = math.sqrt(tyy[r, i] * gc3[r, i] * hn)
-                rate = max(rate, (abs(ux) + cx + abs(uy) + cy) / dx)
-        rowred[R_RATE, r] = rate
+                rate = max(rate, vel + math.sqrt(hn) * (sgx[r, i] + sgy[r, i]))
+        rowred[R_RATE, r] = rate / dx
         rowred[R_KE, r] = ke
-        rowred[R_EBED, r] = ebed
-        rowred[R_EFOR, r] = efor
-        rowred[R_DET, r] = vdet
+        rowred[R_EBED, r] = ebed * area0
+        rowred[R_EFOR, r] = efor * area0
+        rowred[R_DET, r] = vdet * area0
         rowred[R_WLO, r] = wlo
         rowred[R_WHI, r] = whi
 
@@ -447,7 +444,7 @@ def wet_bounds(H, h_dry, rowred):
 
 
 @njit(**_JIT)
-def initial_rate(H, MX, MY, txx, tyy, gc3, dx, h_dry):
+def initial_rate(H, MX, MY, sgx, sgy, dx, h_dry):
     """CFL rate max((|u_x| + c_x + |u_y| + c_y)/dx) of a state."""
     ny, nx = H.shape
     rate = 0.0
@@ -455,17 +452,16 @@ def initial_rate(H, MX, MY, txx, tyy, gc3, dx, h_dry):
         for i in range(nx):
             hh = H[r, i]
             if hh > h_dry:
-                cx = math.sqrt(txx[r, i] * gc3[r, i] * hh)
-                cy = math.sqrt(tyy[r, i] * gc3[r, i] * hh)
-                rate = max(rate, (abs(MX[r, i] / hh) + cx + abs(MY[r, i] / hh) + cy) / dx)
-    return rate
+                rate = max(rate, (abs(MX[r, i]) + abs(MY[r, i])) / hh
+                           + math.sqrt(hh) * (sgx[r, i] + sgy[r, i]))
+    return rate / dx
 
 
 @njit(**_JIT)
-def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, fx_txx, fx_txy,
-            fy_tyy, fy_txy, gc3, nbd, diam, mu_r, xi_r, hmax, smax, tarr, detr, broken, lo,
-            hi, plo, phi, rowred, fp, acc, rec, t_chunk, t_end, ke_frac, max_steps,
-            prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster):
+def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, fx_txx,
+            fx_txy, fy_tyy, fy_txy, gc3, sgx, sgy, nbd, diam, mu_r, xi_r, hmax, smax, tarr,
+            detr, broken, lo, hi, plo, phi, rowred, fp, acc, rec, t_chunk, t_end, ke_frac,
+            max_steps, prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster):
     """Steps until the time passes ``t_chunk`` (the step is not shortened for it), reaches
     ``t_end``, the kinetic energy falls below ``ke_frac`` of its peak, the grid empties, or
     ``max_steps`` (the record buffer) is full.
@@ -491,9 +487,9 @@ def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, 
             dt = t_end - t
         fp[F_DT] = dt
         fp[F_T] = t
-        _prims(H, MX, MY, U, V, P, CX, CY, gc3, txx, tyy, p0, p1, plo, phi, fp[F_HDRY])
-        _inert(H, MX, MY, P, INERT, geo_c, px, py, fx_txx, fx_txy, fy_tyy, fy_txy, nbd, mu_r,
-               p0, p1, plo, phi, fp, mu_static, p, use_raster)
+        _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_txx,
+               fx_txy, fy_tyy, fy_txy, nbd, mu_r, p0, p1, plo, phi, fp, mu_static, p,
+               use_raster)
         _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
                 rowred)
         vout = 0.0
@@ -502,7 +498,7 @@ def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, 
         for j in range(ny):
             rowred[R_WLO, j] = nx
             rowred[R_WHI, j] = 0
-        _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, gc3, nbd, diam, mu_r,
+        _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam, mu_r,
                 xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
                 prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster)
         rate = 0.0

@@ -81,8 +81,8 @@ class TerrainScenario:
         fp[kn.F_CFL] = self.cfl
         self.fp = fp
         self.acc = np.zeros(8)
-        self.acc[1] = kn.initial_rate(self.H, self.MX, self.MY, self.geo.txx, self.geo.tyy,
-                                      self.geo.gc3, self.geo.dx, self.h_dry_m)
+        self.acc[1] = kn.initial_rate(self.H, self.MX, self.MY, self.geo.sgx, self.geo.sgy,
+                                      self.geo.dx, self.h_dry_m)
         kn.wet_bounds(self.H, self.h_dry_m, self.work["rowred"])
 
     # -- the time loop's interface ---------------------------------------------------
@@ -99,7 +99,7 @@ class TerrainScenario:
             self.H, self.MX, self.MY, w["U"], w["V"], w["P"], w["CX"], w["CY"], w["INERT"],
             w["FX"], w["FY"],
             g.cos, g.px, g.py, g.txx, g.txy, g.tyy, g.fx_txx, g.fx_txy, g.fy_tyy, g.fy_txy,
-            g.gc3, self.nbd, self.diam, self.mu_r, self.xi_r, self.hmax, self.smax,
+            g.gc3, g.sgx, g.sgy, self.nbd, self.diam, self.mu_r, self.xi_r, self.hmax, self.smax,
             self.tarr, self.detr, self.broken, w["lo"], w["hi"], w["plo"], w["phi"],
             w["rowred"], self.fp, self.acc, rec, float(t_chunk), float(t_end),
             float(ke_frac), int(max_steps), law.prefactor, law.mu_dmu, law.mu_static,
