@@ -173,12 +173,14 @@ def detect_steady_window(series: FlowRateSeries,
     q_hi = float(np.percentile(q, 95))
     noise = q_noise_sigma(q, series.window)
     moved = float(series.mass_kg[-1] - series.mass_kg[0])
-    if not q_hi > 0:
-        return SteadyWindow(nan, nan, nan, nan, nan, False, "no flow: M(t) never rises")
-    if not q_hi > 5 * noise:
+    q_peak = float(np.max(q))
+    # a flow shows in Q(t) above its noise, or (a short pulse) in the mass it moved
+    if not (q_hi > 5 * noise or moved > 5 * noise * series.window * series.dt_s):
+        if not (q_hi > 0 or moved > 0):
+            return SteadyWindow(nan, nan, nan, nan, nan, False, "no flow: M(t) never rises")
         return SteadyWindow(nan, nan, nan, noise, nan, False,
                             f"no flow: Q(t) stays within noise (95th percentile {q_hi:.3g} "
-                            f"kg/s, sigma_Q = {noise:.3g} kg/s)")
+                            f"kg/s, sigma_Q = {noise:.3g} kg/s, {moved:.3g} kg moved)")
     high = q > 0.5 * q_hi
     ref = float(np.median(q[high]))
     sigma = robust_sigma(q[high] - ref)
@@ -205,7 +207,7 @@ def detect_steady_window(series: FlowRateSeries,
     if i1 <= i0:
         return SteadyWindow(nan, nan, ref, sigma, nan, False,
                             f"no plateau: Q(t) never holds a steady value (peak "
-                            f"{q_hi:.3g} kg/s, {moved:.3g} kg moved)")
+                            f"{q_peak:.3g} kg/s, {moved:.3g} kg moved)")
     t0, t1 = float(t[i0]), float(t[i1])
     part = q[i0:i1 + 1]
     ref = float(np.median(part))
@@ -214,16 +216,16 @@ def detect_steady_window(series: FlowRateSeries,
     drift = float(slope * (t1 - t0) / ref) if ref != 0 else nan
     reason = ""
     if not ref > 5 * noise:
-        reason = (f"no plateau: the flow (peak {q_hi:.3g} kg/s, {moved:.3g} kg moved) never "
+        reason = (f"no plateau: the flow (peak {q_peak:.3g} kg/s, {moved:.3g} kg moved) never "
                   f"holds a level above noise (steadiest stretch at {ref:.3g} kg/s, "
                   f"sigma_Q = {noise:.3g} kg/s)")
     elif t1 - t0 < opt.min_plateau_s:
         reason = (f"no plateau: the steadiest stretch lasts {t1 - t0:.3g} s, less than "
-                  f"min_plateau_s = {opt.min_plateau_s:g} s (peak {q_hi:.3g} kg/s, "
+                  f"min_plateau_s = {opt.min_plateau_s:g} s (peak {q_peak:.3g} kg/s, "
                   f"{moved:.3g} kg moved)")
     elif abs(drift) > opt.max_drift:
         reason = (f"no plateau: Q drifts by {100 * drift:+.1f} % across the window "
-                  f"(max_drift = {100 * opt.max_drift:g} %; peak {q_hi:.3g} kg/s, "
+                  f"(max_drift = {100 * opt.max_drift:g} %; peak {q_peak:.3g} kg/s, "
                   f"{moved:.3g} kg moved)")
     return SteadyWindow(t0, t1, ref, sigma, drift, reason == "", reason)
 

@@ -75,3 +75,13 @@ def test_h_over_d_and_h_mm_together_are_an_error(tmp_path):
     path, _ = _record(tmp_path, lambda t: np.where((t > 5) & (t < 40), 0.2, 0.0))
     with pytest.raises(ParameterError, match="h_over_d.*h_mm"):
         analyse_run(path, h_mm=4.0, h_over_d=9.0)
+
+
+def test_a_short_pulse_that_moved_grains_is_not_no_flow(tmp_path):
+    # 1.5 s of flow in a 47 s record: the 95th percentile of Q is ~0, the mass moved is not
+    path, moved = _record(tmp_path, lambda t: np.where((t > 10) & (t < 11.5), 0.2, 0.0))
+    assert moved > 0.25
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = analyse_run(path)
+    assert not res.steady and not res.reason.startswith("no flow"), res.reason
