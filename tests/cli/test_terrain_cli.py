@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 
 import numpy as np
@@ -255,3 +256,28 @@ def test_nodata_frame_of_the_dem_is_outside_the_domain(tmp_path, capsys):
     assert np.all(np.isnan(peak.values[:, -2:])) and np.all(np.isfinite(peak.values[:, :-2]))
     doc = json.loads(cap.out)
     assert doc["mass_balance_rel_error"] < 1e-10
+
+
+@pytest.mark.parametrize("forest", [
+    ["--forest-mask", "{mask}", "--stems-per-ha", "800", "--tree-diameter-m", "0.25"],
+    ["--forest-nd-per-m", "0.02"],
+    ["--forest-stems-per-m2", "0.08", "--tree-diameter-cm", "25"],
+])
+def test_forest_inputs_and_a_polygon_release(tmp_path, capsys, forest):
+    f = _grid_files(tmp_path)
+    g = read_raster(f["dem"]).grid
+    mask = np.zeros(g.shape)
+    mask[:, 8:12] = 1.0
+    f["mask"] = str(write_raster(tmp_path / "mask.asc", mask, g))
+    poly = tmp_path / "rel.geojson"
+    poly.write_text(json.dumps({"type": "Feature", "properties": {}, "geometry": {
+        "type": "Polygon", "coordinates": [[[10, 40], [40, 40], [40, 70], [10, 70], [10, 40]]]}}))
+    out = tmp_path / "o"
+    assert main(["simulate", "terrain", "--dem", f["dem"], "--release", str(poly),
+                 "--release-thickness-m", "1.5", *[a.format(**f) for a in forest],
+                 "--t-end-s", "20", "--out", str(out), "--json", "--no-maps"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["forest_cells"] > 0
+    # three by three cells of 10 m, 1.5 m thick, on a 31° slope (A_bed = dx²/cos θ)
+    cos = 1.0 / math.sqrt(1.0 + 0.6**2)
+    assert doc["released_volume_m3"] == pytest.approx(9 * 100.0 * 1.5 / cos, rel=1e-9)
