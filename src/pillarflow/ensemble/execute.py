@@ -227,7 +227,12 @@ class EnsembleRun:
 
 
 def chunks_of(sample: Sample, size: int) -> list[list[tuple[int, dict[str, Any]]]]:
-    return [[(i, sample.member(i)) for i in range(s, min(s + size, sample.n))]
+    """Consecutive members' (index, inputs) in chunks of ``size`` (plain Python values)."""
+    cols = {k: v.tolist() for k, v in sample.values.items()}
+    names = list(cols)
+    rows = [dict(zip(names, vals, strict=True)) for vals in zip(*cols.values(), strict=True)] \
+        if names else [{} for _ in range(sample.n)]
+    return [[(i, rows[i]) for i in range(s, min(s + size, sample.n))]
             for s in range(0, sample.n, size)]
 
 

@@ -195,6 +195,19 @@ class SteadyScenario:
         outs: list[MemberOutput | Exception] = []
         arrs = [np.empty(2) for _ in range(5)]
         code = np.empty(2, dtype=np.int8)
+        # scalars as the parameter objects compute them (math.tan, not a SIMD np.tan, so
+        # that every number equals pillarflow.predict's to the last bit)
+        lst = {k: v.tolist() for k, v in cols.items()}
+        mu1s = [math.tan(math.radians(x)) for x in lst["theta1_deg"]]
+        mu2s = [math.tan(math.radians(x)) for x in lst["theta2_deg"]]
+        rho_w = [p * r * w for p, r, w in zip(lst["phi"], lst["rho_grain_kg_m3"],
+                                              lst["width_m"], strict=True)]
+        theta2 = np.radians(np.repeat(cols["theta_deg"][:, None], 2, axis=1))
+        h2 = np.repeat((cols["h_over_d"] * cols["grain_diameter_m"])[:, None], 2, axis=1)
+        chi2 = np.column_stack([chi, np.zeros_like(chi)]) * PER_CM2
+        i0, beta, cd = lst["i0"], lst["beta"], lst["cd"]
+        big_d, d, phi, g = (lst[k] for k in ("pillar_diameter_m", "grain_diameter_m", "phi",
+                                             "g_m_s2"))
         for j, inp in enumerate(inputs):
             if not ok[j]:
                 try:
@@ -202,21 +215,14 @@ class SteadyScenario:
                 except Exception as exc:  # noqa: BLE001 - recorded by the executor
                     outs.append(exc)
                 continue
-            c = {k: float(v[j]) for k, v in cols.items()}
-            mu1 = math.tan(math.radians(c["theta1_deg"]))
-            dmu = math.tan(math.radians(c["theta2_deg"])) - mu1
-            theta = np.radians(np.array([c["theta_deg"], c["theta_deg"]]))
-            h = np.array([c["h_over_d"], c["h_over_d"]]) * c["grain_diameter_m"]
-            chis = np.array([chi[j], 0.0]) * PER_CM2
             _cubic.solve_steady_kernel(
-                theta, h, chis, mu1, dmu, c["i0"], c["beta"], c["cd"],
-                c["pillar_diameter_m"], c["grain_diameter_m"], c["phi"], c["g_m_s2"],
-                c["phi"] * c["rho_grain_kg_m3"] * c["width_m"], *arrs, code)
+                theta2[j], h2[j], chi2[j], mu1s[j], mu2s[j] - mu1s[j], i0[j], beta[j], cd[j],
+                big_d[j], d[j], phi[j], g[j], rho_w[j], *arrs, code)
             u, q, _, fr, _ = arrs
             if code[0] == _cubic.ACCELERATING or not math.isfinite(q[0]):
                 outs.append(ParameterError(
                     f"no steady state: the flow accelerates at theta_deg = "
-                    f"{c['theta_deg']:g} with these parameters"))
+                    f"{lst['theta_deg'][j]:g} with these parameters"))
                 continue
             q0 = float(q[1])
             outs.append(MemberOutput({"Q_tilde": float(q[0]), "U_m_s": float(u[0]),

@@ -136,7 +136,6 @@ class Reducer:
         area_names = tuple(f"area_{lab}_m2" for thr in fields.values() for lab, _ in thr)
         self.scalar_names = tuple(scalar_names) + area_names
         self.values: dict[str, list[float]] = {k: [] for k in self.scalar_names}
-        self.inputs: dict[str, list[Any]] = {}
         self.indices: list[int] = []
         self.failures: list[dict[str, Any]] = []
         self.history: list[dict[str, Any]] = []
@@ -170,8 +169,6 @@ class Reducer:
                 scal[f"area_{lab}_m2"] = k * self.cell_area_m2
         for k in self.scalar_names:
             self.values[k].append(float(scal.get(k, math.nan)))
-        for k, v in rec.inputs.items():
-            self.inputs.setdefault(k, []).append(v)
         self.indices.append(rec.index)
         if self.n_done % self.history_every == 0:
             self._record()
