@@ -195,3 +195,22 @@ def test_steady_batch_equals_member_by_member_runs_and_failures():
         assert np.array_equal(np.array(list(got.scalars.values())),
                               np.array(list(ref.scalars.values())), equal_nan=True)
     assert 20 < n_fail < 380  # both paths exercised
+
+
+def test_existing_scheduler_by_address_and_by_file_gives_the_same_maps(serial, tmp_path):
+    import logging
+
+    from distributed import LocalCluster
+
+    ref, _ = serial
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                      dashboard_address=None, silence_logs=logging.ERROR) as cluster:
+        res = run_ensemble(SyntheticField(), members=24, seed=5, vary=VARY,
+                           scheduler=cluster.scheduler_address, progress=None)
+        _same(ref, res)
+        assert res.workers == 2
+        sched = tmp_path / "scheduler.json"
+        sched.write_text(json.dumps({"address": cluster.scheduler_address}))
+        res = run_ensemble(SyntheticField(), members=24, seed=5, vary=VARY,
+                           scheduler=str(sched), progress=None)
+        _same(ref, res)

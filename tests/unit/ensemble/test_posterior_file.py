@@ -60,3 +60,25 @@ def test_joint_block_with_the_friction_angles_is_used(tmp_path):
     assert post.names == ("theta1_deg", "theta2_deg", "i0", "beta", "cd")
     assert np.allclose(post.mean, [22.2, 36.6, 0.35, 1.5, 2.8])
     assert np.allclose(post.cov, cov)
+
+
+def test_posterior_of_a_real_flow_fit_with_uncertain_angles(tmp_path):
+    from pillarflow.fitting import FrictionAngles, fit_flow_sequence, synthetic_flow
+
+    ang = FrictionAngles.from_std(theta1_deg=22.2, theta2_deg=36.6, theta1_std_deg=0.1,
+                                  theta2_std_deg=0.8, correlation=0.5)
+    fit = fit_flow_sequence(synthetic_flow(seed=1), n_boot=0, angles=ang)
+    p = tmp_path / "fit.json"
+    p.write_text(json.dumps(fit.to_dict()))
+    post = load_posterior(p)
+    names = list(post.names)
+    assert names[:2] == ["theta1_deg", "theta2_deg"] and set(names[2:]) == {"i0", "beta", "cd"}
+    assert np.allclose(post.mean[:2], [22.2, 36.6])
+    j = {"i0": "I0", "beta": "beta", "cd": "cd"}
+    for k, n in enumerate(names[2:], start=2):
+        assert post.mean[k] == pytest.approx(fit.value(j[n]))
+    # the fit's own block is the lower-right of the joint covariance
+    lo = post.cov[2:, 2:]
+    order = [fit.free_names.index(j[n]) for n in names[2:]]
+    assert np.allclose(lo, np.asarray(fit.covariance)[np.ix_(order, order)], rtol=1e-9)
+    assert post.cov[0, 1] == pytest.approx(0.5 * 0.1 * 0.8)
