@@ -206,8 +206,12 @@ def open_backend(*, workers: int | None = None, scheduler: str | None = None,
         n = len(cl.scheduler_info().get("workers", {}))
         return Backend(cl, None, n, owns=True)
     n = int(workers) if workers is not None else available_cores()
+    extra: dict[str, Any] = {}
+    if processes:  # one core per worker: no numba/BLAS thread pools fighting over cores
+        extra["env"] = {k: "1" for k in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS",
+                                         "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=None, silence_logs=logging.ERROR, **extra)
     cl = Client(cluster, set_as_default=False)
     return Backend(cl, cluster, n, owns=True)
 
