@@ -91,7 +91,9 @@ def test_fig3a_draws_window_and_fit_only_for_steady_runs():
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert any("not steady" in t for t in labels)
     inset = ax.child_axes[0]
-    assert inset.get_ylabel() == "" and inset.get_title()  # label clear of the ticks
+    # the label inside the inset, clear of its ticks (it overlapped them as a y label)
+    assert inset.get_ylabel() == ""
+    assert any("dM/dt" in t.get_text() for t in inset.texts)
     assert len(inset.collections) == 1  # one ⟨Q⟩ line in Q(t)
 
 

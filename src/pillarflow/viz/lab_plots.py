@@ -72,13 +72,15 @@ def _draw_q(ax: Axes, runs: list[RunResult], colours: list[object], small: bool)
             ax.hlines(run.Q_kg_s, run.t_start_s, run.t_end_s, colors=["k"], linestyles="--",
                       lw=0.8)
     if small:
-        # the label as a title: beside the ticks it collides with them in a small inset
-        ax.set_title("Q = dM/dt (kg/s)", fontsize=7, pad=2)
+        # the label inside the inset's top: beside the ticks it collided with them, and
+        # above the inset the main curves cross it
+        ax.text(0.03, 0.96, "Q = dM/dt (kg/s)", fontsize=7, va="top", ha="left",
+                transform=ax.transAxes)
         ax.set_xlabel("t (s)", fontsize=7, labelpad=1)
         ax.tick_params(labelsize=6, pad=1.5)
         ax.locator_params(axis="y", nbins=4)
         lo, hi = ax.get_ylim()
-        ax.set_ylim(lo, hi + 0.15 * (hi - lo))  # headroom: the window ticks clear the title
+        ax.set_ylim(lo, hi + 0.3 * (hi - lo))  # headroom for the label above the curves
     else:
         ax.set_xlabel("t (s)")
         ax.set_ylabel("Q = dM/dt (kg/s)")
