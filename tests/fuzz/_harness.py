@@ -24,7 +24,7 @@ from pillarflow.cli import main
 ERROR_LINE = re.compile(r"^pillarflow( [a-z][a-z -]*)?: error: \S.*$")
 
 
-class Hang(Exception):
+class Hang(BaseException):
     """A case ran past its time limit."""
 
 

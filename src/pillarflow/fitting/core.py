@@ -38,6 +38,7 @@ import numpy as np
 from scipy import stats
 from scipy.optimize import least_squares
 
+from .._validate import check_seed
 from ..errors import ConvergenceError, ParameterError, RequestTooLargeError
 
 #: most bootstrap resamples one fit may take (each is a full refit)
@@ -214,7 +215,7 @@ def bootstrap(fun: ResidualFn, resid: np.ndarray, x_opt: np.ndarray,
               lower: Sequence[float], upper: Sequence[float], x_scale: Sequence[float],
               n_boot: int, seed: int | None, *, weighted: bool) -> np.ndarray:
     """Residual bootstrap of one fit: samples (n_boot, p), NaN rows where a refit failed."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed("seed", seed))
     draws = residual_draws(resid, x_opt.size, n_boot, rng, weighted)
     samples = np.full((n_boot, x_opt.size), np.nan)
     for b in range(n_boot):

@@ -17,7 +17,7 @@ import numpy as np
 import xarray as xr
 
 from .._fs import atomic_path, atomic_write_text, check_writable
-from .._validate import check_range, scalar
+from .._validate import check_range, check_seed, scalar
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -47,6 +47,7 @@ class ScaleNoise:
         check_range("spike_probability", scalar("spike_probability", self.spike_probability),
                     0.0, 1.0, low_inclusive=True, high_inclusive=True)
         check_range("spike_kg", scalar("spike_kg", self.spike_kg), 0.0, low_inclusive=True)
+        check_seed("seed", self.seed)
 
     def apply(self, mass_kg: np.ndarray) -> np.ndarray:
         """The noisy reading of the true masses ``mass_kg``."""
