@@ -28,6 +28,9 @@ from ..errors import DataFormatError, ParameterError, PillarflowWarning
 ASCII_SUFFIXES = (".asc", ".txt", ".grd")
 """File endings read and written as ESRI ASCII grids."""
 
+_ASCII_KEYS = frozenset({"ncols", "nrows", "xllcorner", "xllcenter", "yllcorner", "yllcenter",
+                         "cellsize", "dx", "dy", "nodata_value"})
+
 NODATA_OUT = -9999.0
 """NODATA value written into output rasters."""
 
@@ -166,7 +169,7 @@ def _read_ascii(path: Path, what: str) -> Raster:
     n_head = 0
     for line in lines[:10]:
         parts = line.split()
-        if len(parts) == 2 and parts[0][:1].isalpha():
+        if len(parts) == 2 and parts[0].lower() in _ASCII_KEYS:
             header[parts[0].lower()] = parts[1]
             n_head += 1
         else:

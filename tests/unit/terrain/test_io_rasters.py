@@ -214,3 +214,10 @@ def test_polygon_outside_the_terrain_is_named(tmp_path):
     p.write_text(json.dumps({"type": "Polygon", "coordinates": [_rect(500, 500, 600, 600)]}))
     with pytest.raises(ParameterError, match="lies outside the terrain"):
         rasterize_polygons(p, GRID, 1.0, "--release")
+
+
+def test_a_two_column_grid_with_nan_values_is_not_taken_for_header(tmp_path):
+    p = tmp_path / "two.asc"
+    p.write_text("ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\nnan nan\n1 2\n")
+    r = read_raster(p)
+    assert r.nodata_count == 2 and r.values[1, 1] == 2.0
