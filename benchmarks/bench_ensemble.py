@@ -5,6 +5,8 @@ process per core, started and warmed up before the clock starts):
 
 1. members of ≳ 1 s (the virtual lab chute, nx = 250): N members on 1 worker and on 2
    workers — throughput (members/s) and the speed-up T1/T2 (target ≥ 1.7 on 2 cores);
+   ``--member field --case CASE.toml``: a terrain case instead (varying μ and the stem
+   density); ``--member busy``: a fixed CPU load (the executor without the physics);
 2. dask's overhead per member on 1 worker: (wall − Σ member compute time)/N, as a share
    of the mean member time (target ≤ 2 %); it includes scheduling, transfer of inputs and
    results, and the streaming reduction in the client;
@@ -22,7 +24,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
+import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
@@ -71,6 +76,26 @@ def _warm() -> float:
     return time.perf_counter() - t0
 
 
+NORWAY = Path(__file__).resolve().parents[2] / "shared" / "data" / "field" / "norway_forest"
+
+
+def _norway_case() -> str:
+    """A case file of the forested Norwegian path (354 × 354 cells of 5 m, 1 m release,
+    n D raster, Voellmy μ = 0.155, ξ = 4000 m/s², 200 s), as bench_terrain.py runs it."""
+    path = Path(tempfile.mkdtemp(prefix="bench_ensemble_case_")) / "case.toml"
+    path.write_text(f'dem = "{NORWAY / "dem_5m_sn1.asc"}"\n'
+                    f'release = "{NORWAY / "rel_sn1.asc"}"\n'
+                    f'forest_nd_per_m = "{NORWAY / "nD.asc"}"\n'
+                    't_end_s = 200.0\n[friction_params]\nmu = 0.155\nxi_m_s2 = 4000.0\n')
+    return str(path)
+
+
+def _warm_member(scenario) -> float:
+    t0 = time.perf_counter()
+    scenario.run({})
+    return time.perf_counter() - t0
+
+
 def _cluster(n: int):
     import logging
 
@@ -83,17 +108,17 @@ def _cluster(n: int):
     return cluster, client
 
 
-def _run(scenario, vary, n, seed, client, chunk_size=None):
+def _run(scenario, vary, n, seed, client, chunk_size=None, out=None):
     from pillarflow.ensemble import run_ensemble
 
-    t0 = time.perf_counter()
     res = run_ensemble(scenario, members=n, seed=seed, vary=vary, client=client,
-                       chunk_size=chunk_size, progress=None, report=False)
-    wall = time.perf_counter() - t0
+                       chunk_size=chunk_size, progress=None, report=False, out=out)
+    wall = res.run.wall_s  # the members' execution and reduction, not the final files
     member = float(np.sum(res.run.member_wall_s))
     return {"members": n, "wall_s": wall, "members_per_s": n / wall,
             "member_compute_s": member, "mean_member_s": member / n,
             "overhead_per_member_s": (wall - member / max(res.workers, 1)) / n,
+            "client_reduce_cache_per_member_s": res.run.client_s / n,
             "failed": res.members_failed, "chunk_size": res.chunk_size}
 
 
@@ -102,8 +127,12 @@ def main() -> None:
     ap.add_argument("--members", type=int, default=8, help="lab members per run")
     ap.add_argument("--nx", type=int, default=250, help="cells of the lab chute")
     ap.add_argument("--steady", type=int, default=4000, help="steady members")
-    ap.add_argument("--member", choices=["lab", "busy"], default="lab",
-                    help="long members: the virtual lab (default) or a fixed CPU load")
+    ap.add_argument("--member", choices=["lab", "busy", "field"], default="lab",
+                    help="long members: the virtual lab (default), a fixed CPU load, or "
+                         "the terrain case --case (cached to a temporary directory)")
+    ap.add_argument("--case", default=None,
+                    help="terrain case file for --member field (default: the forested "
+                         "Norwegian path of shared/data/field/norway_forest)")
     ap.add_argument("--busy-repeats", type=int, default=25,
                     help="work of a busy member (25 ~ 1 s here)")
     args = ap.parse_args()
@@ -114,13 +143,24 @@ def main() -> None:
         lab = LabScenario(config=(("theta_deg", 29.5), ("chi_per_cm2", 0.51),
                                   ("nx", args.nx)))
         vary = ["theta_deg=28.5:30.5", "gate_mm=5:6"]
+    elif args.member == "field":
+        from pillarflow.ensemble.members import make_scenario
+
+        case = args.case or _norway_case()
+        lab, vary = make_scenario("terrain", case), ["mu=0.14:0.2", "forest_scale=0.5:1.5"]
     else:
         lab, vary = BusyMember(args.busy_repeats), ["k=0:1"]
     out["long_member"] = args.member
     for w in (1, 2):
         cluster, client = _cluster(w)
         try:
-            out[f"lab_{w}_workers"] = _run(lab, vary, args.members, 1, client)
+            client.run(_warm_member, lab)  # compile / load the member's kernels everywhere
+            tmp = tempfile.mkdtemp(prefix="bench_ensemble_")
+            try:  # with the cache on disk, as a real run
+                out[f"lab_{w}_workers"] = _run(lab, vary, args.members, 1, client,
+                                               out=Path(tmp) / "ens")
+            finally:
+                shutil.rmtree(tmp, ignore_errors=True)
             if w == 1:
                 svary = ["theta_deg=28:31", "beta=1.3:1.7", "cd=2:4"]
                 out["steady_chunked"] = _run("steady", svary, args.steady, 2, client)

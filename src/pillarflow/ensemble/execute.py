@@ -228,6 +228,8 @@ class EnsembleRun:
     wall_s: float
     cache: MemberCache | None
     member_wall_s: list[float] = field(default_factory=list)
+    client_s: float = 0.0
+    """Time the client spent reducing and caching results [s] (serial, in this process)."""
 
 
 def chunks_of(sample: Sample, size: int) -> list[list[tuple[int, dict[str, Any]]]]:
@@ -265,17 +267,23 @@ def execute(scenario: Scenario, sample: Sample, *, cache: MemberCache | None = N
     walls: list[float] = []
     fields = tuple(scenario.field_names) if shape else ()
 
+    client_s = [0.0]
+
     def feed(recs: list[MemberRecord]) -> None:
+        t = time.perf_counter()
         for r in recs:
             red.add(r)
             walls.append(r.wall_s)
         bar.update(red.n_done, red.n_failed)
+        client_s[0] += time.perf_counter() - t
         if on_progress is not None:
             on_progress(red.n_done, red.n_failed, sample.n)
 
     def store(c: int, recs: list[MemberRecord]) -> None:
         if cache is not None:
+            t = time.perf_counter()
             cache.save(c, recs, fields, shape)
+            client_s[0] += time.perf_counter() - t
 
     cached = {c for c in range(len(chunks)) if cache is not None and cache.has(c)
               and not (retry_failed and cache.has_failures(c))}
@@ -293,7 +301,7 @@ def execute(scenario: Scenario, sample: Sample, *, cache: MemberCache | None = N
     red.finish()
     bar.update(red.n_done, red.n_failed, final=True)
     return EnsembleRun(red, sample, size, len(chunks), backend.workers,
-                       time.perf_counter() - t0, cache, walls)
+                       time.perf_counter() - t0, cache, walls, client_s[0])
 
 
 def _execute_dask(backend: Backend, scenario: Scenario, chunks: list, cached: set[int],
