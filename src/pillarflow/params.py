@@ -343,12 +343,18 @@ OVERRIDE_KEYS: tuple[str, ...] = tuple(k for k in _OVERRIDES if k != "lambda_")
 """Names accepted by :meth:`ModelParams.replace` and :func:`pillarflow.predict`."""
 
 
-def apply_overrides(params: ModelParams, overrides: dict[str, float]) -> ModelParams:
-    """Return ``params`` with flat overrides (see :data:`OVERRIDE_KEYS`) applied."""
+def check_params(params: object, name: str = "params") -> ModelParams:
+    """``params`` if it is a :class:`ModelParams`, else a ParameterTypeError naming it."""
     if not isinstance(params, ModelParams):
         raise ParameterTypeError(
-            f"params = {params!r:.40} is not a ModelParams; pass pillarflow.PAPER, "
+            f"{name} = {params!r:.40} is not a ModelParams; pass pillarflow.PAPER, "
             "PAPER.replace(...) or a fit result's .params")
+    return params
+
+
+def apply_overrides(params: ModelParams, overrides: dict[str, float]) -> ModelParams:
+    """Return ``params`` with flat overrides (see :data:`OVERRIDE_KEYS`) applied."""
+    check_params(params)
     changes: dict[str, dict[str, float]] = {}
     for key, value in overrides.items():
         if key not in _OVERRIDES:

@@ -27,9 +27,9 @@ from numpy.typing import ArrayLike
 
 from . import _cubic
 from ._jsonio import to_jsonable
-from ._validate import broadcast_checked, check_range
+from ._validate import as_float_array, broadcast_checked, check_range
 from .errors import ParameterError
-from .params import PAPER, PER_CM2, ModelParams, apply_overrides
+from .params import PAPER, PER_CM2, ModelParams, apply_overrides, check_params
 from .physics import bagnold_inertial_number, forest_drag_per_area, mu_of_i
 
 #: memory of one point of a steady solve: inputs, broadcast copies, outputs [bytes]
@@ -169,6 +169,7 @@ def solve_steady(
     >>> round(float(sol.Q_tilde), 3), str(sol.state)
     (28.518, 'steady')
     """
+    check_params(params)
     theta = check_range("theta_rad", theta_rad, 0.0, np.pi / 2)
     h = check_range("h_m", h_m, 0.0)
     big_d = params.drag.pillar_diameter_m
@@ -229,9 +230,12 @@ def closed_form_q_tilde(
     Valid where 0 < tan θ − tan θ1 − βχhD < tan θ2 − tan θ1; returns 0 where the layer is
     arrested (numerator ≤ 0) and inf where it accelerates (denominator ≤ 0).
     """
-    theta = np.asarray(theta_rad, dtype=float)
-    h = np.asarray(h_m, dtype=float)
-    chi = np.asarray(chi_m2, dtype=float)
+    check_params(params)
+    theta = as_float_array("theta_rad", theta_rad)
+    h = as_float_array("h_m", h_m)
+    chi = as_float_array("chi_m2", chi_m2)
+    broadcast_checked((("theta_rad", theta), ("h_m", h), ("chi_m2", chi)),
+                      bytes_per_element=BYTES_PER_POINT, what="closed_form_q_tilde")
     p = params
     s = p.drag.beta * chi * h * p.drag.pillar_diameter_m
     num = np.tan(theta) - p.friction.mu1 - s
