@@ -248,8 +248,11 @@ def test_nodata_frame_of_the_dem_is_outside_the_domain(tmp_path, capsys):
     v[:, -2:] = np.nan                    # the eastern (downhill) edge is NODATA
     clipped = write_raster(tmp_path / "clipped.asc", v, dem.grid)
     out = tmp_path / "o"
-    assert main(["simulate", "terrain", "--dem", str(clipped), "--release", f["rel"],
-                 "--t-end-s", "40", "--out", str(out), "--json", "--no-maps"]) == 0
+    base = ["simulate", "terrain", "--dem", str(clipped), "--release", f["rel"],
+            "--t-end-s", "40", "--out", str(out), "--json", "--no-maps"]
+    assert main(base) == 2                    # NaN in the terrain: an error by default
+    assert "--dem-nodata-outside" in capsys.readouterr().err and not out.exists()
+    assert main([*base, "--dem-nodata-outside"]) == 0
     cap = capsys.readouterr()
     assert "24 NODATA cells outside the domain" in cap.err
     peak = read_raster(out / "peak_thickness_m.asc")

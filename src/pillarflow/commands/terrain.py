@@ -34,8 +34,8 @@ _FALLBACK_LAWS: dict[str, tuple[tuple[str, str], ...]] = {
 _FALLBACK_DRAGS = ("paper", "mot-voellmy", "avaframe")
 
 # CLI dest -> TerrainCase field, for the flags that map one to one
-_CASE_FLAGS = ("dem", "dem_nodata", "release", "release_thickness_m", "demo_cell_size_m",
-               "forest_nd_per_m",
+_CASE_FLAGS = ("dem", "dem_nodata", "dem_nodata_outside", "release", "release_thickness_m",
+               "demo_cell_size_m", "forest_nd_per_m",
                "forest_stems_per_ha", "forest_stems_per_m2", "tree_diameter_m",
                "tree_diameter_cm", "forest_mask", "stems_per_ha", "forest_drag", "friction",
                "mu_raster", "xi_raster", "flow_density_kg_m3", "t_end_s", "ke_stop_fraction",
@@ -93,6 +93,9 @@ def add_terrain_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentPars
     g.add_argument("--dem-nodata", type=float, default=None, metavar="Z",
                    help="also read this elevation as NODATA (e.g. 0 for edge wedges written "
                    "as 0)")
+    g.add_argument("--dem-nodata-outside", action="store_true", default=None,
+                   help="NODATA reaching the DEM's edge marks the outside of the domain "
+                   "(filled, results NODATA there) instead of an error")
     g.add_argument("--release", help="release thickness raster [m], or a polygon file "
                    "(.geojson/.shp) with --release-thickness-m")
     g.add_argument("--release-thickness-m", type=float, default=None,

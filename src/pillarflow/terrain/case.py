@@ -77,6 +77,7 @@ class TerrainCase:
     release: str | None = None
     release_thickness_m: float | None = None
     dem_nodata: float | None = None
+    dem_nodata_outside: bool = False
     demo: bool = False
     demo_cell_size_m: float | None = None
     forest_nd_per_m: Spec = None
@@ -215,7 +216,7 @@ class TerrainCase:
             else:
                 _note_zero_edges(dem, notes)
             release = self._load_release(dem)
-        dem, outside = terrain_domain(dem, notes)
+        dem, outside = terrain_domain(dem, notes, allow_outside=self.dem_nodata_outside)
         _check_release(release, dem)
         if outside is not None and np.any(release.values[outside] > 0):
             raise ParameterError(f"--release = {release.source!r} lies partly on NODATA "
@@ -446,19 +447,22 @@ def _check_diameter_m(d_max: float, what: str) -> float:
     return d_max
 
 
-def terrain_domain(dem: Raster, notes: list[str]) -> tuple[Raster, np.ndarray | None]:
-    """Split the DEM's NODATA into outside the domain (allowed) and inside (an error).
+def terrain_domain(dem: Raster, notes: list[str], *, allow_outside: bool = False,
+                   ) -> tuple[Raster, np.ndarray | None]:
+    """Check the DEM's NODATA: an error, or (``allow_outside``) outside the domain.
 
-    NODATA cells connected (4-neighbours) to the grid's edge through NODATA are outside the
-    domain (a DEM clipped to its area of interest): they take the elevation of the nearest
-    valid cell (:func:`scipy.ndimage.distance_transform_edt`), so a flow reaching them
-    leaves the domain over a flat-ish apron; the results there are written as NODATA and
-    left out of the summary. NODATA enclosed by valid terrain is an error.
+    By default any NODATA (or NaN) in the terrain is an error. With ``allow_outside``
+    (``--dem-nodata-outside``), NODATA cells connected (4-neighbours) to the grid's edge
+    through NODATA are outside the domain (a DEM clipped to its area of interest): they take
+    the elevation of the nearest valid cell (:func:`scipy.ndimage.distance_transform_edt`),
+    so a flow reaching them leaves the domain over a flat-ish apron; the results there are
+    written as NODATA and left out of the summary. NODATA enclosed by valid terrain stays
+    an error.
 
     Returns the DEM (filled) and the mask of outside cells (None when there is none).
     """
     nan = np.isnan(dem.values)
-    if not nan.any():
+    if not nan.any() or not allow_outside:
         _check_terrain(dem)
         return dem, None
     from scipy.ndimage import distance_transform_edt, label
@@ -466,7 +470,14 @@ def terrain_domain(dem: Raster, notes: list[str]) -> tuple[Raster, np.ndarray | 
     lab, _ = label(nan)
     edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
     outside = np.isin(lab, edge[edge > 0])
-    _check_terrain(Raster(np.where(outside, 0.0, dem.values), dem.grid, dem.source))
+    inner = Raster(np.where(outside, 0.0, dem.values), dem.grid, dem.source)
+    if inner.nodata_count:
+        rows, cols = np.nonzero(np.isnan(inner.values))
+        raise ParameterError(
+            f"--dem = {dem.source!r} has {inner.nodata_count} NODATA/NaN cells inside the "
+            f"domain, enclosed by terrain (first at row {rows[0]}, column {cols[0]}); fill "
+            "the terrain model there")
+    _check_terrain(inner)
     if outside.all():
         raise ParameterError(f"--dem = {dem.source!r} holds no elevation (all NODATA)")
     idx = distance_transform_edt(nan, return_distances=False, return_indices=True)
@@ -490,8 +501,8 @@ def _note_zero_edges(dem: Raster, notes: list[str]) -> None:
     n = int(np.isin(lab, edge[edge > 0]).sum())
     if n:
         notes.append(f"warning: --dem: {n} cells of elevation 0 reach the grid's edge (NODATA "
-                     "written as 0?); they are read as terrain; --dem-nodata 0 reads them as "
-                     "outside the domain")
+                     "written as 0?); they are read as terrain; --dem-nodata 0 "
+                     "--dem-nodata-outside reads them as outside the domain")
 
 
 def _check_terrain(dem: Raster) -> None:
@@ -500,8 +511,9 @@ def _check_terrain(dem: Raster) -> None:
         rows, cols = np.nonzero(np.isnan(dem.values))
         raise ParameterError(
             f"--dem = {dem.source!r} has {n} NODATA/NaN cells inside the domain (first at row "
-            f"{rows[0]}, column {cols[0]}; NODATA is allowed only where it reaches the grid's "
-            "edge); fill the terrain model there")
+            f"{rows[0]}, column {cols[0]}); fill the terrain model, or pass "
+            "--dem-nodata-outside if NODATA marks the outside of a clipped DEM (reaching the "
+            "grid's edge)")
     if not np.all(np.isfinite(dem.values)):
         raise ParameterError(f"--dem = {dem.source!r} has infinite elevations")
 

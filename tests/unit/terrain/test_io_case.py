@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -226,7 +227,10 @@ def test_nodata_reaching_the_edge_is_outside_the_domain(files, tmp_path):
     dem = read_raster(files["dem"]).values
     dem[0, :3] = np.nan          # a clipped corner, connected to the edge
     dem[1, 0] = np.nan
-    case = TerrainCase(dem=_write(tmp_path, "clip.asc", dem), release=files["release"])
+    plain = TerrainCase(dem=_write(tmp_path, "clip.asc", dem), release=files["release"])
+    with pytest.raises(ParameterError, match="--dem-nodata-outside"):
+        plain.load()                              # by default every NODATA is an error
+    case = replace(plain, dem_nodata_outside=True)
     inputs = case.load()
     assert inputs.outside_mask.sum() == 4
     assert any("4 NODATA cells outside the domain" in n for n in inputs.notes)
@@ -238,7 +242,7 @@ def test_nodata_reaching_the_edge_is_outside_the_domain(files, tmp_path):
     rel = read_raster(files["release"]).values
     rel[0, 1] = 1.0
     with pytest.raises(ParameterError, match="release"):
-        TerrainCase(dem=case.dem, release=_write(tmp_path, "r.asc", rel)).load()
+        replace(case, release=_write(tmp_path, "r.asc", rel)).load()
 
 
 def test_zero_elevation_wedge_is_said_and_dem_nodata_reads_it_as_outside(files, tmp_path):
@@ -248,7 +252,8 @@ def test_zero_elevation_wedge_is_said_and_dem_nodata_reads_it_as_outside(files, 
     plain = TerrainCase(dem=path, release=files["release"]).load()
     assert plain.outside_mask is None and plain.elevation_m[0, 0] == 0.0
     assert any("6 cells of elevation 0 reach the grid's edge" in n for n in plain.notes)
-    cut = TerrainCase(dem=path, release=files["release"], dem_nodata=0.0).load()
+    cut = TerrainCase(dem=path, release=files["release"], dem_nodata=0.0,
+                      dem_nodata_outside=True).load()
     assert cut.outside_mask[:, 0].all() and cut.outside_mask.sum() == 6
     np.testing.assert_array_equal(cut.elevation_m[:, 0], dem[:, 1])   # nearest valid cell
 
