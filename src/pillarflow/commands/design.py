@@ -10,7 +10,7 @@ from ..design import M2_PER_HECTARE, critical_density, flux_ratio_point
 from ..errors import ParameterError
 from ..params import PAPER, PER_CM2, RANGES, apply_overrides
 from ._common import add_json_flag, print_json
-from .predict import add_override_flags, overrides_from
+from ._paramflags import add_param_flags, param_overrides
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -31,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     what.add_argument("--chi-per-cm2", type=float, help="forest density χ [cm⁻²]")
     p.add_argument("--no-inertial", dest="inertial", action="store_false",
                    help="neglect the inertial drag (C_d = 0, the paper's closed form)")
-    add_override_flags(p)
+    add_param_flags(p)
     p.add_argument("--posterior", default=None,
                    help="fit result JSON (fit flow --json or reproduce's fits.json): the "
                         "density reaching --target-ratio with --confidence over the fit's "
@@ -51,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    params = apply_overrides(PAPER, overrides_from(args))
+    params = apply_overrides(PAPER, param_overrides(args))
     if not 0 < args.theta_deg < 90:
         raise ParameterError(f"theta_deg = {args.theta_deg!r} is out of range; "
                              "valid range: 0 < theta_deg < 90")

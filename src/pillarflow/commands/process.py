@@ -14,7 +14,7 @@ from .._fs import distinct_inputs, save_figure
 from ..errors import ParameterError
 from ..params import PAPER
 from ._common import add_json_flag, check_outputs, figure_path, print_json
-from .predict import add_override_flags, overrides_from
+from ._paramflags import add_param_flags, param_overrides
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="Savitzky-Golay window of Q(t) [s] (default 1)")
     a.add_argument("--min-plateau-s", type=float, default=3.0,
                    help="shortest steady window [s] (default 3)")
-    add_override_flags(p)
+    add_param_flags(p)
     p.add_argument("--plot", type=Path, metavar="OUT.png",
                    help="figure of M(t) with the steady windows and Q(t) inset (PNG/SVG/PDF)")
     p.add_argument("--out", type=Path, metavar="TABLE.csv",
@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(
             f"--h-mm = {args.h_mm:g} and --h-over-d = {args.h_over_d:g} are both given; give "
             "one of them (h_mm = h_over_d × d)")
-    params = PAPER.replace(**overrides_from(args))
+    params = PAPER.replace(**param_overrides(args))
     options = PlateauOptions(smooth_s=args.smooth_s, min_plateau_s=args.min_plateau_s)
     plot = figure_path(args.plot) if args.plot is not None else None
     outputs = [(plot, "--plot"), (args.out, "--out"), (args.runs_out, "--runs-out")]
