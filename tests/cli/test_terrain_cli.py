@@ -167,6 +167,17 @@ def test_unwritable_output_directory(tmp_path, capsys):
         err = capsys.readouterr().err
         assert "--out" in err and len(err.strip().splitlines()) == 1, err
     assert blocker.read_text() == "x"
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        for out in (ro, ro / "sub"):
+            assert main(["simulate", "terrain", "--dem", f["dem"], "--release", f["rel"],
+                         "--out", str(out)]) == 2
+            assert "read-only" in capsys.readouterr().err
+        assert list(ro.iterdir()) == []
+    finally:
+        ro.chmod(0o755)
 
 
 def test_missing_out_and_missing_inputs(capsys):

@@ -64,6 +64,9 @@ def check_out_dir(out: Path, *, force: bool, resume: bool) -> None:
             target = target.parent
         if not target.is_dir():
             raise OutputError(f"{shown}: {str(target)!r} is not a directory")
+    if not target.stat().st_mode & 0o222:  # read-only for everyone (root ignores the bits)
+        raise OutputError(f"{shown}: directory {str(target)!r} is read-only "
+                          f"(mode {target.stat().st_mode & 0o777:o})")
     if not os.access(target, os.W_OK | os.X_OK):
         raise OutputError(f"{shown}: directory {str(target)!r} is not writable")
     try:
