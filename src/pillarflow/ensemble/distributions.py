@@ -34,6 +34,7 @@ import numpy as np
 from scipy import stats
 from scipy.stats import qmc
 
+from .._enums import parse_enum
 from ..errors import DataFormatError, ParameterError
 
 _EPS = 1e-12
@@ -48,13 +49,7 @@ class Sampling(enum.Enum):
 
     @classmethod
     def parse(cls, value: str | Sampling) -> Sampling:
-        if isinstance(value, Sampling):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ParameterError(f"sampling = {value!r}; valid choices: "
-                                 + ", ".join(m.value for m in cls)) from None
+        return parse_enum(cls, value, "sampling")
 
 
 @dataclass(frozen=True)
