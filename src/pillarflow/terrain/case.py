@@ -102,6 +102,10 @@ class TerrainCase:
     path_half_width_m: float | None = None
     pressure_threshold_kPa: float = 1.0
     snapshot_every_s: float = 10.0
+    cfl: float | None = None
+    h_dry_m: float | None = None
+    arrival_thickness_m: float | None = None
+    g_m_s2: float | None = None
 
     # ------------------------------------------------------------- validation
     def check(self) -> TerrainCase:
@@ -122,7 +126,8 @@ class TerrainCase:
             _positive("path_half_width_m", self.path_half_width_m)
         if self.demo_cell_size_m is not None:
             _positive("demo_cell_size_m", self.demo_cell_size_m)
-        for name in ("breakage_modulus_of_rupture_pa", "detrainment_k_pa"):
+        for name in ("breakage_modulus_of_rupture_pa", "detrainment_k_pa", "cfl", "h_dry_m",
+                     "arrival_thickness_m", "g_m_s2"):
             v = getattr(self, name)
             if v is not None:
                 _positive(name, v)

@@ -111,6 +111,21 @@ def make_friction_law(name: str, params: dict[str, float]) -> Any:
     return make_friction(name, PAPER, **{mapping[k]: v for k, v in params.items()})
 
 
+SOLVER_KEYS = ("cfl", "h_dry_m", "arrival_thickness_m", "g_m_s2")
+"""Numerical parameters of :func:`run_terrain` a case records (None: the solver's default)."""
+
+
+def with_solver_defaults(case: TerrainCase) -> TerrainCase:
+    """The case with the solver's own defaults written in (so ``case.toml`` holds them)."""
+    import inspect
+
+    from .solver import run_terrain
+
+    sig = inspect.signature(run_terrain).parameters
+    return replace(case, **{k: float(sig[k].default) for k in SOLVER_KEYS
+                            if getattr(case, k) is None and k in sig})
+
+
 def solve(case: TerrainCase, inputs: CaseInputs, *, progress: IO[str] | None,
           checkpoint_path: Path | None, resume: bool) -> Any:
     """Call :func:`pillarflow.terrain.run_terrain` with the case's arrays."""
@@ -123,7 +138,8 @@ def solve(case: TerrainCase, inputs: CaseInputs, *, progress: IO[str] | None,
         drag=case.forest_drag, density_kg_m3=case.flow_density_kg_m3, t_end_s=case.t_end_s,
         ke_stop_fraction=case.ke_stop_fraction, mu_raster=inputs.mu, xi_raster=inputs.xi_m_s2,
         progress=progress is not None, checkpoint_path=checkpoint_path, resume=resume,
-        snapshot_every_s=case.snapshot_every_s)
+        snapshot_every_s=case.snapshot_every_s,
+        **{k: getattr(case, k) for k in SOLVER_KEYS if getattr(case, k) is not None})
     if forest is not None:
         kwargs["forest_nd_per_m"] = forest.nd_per_m
         if forest.diameter_m is not None:
@@ -168,6 +184,7 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
 
         make_friction_law(case.friction, case.friction_params)
         parse_drag(case.forest_drag)
+        case = with_solver_defaults(case)
         if (inputs.mu is not None or inputs.xi_m_s2 is not None) and case.friction not in (
                 "voellmy", "coulomb"):
             from ..errors import ParameterError
