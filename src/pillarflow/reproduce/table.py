@@ -18,10 +18,8 @@ from ..physics import tan_theta1_of_chi
 from .pipeline import CampaignOutputs
 from .report import ParameterRow
 
-_TRUTH_IS_LAW = (
-    "the virtual lab's θ1(χ) is the paper's linear law tan θ1 = tan θ1(0) + α χ D d "
-    "(Fig. 2 inset: tan θ1(0) = {tan0:.4g}, α = {alpha:g}), which gives {truth:.2f}°; the "
-    "paper's own per-density fit, {pub:g}°, lies off its line by {diff:+.2f}°")
+_TRUTH_IS_LAW = ("truth: the paper's linear law (Fig. 2 inset) gives {truth:.2f}°; the "
+                 "paper's own per-density fit lies {diff:+.2f}° off its line")
 
 
 def _estimate(fit: Any, name: str) -> tuple[float | None, float | None, tuple | None]:
@@ -59,8 +57,7 @@ def parameter_rows(out: CampaignOutputs) -> list[ParameterRow]:
         pv = next((p for c, p in pub.THETA1_DEG.items() if abs(c - chi) < 1e-6), None)
         note = ""
         if pv is not None and abs(pv.value - true) > 0.05:
-            note = _TRUTH_IS_LAW.format(tan0=tan0, alpha=truth.stopping.alpha, truth=true,
-                                        pub=pv.value, diff=pv.value - true)
+            note = _TRUTH_IS_LAW.format(truth=true, diff=pv.value - true)
         rows.append(ParameterRow(
             f"theta1_deg (chi = {chi:g} cm^-2)", "°", None if pv is None else pv.value,
             item["theta1_deg"], item["theta1_std_deg"], true, tuple(ci) if ci else None,
@@ -71,9 +68,8 @@ def parameter_rows(out: CampaignOutputs) -> list[ParameterRow]:
         for name, true, pv, note in (
                 ("alpha", truth.stopping.alpha, pub.ALPHA, ""),
                 ("tan_theta1_0", tan0, pub.TAN_THETA1_0,
-                 f"the truth is tan θ1 of the bare plane, tan {truth.friction.theta1_deg:g}° "
-                 f"= {tan0:.4f}; the paper's {pub.TAN_THETA1_0.value:g} is the intercept of "
-                 "its line through the four per-density θ1")):
+                 f"truth: tan {truth.friction.theta1_deg:g}° (the bare plane's θ1); the "
+                 "paper's value is its line's intercept through its four θ1")):
             v, s, ci = _estimate(law, name)
             rows.append(ParameterRow(name, "–", pv.value, v, s, true, ci, label=pv.symbol,
                                      published_error=pv.error,
@@ -90,14 +86,12 @@ def parameter_rows(out: CampaignOutputs) -> list[ParameterRow]:
     rows.append(ParameterRow(
         "beta (C_d = 0 fit)", "–", pub.BETA.value, v, s, None, ci,
         label="β (C_d = 0 fit, Eq. 7)", published_error=pub.BETA.error,
-        note=f"no truth: the virtual lab has C_d = {truth.drag.cd:g}, so the C_d = 0 model "
-             "is not the one that made the data"))
+        note=f"no truth: the data were made with C_d = {truth.drag.cd:g}"))
     v, s, ci = _estimate(out.scaling_fit, "b")
     rows.append(ParameterRow(
         "b (Pouliquen scaling, chi = 0)", "–", pub.B_POULIQUEN.value, v, s, None, ci,
         label="b (Pouliquen scaling, χ = 0)", published_error=pub.B_POULIQUEN.error,
-        note="not a parameter of the model (no truth); the published 0.14 is Pouliquen's "
-             "(1999) value for glass beads"))
+        note="not a model parameter (no truth); 0.14 is Pouliquen's (1999) value"))
     return rows
 
 
