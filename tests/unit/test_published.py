@@ -194,3 +194,31 @@ def test_protocol_as_the_paper_states_it(paper):
     assert m is not None and tuple(float(g) for g in m.groups()) == pub.FIG3A_THETA_DEG
     lo, hi, step = pub.FIG3A_THETA_DEG
     assert round((hi - lo) / step) + 1 == 9
+
+
+#: modules not yet reading their defaults from pillarflow.published (their owners are told);
+#: this list may only shrink
+NOT_YET_MIGRATED = {"commands/design_map.py", "dem/setup.py", "dem/units.py",
+                    "terrain/design_map.py"}
+
+
+def test_no_paper_number_typed_again_in_code():
+    """Distinctive published numbers appear as code literals only in published.py."""
+    import ast
+
+    pkg = Path(pub.__file__).resolve().parent
+    # numbers that, typed in code, can only be the paper's (0.35, 1.5, 3.0, 25.0 ... are not)
+    distinctive = {22.2, 22.4, 26.2, 36.6, 1.55, 10.2, 0.404, 2520.0, 450e-6, 0.14, 1510.0}
+    assert distinctive <= {v.value for v in pub.ALL_VALUES}
+    bad = []
+    for path in sorted(pkg.rglob("*.py")):
+        rel = path.relative_to(pkg).as_posix()
+        if rel == "published.py" or rel in NOT_YET_MIGRATED:
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        hits = {n.value for n in ast.walk(tree)
+                if isinstance(n, ast.Constant) and isinstance(n.value, float)
+                and n.value in distinctive}
+        if hits:
+            bad.append(f"{rel}: {sorted(hits)}")
+    assert not bad, bad
