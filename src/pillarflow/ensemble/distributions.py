@@ -35,6 +35,7 @@ from scipy import stats
 from scipy.stats import qmc
 
 from .._enums import parse_enum
+from .._validate import strict_float
 from ..errors import DataFormatError, ParameterError
 
 _EPS = 1e-12
@@ -314,12 +315,12 @@ def uniform_matrix(n: int, d: int, seed: int, method: Sampling) -> np.ndarray:
 
 def _number_or_name(text: str) -> Any:
     try:
-        v = float(text)
+        return strict_float(text)  # no 29_5 read as 295, no nan/inf
     except ValueError:
+        if text.strip().lower().lstrip("+-") in ("nan", "inf", "infinity") or any(
+                c.isdigit() for c in text):
+            raise ValueError(text) from None  # a number badly written, not a name
         return text.strip()
-    if not math.isfinite(v):
-        raise ValueError(text)
-    return v
 
 
 def parse_vary(text: str) -> Uniform | Choice:
@@ -333,7 +334,7 @@ def parse_vary(text: str) -> Uniform | Choice:
         try:
             if len(parts) != 2:
                 raise ValueError
-            lo, hi = float(parts[0]), float(parts[1])
+            lo, hi = strict_float(parts[0]), strict_float(parts[1])
         except ValueError:
             raise ParameterError(f"--vary {text!r}: expected NAME=LO:HI with two numbers"
                                  ) from None

@@ -20,6 +20,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import re
 import sys
 import time
 from collections import deque
@@ -181,6 +182,8 @@ def open_backend(*, workers: int | None = None, scheduler: str | None = None,
     if scheduler is not None:
         addr = str(scheduler)
         kw: dict[str, Any]
+        if re.fullmatch(r"[A-Za-z0-9_.\-]+:\d+", addr) and not Path(addr).is_file():
+            addr = f"tcp://{addr}"  # host:port, as dask writes it
         if "://" in addr:
             kw = {"address": addr}
         elif Path(addr).is_file():

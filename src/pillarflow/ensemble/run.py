@@ -69,6 +69,8 @@ class EnsembleResult:
             if name.startswith("probability_") and name.endswith((".tif", ".asc")) \
                     and "_se." not in name:
                 doc[name.replace(".", "_")] = path
+                stem, ext = name.rsplit(".", 1)
+                doc.setdefault(stem, {})[ext] = path
         doc["scalars"] = self.scalars
         doc["outputs"] = self.outputs
         doc["failures"] = [{**f, "error": (f["error"] or "").split("\n")[0][:200]}
