@@ -122,6 +122,7 @@ BAD = [
     (["--friction", "mu_i", "--xi-m-s2", "100"], "not a parameter of --friction mu_i"),
     (["--flow-density-kg-m3", "-5"], "flow_density_kg_m3"),
     (["--mu", "-1"], "mu = -1"),
+    (["--forest-nd-per-m", "0.02", "--breakage-modulus-of-rupture-pa", "4e7"], "diameters"),
     (["--friction", "coulomb", "--delta-deg", "95"], "delta_deg = 95"),
 ]
 

@@ -185,6 +185,12 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
         make_friction_law(case.friction, case.friction_params)
         parse_drag(case.forest_drag)
         case = with_solver_defaults(case)
+        if case.breakage_modulus_of_rupture_pa is not None and (
+                inputs.forest is None or inputs.forest.diameter_m is None):
+            from ..errors import ParameterError
+
+            raise ParameterError("--breakage-modulus-of-rupture-pa needs the trunk diameters "
+                                 "(--tree-diameter-m or --tree-diameter-cm with the forest)")
         if (inputs.mu is not None or inputs.xi_m_s2 is not None) and case.friction not in (
                 "voellmy", "coulomb"):
             from ..errors import ParameterError
