@@ -126,3 +126,45 @@ def test_token_soup_never_crashes(cmd, tokens, tmp_path_factory, monkeypatch):
         argv.append("--no-such-option-stops-real-runs")
     o = run_cli(argv, timeout_s=60)
     check_outcome(o)
+
+
+def _numeric_options():
+    """(sub-command path, option) of every numeric option of every sub-command."""
+    import argparse
+
+    from pillarflow.cli import build_parser
+    from pillarflow.commands._common import cli_float, cli_int, cli_nonnegative_int
+
+    found = []
+
+    def walk(parser, path):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    walk(sub, [*path, name])
+            elif action.option_strings and action.type in (cli_float, cli_int,
+                                                             cli_nonnegative_int):
+                n = action.nargs if isinstance(action.nargs, int) else 1
+                found.append((tuple(path), action.option_strings[-1], n))
+            elif action.option_strings:
+                assert action.type not in (float, int), (path, action.option_strings)
+
+    parser = build_parser()
+    walk(parser, [])
+    return parser, found
+
+
+def test_every_numeric_option_of_every_command_is_strict():
+    import contextlib
+    import io
+
+    parser, options = _numeric_options()
+    assert len(options) > 50
+    for path, option, n in options:
+        for text in ("29_5", "nan", "1e400", "١٢"):
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err), pytest.raises(SystemExit) as info:
+                parser.parse_args([*path, option, *[text] * n])
+            lines = err.getvalue().strip().splitlines()
+            assert info.value.code == 2 and len(lines) == 1, (path, option, err.getvalue())
+            assert option in lines[0] and text in lines[0], lines[0]

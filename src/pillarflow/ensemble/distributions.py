@@ -317,8 +317,8 @@ def _number_or_name(text: str) -> Any:
     try:
         return strict_float(text)  # no 29_5 read as 295, no nan/inf
     except ValueError:
-        if text.strip().lower().lstrip("+-") in ("nan", "inf", "infinity") or any(
-                c.isdigit() for c in text):
+        t = text.strip()
+        if t[:1] in tuple("+-.0123456789") or t.lower() in ("nan", "inf", "infinity"):
             raise ValueError(text) from None  # a number badly written, not a name
         return text.strip()
 
