@@ -166,9 +166,3 @@ def reproduce_table() -> dict[str, object]:
         "theta1_deg": {chi: v.value for chi, v in THETA1_DEG.items()},
     }
 
-
-def reproduce_errors() -> dict[str, float | None]:
-    """The paper's quoted errors for the keys of :func:`reproduce_table` (None: none quoted)."""
-    return {"theta2_deg": THETA2_DEG.error, "lambda": LAMBDA.error, "alpha": ALPHA.error,
-            "tan_theta1_0": TAN_THETA1_0.error, "I0": I0.error, "beta": BETA.error,
-            "cd": CD.error, "b": B_POULIQUEN.error}
