@@ -45,8 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--theta-deg", type=float, required=True, help="slope θ [deg]")
     p.add_argument("--chi-per-cm2", type=float, default=0.0, help="pillar density [cm⁻²]")
     p.add_argument("--gate-mm", type=float, default=5.5, help="gate aperture H [mm]")
-    p.add_argument("--reservoir-kg", type=float, default=5.0,
-                   help="mass in the reservoir [kg] (default 5)")
+    p.add_argument("--reservoir-kg", type=float, default=15.0,
+                   help="mass in the reservoir [kg] (default 15: outlasts the start-up, so "
+                   "the default run has a steady plateau)")
     p.add_argument("--t-end-s", type=float, default=None,
                    help="end time [s] (default: reservoir empty + 5 s)")
     p.add_argument("--dims", type=int, choices=[1, 2], default=1,
@@ -129,7 +130,11 @@ def run(args: argparse.Namespace) -> int:
         doc.update({k: v for k, v in s.items() if k not in doc})
         print_json(doc)
     else:
-        print(f"Q_plateau = {s['Q_plateau_kg_s']:.5g} kg/s   Q~ = {s['Q_tilde']:.4g}   "
-              f"h/d = {s['h_center_over_d']:.4g}   Fr = {s['Fr']:.3g}   "
-              f"mass balance {s['mass_balance_rel_error']:.2e}   wall {s['wall_s']:.2f} s")
+        if s["gate_exceeds_max_steady_flux"]:
+            print(f"no steady flow: {s['not_steady_reason']}")
+        else:
+            print(f"Q_plateau = {s['Q_plateau_kg_s']:.5g} kg/s   Q~ = {s['Q_tilde']:.4g}   "
+                  f"h/d = {s['h_center_over_d']:.4g}   Fr = {s['Fr']:.3g}   "
+                  f"steady: {'yes' if s['steady'] else 'no, ' + s['not_steady_reason']}")
+        print(f"mass balance {s['mass_balance_rel_error']:.2e}   wall {s['wall_s']:.2f} s")
     return 0

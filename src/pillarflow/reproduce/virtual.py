@@ -32,7 +32,8 @@ from ..errors import ConvergenceError
 from ..lab import write_scale_record
 from ..params import PER_CM2, ModelParams
 from ..steady import solve_steady
-from ..transient import BC, Boundaries, ForestField, Grid, SchemeOptions, Solver, State
+from ..transient import BC, Boundaries, ForestField, Grid, SchemeOptions, Solver
+from ..transient.controller import Controller, OutputPlan, StopRules
 from ..transient.friction import make_friction
 from ..transient.output import ScaleNoise
 from ..transient.scenarios.lab import (
@@ -42,6 +43,7 @@ from ..transient.scenarios.lab import (
     run_lab,
     scale_metadata,
 )
+from ..transient.scenarios.release import ReleaseScenario
 from .plan import FlowRun, GateRun, StopRun, truth_hstop_over_d
 
 H_ACCURACY_M = 0.1e-3
@@ -147,13 +149,18 @@ def _stop_solver(spec: StopRun, truth: ModelParams, nx: int, periodic: bool) -> 
                   scheme=SchemeOptions(order=1, cfl=0.4))
 
 
-def _layer_flows(solver: Solver, h_m: float, n_steps: int = 40) -> bool:
-    """Does a uniform layer of thickness h, released at rest, start to move?"""
-    state = State.from_fields(solver.grid, h_m)
-    for _ in range(n_steps):
-        solver.step(state, solver.stable_dt(state))
-    u, _ = state.velocity(solver.scheme.h_dry_m)
-    return bool(np.max(np.abs(u)) > 0.0)
+def _layer_flows(solver: Solver, h_m: float, watch_s: float = 0.4) -> bool:
+    """Does a uniform layer of thickness h, released at rest, start to move?
+
+    The layer is watched for ``watch_s`` (40 steps of the largest time step while it is
+    at rest) by the run controller, which keeps the peak speed of every cell.
+    """
+    rec = Controller(ReleaseScenario(solver, h_m, name="threshold"),
+                     StopRules(t_end_s=watch_s),
+                     OutputPlan(sample_every_s=watch_s, snapshot_every_s=None,
+                                peak_fields=True), progress=None).run()
+    assert rec.peaks is not None
+    return bool(np.max(rec.peaks["speed_max_m_s"]) > 0.0)
 
 
 def threshold_thickness_m(spec: StopRun, truth: ModelParams, *, rel_tol: float = 1e-4) -> float:
@@ -190,17 +197,14 @@ def deposit_thickness_m(spec: StopRun, truth: ModelParams,
     grid = solver.grid
     h_expected = truth_hstop_over_d(spec.theta_deg, spec.chi_per_cm2, truth) \
         * truth.grains.diameter_m
-    state = State.from_fields(grid, 1.5 * h_expected)
     mid = np.abs(grid.x_m - grid.length_m / 2) <= 0.025
-    t_check = 0.5
-    while state.time_s < settings.stop_t_max_s:
-        solver.step(state, solver.stable_dt(state))
-        if state.time_s >= t_check:
-            t_check += 0.5
-            u, _ = state.velocity(solver.scheme.h_dry_m)
-            if float(np.max(np.abs(u[0]))) == 0.0:
-                break
-    return float(np.mean(state.h_m[0, mid]))
+    # the layer drains with the supply closed until every cell is at rest (tested every
+    # 0.5 s) or the time limit
+    rec = Controller(ReleaseScenario(solver, 1.5 * h_expected, name="deposit"),
+                     StopRules(t_end_s=settings.stop_t_max_s, arrest=True),
+                     OutputPlan(sample_every_s=0.5, snapshot_every_s=None),
+                     progress=None).run()
+    return float(np.mean(rec.state.h_m[0, mid]))
 
 
 def run_stop(spec: StopRun, truth: ModelParams,

@@ -62,13 +62,14 @@ B_KE_PEAK_J = 8  #: largest kinetic energy recorded [J]
 B_STEADY_SINCE_S = 9  #: time since which the steady test holds (−1: it does not)
 B_STOP = 10  #: stopping rule that ended the run (STOP_*)
 B_WALL_S = 11  #: wall time spent [s] (kept by the controller)
-B_K_SNAP = 12  #: index of the next snapshot (kept by the controller)
-N_BOOK = 13
+B_K_SNAP = 12  #: index of the next snapshot (its time is k snapshot_every_s)
+B_SNAPS = 13  #: snapshots written
+N_BOOK = 14
 
 # -- ctl: settings of the loop -------------------------------------------------------------
 C_T_END = 0  #: end time [s]
 C_DT_SAMPLE = 1  #: sampling interval of the series [s]
-C_T_SNAP = 2  #: time of the next snapshot [s] (inf: none)
+C_SNAP_EVERY = 2  #: interval of the snapshots [s] (0: none in the loop)
 C_N_MAX = 3  #: steps allowed in this call
 C_CFL = 4
 C_DT_MAX = 5  #: largest time step [s]
@@ -88,7 +89,8 @@ C_ARREST = 18  #: stop when every cell is at rest (1: on)
 C_MIN_T = 19  #: no stopping rule fires before this time [s]
 C_PEAKS = 20  #: keep the peak fields (1: on)
 C_TWO_D = 21  #: 1 in 2D
-N_CTL = 22
+C_SNAP_HOOK = 22  #: 1: return to Python after each snapshot (a hook adds fields)
+N_CTL = 23
 
 # -- columns of the series -----------------------------------------------------------------
 S_TIME = 0
@@ -105,6 +107,8 @@ SERIES_NAMES = ("time_s", "outflow_kg", "supply_kg", "plane_kg", "inflow_kg_s",
 
 # -- return codes and stopping rules -------------------------------------------------------
 R_CHUNK, R_SNAPSHOT, R_FULL, R_DONE, R_STOP, R_NONFINITE = range(6)
+"""Returns of the loop: steps of the call done, a snapshot taken (hook), a buffer full,
+end time, stopping rule, non-finite state."""
 STOP_NONE, STOP_STEADY, STOP_ARREST, STOP_KE_FRACTION = range(4)
 STOP_NAMES = ("t_end", "steady", "arrest", "ke_fraction")
 
@@ -221,7 +225,26 @@ def _update_peaks(q, peaks, h_dry):
                     peaks[1, j - NG, i - NG] = s
 
 
-def _advance(step, args, q, fp, slots, ctl, book, series, area, probe_w, peaks, q_prev):
+@njit(**_JIT)
+def take_snapshot(q, book, ctl, snap_t, snaps):
+    """Write h, u, v of the interior into ``snaps[n]`` (u = hu/h where h > h_dry, else 0)
+    and the time into ``snap_t[n]``, n = book[B_SNAPS]; the caller checks the capacity."""
+    nyt, nxt = q.shape[1], q.shape[2]
+    h_dry = ctl[C_H_DRY]
+    k = int(book[B_SNAPS])
+    for j in range(NG, nyt - NG):
+        for i in range(NG, nxt - NG):
+            h = q[0, j, i]
+            snaps[k, 0, j - NG, i - NG] = h
+            wet = h > h_dry
+            snaps[k, 1, j - NG, i - NG] = q[1, j, i] / h if wet else 0.0
+            snaps[k, 2, j - NG, i - NG] = q[2, j, i] / h if wet else 0.0
+    snap_t[k] = book[B_T]
+    book[B_SNAPS] = k + 1
+
+
+def _advance(step, args, q, fp, slots, ctl, book, series, area, probe_w, peaks, q_prev,
+             snap_t, snaps):
     """The time loop between two returns to Python (see the module docstring).
 
     Returns one of R_CHUNK, R_SNAPSHOT, R_FULL, R_DONE, R_STOP, R_NONFINITE.
@@ -281,8 +304,10 @@ def _advance(step, args, q, fp, slots, ctl, book, series, area, probe_w, peaks, 
                 _update_peaks(q, peaks, h_dry)
             n += 1
             continue
-        # a sample is due
-        if book[B_ROWS] >= series.shape[0]:
+        # a sample is due (and a snapshot with it when its time has come)
+        every = ctl[C_SNAP_EVERY]
+        snap_due = every > 0.0 and t >= book[B_K_SNAP] * every * (1 - 1e-12)
+        if book[B_ROWS] >= series.shape[0] or (snap_due and book[B_SNAPS] >= snaps.shape[0]):
             return R_FULL
         if record_sample(q, book, ctl, series, area, probe_w, q_prev) != 0:
             return R_NONFINITE
@@ -293,8 +318,15 @@ def _advance(step, args, q, fp, slots, ctl, book, series, area, probe_w, peaks, 
             return R_STOP
         if not t < t_end * (1 - 1e-14):
             return R_DONE
-        if t >= ctl[C_T_SNAP] * (1 - 1e-12):
-            return R_SNAPSHOT
+        if snap_due:
+            take_snapshot(q, book, ctl, snap_t, snaps)
+            book[B_K_SNAP] += 1
+            if ctl[C_SNAP_HOOK] > 0.0:
+                return R_SNAPSHOT
+
+
+python_loop = _advance
+"""The loop run as Python (one kernel call from Python per step), same arithmetic."""
 
 
 def _typeof(value: Any) -> types.Type:
@@ -303,7 +335,10 @@ def _typeof(value: Any) -> types.Type:
 
 @functools.cache
 def _compiled(sig: Any) -> Callable[..., int]:
-    return njit(sig, **_JIT)(_advance)
+    # not cached on disk: the signature holds the step kernel's function type, which
+    # numba's cache index does not find again in another process (each process would add
+    # a new entry); the loop is small and compiles in about a second
+    return njit(sig, cache=False, error_model="numpy")(_advance)
 
 
 def advance_for(kernel: Any, args: tuple) -> Callable[..., int]:
@@ -319,8 +354,9 @@ def advance_for(kernel: Any, args: tuple) -> Callable[..., int]:
     f8 = types.Array(types.float64, 1, "C")
     f2 = types.Array(types.float64, 2, "C")
     f3 = types.Array(types.float64, 3, "C")
+    f4 = types.Array(types.float64, 4, "C")
     sig = types.int64(step_t, types.Tuple(arg_types), f3, f8,
-                      types.UniTuple(types.int64, 3), f8, f8, f2, f2, f3, f3, f3)
+                      types.UniTuple(types.int64, 3), f8, f8, f2, f2, f3, f3, f3, f8, f4)
     return _compiled(sig)
 
 

@@ -23,7 +23,6 @@ of PyClaw, Ketcheson et al., SIAM J. Sci. Comput. 34, C210 (2012)):
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from collections.abc import Callable
@@ -143,22 +142,21 @@ class RunRecord:
 
 
 @dataclass(slots=True)
-class _Snapshots:
-    time_s: list[float] = field(default_factory=list)
-    fields: dict[str, list[np.ndarray]] = field(default_factory=dict)
+class _Buffers:
+    """The arrays the compiled loop writes into (grown by the controller when full)."""
 
-    def take(self, state: State, h_dry_m: float,
-             hook: Callable[[State], dict[str, np.ndarray]] | None) -> None:
-        u, v = state.velocity(h_dry_m)
-        values = {"h_m": state.h_m.copy(), "u_m_s": u, "v_m_s": v}
-        if hook is not None:
-            values.update({k: np.asarray(a, dtype=float) for k, a in hook(state).items()})
-        self.time_s.append(state.time_s)
-        for k, a in values.items():
-            self.fields.setdefault(k, []).append(a)
+    series: np.ndarray  # (rows, columns)
+    snap_t: np.ndarray  # (n,)
+    snaps: np.ndarray  # (n, 3, ny, nx): h, u, v
+    hook_fields: dict[str, list[np.ndarray]] = field(default_factory=dict)
 
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {k: np.asarray(v, dtype=float) for k, v in self.fields.items()}
+    def grow(self, book: np.ndarray) -> None:
+        if book[adv.B_ROWS] >= self.series.shape[0]:
+            self.series = np.concatenate([self.series, np.zeros_like(self.series)])
+        if book[adv.B_SNAPS] >= self.snaps.shape[0]:
+            n = max(2, self.snaps.shape[0])
+            self.snaps = np.concatenate([self.snaps, np.zeros((n, *self.snaps.shape[1:]))])
+            self.snap_t = np.concatenate([self.snap_t, np.zeros(n)])
 
 
 class Controller:
@@ -188,6 +186,9 @@ class Controller:
 
     #: wall time one compiled call aims at [s] (progress and checkpoints come between calls)
     CALL_S = 0.25
+    #: run the loop compiled (False: the same loop as Python, one kernel call per step;
+    #: for benchmarks and tests)
+    COMPILED = True
 
     def __init__(self, scenario: Scenario, stop: StopRules, outputs: OutputPlan | None = None,
                  *, checkpoint_path: Path | str | None = None,
@@ -218,7 +219,8 @@ class Controller:
         s, o = self.stop, self.outputs
         ctl[adv.C_T_END] = s.t_end_s
         ctl[adv.C_DT_SAMPLE] = o.sample_every_s
-        ctl[adv.C_T_SNAP] = math.inf
+        ctl[adv.C_SNAP_EVERY] = o.snapshot_every_s or 0.0
+        ctl[adv.C_SNAP_HOOK] = 1.0 if o.snapshot_hook is not None else 0.0
         ctl[adv.C_CFL] = cs.cfl
         ctl[adv.C_DT_MAX] = cs.dt_max_s
         ctl[adv.C_DX] = cs.dx_m
@@ -256,61 +258,60 @@ class Controller:
         area = np.ascontiguousarray(np.asarray(sc.cell_area_m2(), dtype=float).reshape(
             grid.ny, grid.nx))
         n_cols = adv.N_SERIES_FIXED + len(probes)
-        cap = int(min(self.stop.t_end_s / o.sample_every_s, 1e7)) + 2
-        series = np.zeros((cap, n_cols))
+        t_end = self.stop.t_end_s
+        every = o.snapshot_every_s
+        rows = int(min(t_end / o.sample_every_s, 1e7)) + 2
+        n_snap = int(min(t_end / every, 1e4)) + 2 if every is not None else 2
+        buf = _Buffers(np.zeros((rows, n_cols)), np.zeros(n_snap),
+                       np.zeros((n_snap, 3, grid.ny, grid.nx)))
         peaks = np.zeros((2, grid.ny, grid.nx))
         q_prev = np.ascontiguousarray(state.q[(slice(None), *grid.interior)])
         book = adv.new_book()
         book[adv.B_SUPPLY_KG] = supply.mass_kg if supply is not None else 0.0
-        snaps = _Snapshots()
         ident = self.identity_json()
         ckpt = self.checkpoint_path
         if self.resume and ckpt is not None and ckpt.exists():
-            series = self._load(ckpt, ident, state, book, series, peaks, q_prev, snaps)
+            buf = self._load(ckpt, ident, state, book, buf, peaks, q_prev)
         cs = sc.compiled_step(state)
         if book[adv.B_K_SAMPLE] == 0:
             book[adv.B_RATE] = cs.initial_rate
         ctl = self._ctl(cs, supply, rho)
-        loop = adv.advance_for(cs.kernel, cs.args)
+        loop = adv.advance_for(cs.kernel, cs.args) if self.COMPILED else adv.python_loop
         slots = (int(cs.slot_dt), int(cs.slot_q_in), int(cs.slot_h_in))
-        every = o.snapshot_every_s
         if book[adv.B_K_SAMPLE] == 0:
-            if adv.record_sample(state.q, book, ctl, series, area, probe_w, q_prev) != 0:
+            if adv.record_sample(state.q, book, ctl, buf.series, area, probe_w, q_prev) != 0:
                 self._nonfinite(state)
-            snaps.take(state, cs.h_dry_m, o.snapshot_hook)
+            self._snapshot(state, book, ctl, buf)
             book[adv.B_K_SAMPLE] = book[adv.B_K_SNAP] = 1.0
         wall0 = time.perf_counter() - book[adv.B_WALL_S]
         last_ckpt = time.perf_counter()
-        self._say(f"{sc.name}: t = {state.time_s:.3f} / {self.stop.t_end_s:.3f} s, "
+        self._say(f"{sc.name}: t = {state.time_s:.3f} / {t_end:.3f} s, "
                   f"{grid.nx} x {grid.ny} cells")
         last_msg = time.perf_counter()
         n_call = 256.0
         while True:
-            ctl[adv.C_T_SNAP] = (book[adv.B_K_SNAP] * every if every is not None
-                                 else math.inf)
             left = self.stop.max_steps - book[adv.B_STEPS]
             if left <= 0:
                 raise ConvergenceError(
                     f"{sc.name}: max_steps = {self.stop.max_steps} reached at t = "
-                    f"{book[adv.B_T]:.6g} s before t_end_s = {self.stop.t_end_s}")
+                    f"{book[adv.B_T]:.6g} s before t_end_s = {t_end}")
             ctl[adv.C_N_MAX] = min(n_call, left)
             steps0 = book[adv.B_STEPS]
             t_call = time.perf_counter()
-            code = self._call(loop, cs, slots, ctl, book, series, area, probe_w, peaks,
-                              q_prev)
+            code = self._call(loop, cs, slots, ctl, book, buf.series, area, probe_w, peaks,
+                              q_prev, buf.snap_t, buf.snaps)
             state.time_s = float(book[adv.B_T])
             now = time.perf_counter()
             done = book[adv.B_STEPS] - steps0
-            if done > 0 and now > t_call:
-                n_call = float(min(max(16.0, self.CALL_S * done / (now - t_call)), 1e7))
+            if code == adv.R_CHUNK and now > t_call:
+                n_call = float(min(max(16.0, self.CALL_S * done / (now - t_call)), 1e8))
             if code == adv.R_NONFINITE:
                 self._nonfinite(state)
             if code == adv.R_FULL:
-                series = np.concatenate([series, np.zeros_like(series)])
+                buf.grow(book)
                 continue
             if code == adv.R_SNAPSHOT:
-                snaps.take(state, cs.h_dry_m, o.snapshot_hook)
-                book[adv.B_K_SNAP] += 1
+                self._hook(state, buf)
             if code in (adv.R_DONE, adv.R_STOP):
                 break
             if self.progress is not None and now - last_msg > self.progress_every_s:
@@ -318,36 +319,54 @@ class Controller:
                 last_msg = now
             if ckpt is not None and now - last_ckpt > self.checkpoint_every_s:
                 book[adv.B_WALL_S] = now - wall0
-                self._save(ckpt, ident, state, book, series, peaks, q_prev, snaps)
+                self._save(ckpt, ident, state, book, buf, peaks, q_prev)
                 last_ckpt = now
-        if not snaps.time_s or state.time_s > snaps.time_s[-1]:
-            snaps.take(state, cs.h_dry_m, o.snapshot_hook)
+        n = int(book[adv.B_SNAPS])
+        if n == 0 or state.time_s > buf.snap_t[n - 1]:
+            self._snapshot(state, book, ctl, buf)
         wall = time.perf_counter() - wall0
         book[adv.B_WALL_S] = wall
         rows = int(book[adv.B_ROWS])
         names = (*adv.SERIES_NAMES, *(f"probe_{k}_m" for k in probes))
-        out = {k: series[:rows, i].copy() for i, k in enumerate(names)}
+        out = {k: buf.series[:rows, i].copy() for i, k in enumerate(names)}
+        n = int(book[adv.B_SNAPS])
+        snapshots = {k: buf.snaps[:n, i].copy() for i, k in enumerate(("h_m", "u_m_s",
+                                                                        "v_m_s"))}
+        snapshots.update({k: np.asarray(v, dtype=float) for k, v in buf.hook_fields.items()})
         reason = adv.STOP_NAMES[int(book[adv.B_STOP])]
         if ckpt is not None and ckpt.exists():
             ckpt.unlink()
         self._say(f"{sc.name}: done at t = {state.time_s:.3f} s ({reason}), "
                   f"{int(book[adv.B_STEPS])} steps, {wall:.2f} s")
         return RunRecord(
-            series=out, snapshot_time_s=np.asarray(snaps.time_s, dtype=float),
-            snapshots=snaps.arrays(),
+            series=out, snapshot_time_s=buf.snap_t[:n].copy(), snapshots=snapshots,
             peaks=({"h_max_m": peaks[0].copy(), "speed_max_m_s": peaks[1].copy()}
                    if o.peak_fields else None),
             state=state, n_steps=int(book[adv.B_STEPS]), wall_s=wall, stop_reason=reason,
             stop_time_s=float(book[adv.B_T]), supply_kg=float(book[adv.B_SUPPLY_KG]),
             inflow_kg=float(book[adv.B_IN_KG]), outflow_kg=float(book[adv.B_OUT_KG]))
 
+    def _snapshot(self, state: State, book: np.ndarray, ctl: np.ndarray,
+                  buf: _Buffers) -> None:
+        if book[adv.B_SNAPS] >= buf.snaps.shape[0]:
+            buf.grow(book)
+        adv.take_snapshot(state.q, book, ctl, buf.snap_t, buf.snaps)
+        self._hook(state, buf)
+
+    def _hook(self, state: State, buf: _Buffers) -> None:
+        hook = self.outputs.snapshot_hook
+        if hook is not None:
+            for k, a in hook(state).items():
+                buf.hook_fields.setdefault(k, []).append(np.array(a, dtype=float))
+
     @staticmethod
     def _call(loop: Callable[..., int], cs: CompiledStep, slots: tuple[int, int, int],
               ctl: np.ndarray, book: np.ndarray, series: np.ndarray, area: np.ndarray,
-              probe_w: np.ndarray, peaks: np.ndarray, q_prev: np.ndarray) -> int:
+              probe_w: np.ndarray, peaks: np.ndarray, q_prev: np.ndarray,
+              snap_t: np.ndarray, snaps: np.ndarray) -> int:
         """One compiled call of the time loop (a seam for tests that kill a run)."""
         return int(loop(cs.kernel, cs.args, cs.q, cs.fp, slots, ctl, book, series, area,
-                        probe_w, peaks, q_prev))
+                        probe_w, peaks, q_prev, snap_t, snaps))
 
     # -- helpers -----------------------------------------------------------------------
     def _say(self, text: str) -> None:
@@ -367,20 +386,20 @@ class Controller:
             f"{state.time_s:.4g} s; valid range: a smaller cfl or order = 1")
 
     @staticmethod
-    def _save(path: Path, ident: str, state: State, book: np.ndarray, series: np.ndarray,
-              peaks: np.ndarray, q_prev: np.ndarray, snaps: _Snapshots) -> None:
+    def _save(path: Path, ident: str, state: State, book: np.ndarray, buf: _Buffers,
+              peaks: np.ndarray, q_prev: np.ndarray) -> None:
         rows = int(book[adv.B_ROWS])
-        extra = {f"snap_{k}": np.asarray(v, dtype=float) for k, v in snaps.fields.items()}
+        n = int(book[adv.B_SNAPS])
+        hook = {f"hook_{k}": np.asarray(v, dtype=float) for k, v in buf.hook_fields.items()}
         with atomic_path(path, "checkpoint") as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, q=state.q, book=book, series=series[:rows], peaks=peaks,
-                     q_prev=q_prev, identity=np.array(ident),
-                     snap_time_s=np.asarray(snaps.time_s, dtype=float),
-                     snap_names=np.array(list(snaps.fields), dtype=str), **extra)
+            np.savez(fh, q=state.q, book=book, series=buf.series[:rows], peaks=peaks,
+                     q_prev=q_prev, identity=np.array(ident), snap_t=buf.snap_t[:n],
+                     snaps=buf.snaps[:n], hook_names=np.array(list(buf.hook_fields),
+                                                               dtype=str), **hook)
 
-    def _load(self, path: Path, ident: str, state: State, book: np.ndarray,
-              series: np.ndarray, peaks: np.ndarray, q_prev: np.ndarray,
-              snaps: _Snapshots) -> np.ndarray:
-        with open_npz(path, "checkpoint") as data:
+    def _load(self, path: Path, ident: str, state: State, book: np.ndarray, buf: _Buffers,
+              peaks: np.ndarray, q_prev: np.ndarray) -> _Buffers:
+        with open_npz(path, "checkpoint") as data:  # damaged: one DataFormatError
             if str(data["identity"]) != ident or data["q"].shape != state.q.shape:
                 raise ParameterError(f"checkpoint {str(path)!r} was written for another "
                                      "configuration; remove it or drop --resume")
@@ -389,14 +408,15 @@ class Controller:
             state.time_s = float(book[adv.B_T])
             peaks[...] = data["peaks"]
             q_prev[...] = data["q_prev"]
-            old = data["series"]
-            if old.shape[0] > series.shape[0]:
-                series = np.zeros((old.shape[0] + 2, series.shape[1]))
-            series[:old.shape[0]] = old
-            snaps.time_s = [float(t) for t in data["snap_time_s"]]
-            snaps.fields = {str(k): list(data[f"snap_{k}"]) for k in data["snap_names"]}
+            for old, new in ((data["series"], buf.series), (data["snaps"], buf.snaps),
+                             (data["snap_t"], buf.snap_t)):
+                if old.shape[0] > new.shape[0]:
+                    raise ParameterError(f"checkpoint {str(path)!r} holds more records "
+                                         "than its configuration allows; remove it")
+                new[:old.shape[0]] = old
+            buf.hook_fields = {str(k): list(data[f"hook_{k}"]) for k in data["hook_names"]}
         self._say(f"resumed from {path} at t = {state.time_s:.3f} s")
-        return series
+        return buf
 
 
 __all__ = ["Controller", "OutputPlan", "RunRecord", "StopRules"]

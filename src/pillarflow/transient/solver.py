@@ -23,6 +23,7 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -37,6 +38,9 @@ from .friction import FrictionLaw
 from .grid import Grid
 from .sources import ForestField
 from .state import State
+
+if TYPE_CHECKING:
+    from .scenario import CompiledStep
 
 
 class Limiter(enum.IntEnum):
@@ -197,6 +201,54 @@ class Solver:
     def forget_rate(self) -> None:
         """Drop the CFL rate kept from the last step (see :meth:`stable_dt`)."""
         self._rate_key = None
+
+    def _kernel_call(self, q: np.ndarray) -> tuple[Callable[..., tuple[float, float, float]],
+                                                    tuple]:
+        """The numba step kernel and its arguments for the state array ``q``: one step is
+        ``kernel(*args)``, with dt and the inflow in ``self._fpar`` (as :meth:`step` does)."""
+        w = self._work
+        s = self.scheme
+        return nb.step, (q, w["q1"], w["prim"], w["inert"], w["rows"], self._chid,
+                         self._fpar, self._codes, s.order, int(s.limiter), self.grid.dims == 2,
+                         *self.friction.KERNELS, self._lawp)
+
+    def compiled_step(self, state: State) -> CompiledStep:
+        """This solver's step bound to ``state``, for the run controller's compiled loop.
+
+        See :class:`~pillarflow.transient.scenario.CompiledStep`. The numba backend gives
+        its step kernel (called inside the compiled loop); the NumPy backend gives a Python
+        step with the same contract (the controller then runs the same loop in Python).
+        """
+        from .scenario import CompiledStep
+
+        g = self.grid
+        s = self.scheme
+        gc = self.g * math.cos(self.theta_rad)
+        if self._rate_key is not None and self._rate_key == self._key(state):
+            rate0 = self._rate
+        else:
+            rate0 = float(nb.max_rate(state.q, g.dx, g.dy, gc, s.h_dry_m, g.dims == 2))
+        if s.backend is Backend.NUMBA:
+            kernel, args = self._kernel_call(state.q)
+            fp = self._fpar
+        else:
+            fp = np.zeros(nb.N_FPAR)
+
+            def kernel(q: np.ndarray, fp: np.ndarray) -> tuple[float, float, float]:
+                f_lo, f_hi = npy.ssp_step(
+                    q, self._chi, self._dfield, fp[nb.F_DT], g.dx, g.dy, self.g,
+                    self.theta_rad, s.h_dry_m, s.order, int(s.limiter), g.dims == 2,
+                    self._codes, fp[nb.F_QIN], fp[nb.F_HIN], self.friction,
+                    self.params.drag.beta, self.params.drag.cd)
+                return f_lo, f_hi, float(nb.max_rate(q, g.dx, g.dy, gc, s.h_dry_m,
+                                                     g.dims == 2))
+
+            args = (state.q, fp)
+        self._rate_key = None  # the controller's loop steps the state from here on
+        return CompiledStep(kernel=kernel, args=args, q=state.q, fp=fp, slot_dt=nb.F_DT,
+                            slot_q_in=nb.F_QIN, slot_h_in=nb.F_HIN, dx_m=g.dx, dy_m=g.dy,
+                            two_d=g.dims == 2, cfl=s.cfl, dt_max_s=s.dt_max_s,
+                            h_dry_m=s.h_dry_m, g_cos_m_s2=gc, initial_rate=rate0)
 
     def step(self, state: State, dt: float, *, inflow_q_m2_s: float = 0.0,
              inflow_h_m: float = 0.0) -> tuple[float, float]:

@@ -8,7 +8,7 @@ import pytest
 from pillarflow import solve_steady
 from pillarflow.transient.scenarios.lab import LabConfig, PrescribedInflow, run_lab
 
-M0 = 8.0
+M0 = 15.0  # outlasts the start-up at chi = 0.51 (8 kg emptied ~9 s after it settled)
 
 
 @pytest.fixture(scope="module", params=[0.0, 0.51])

@@ -24,9 +24,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
-import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -36,17 +34,18 @@ import xarray as xr
 
 from ..._limits import check_forest_range, check_lab_request, lab_range
 from ..._validate import check_range, scalar
-from ...errors import ConvergenceError, ParameterError, PillarflowError
+from ...errors import ParameterError, PillarflowError
 from ...params import PAPER, PER_CM2, ModelParams
 from ...physics import froude_number
 from ...steady import solve_steady
 from ..boundaries import BC, Boundaries
+from ..controller import Controller, OutputPlan, RunRecord, StopRules
 from ..friction import FrictionName, make_friction
 from ..grid import Grid
 from ..output import ScaleNoise
+from ..scenario import SolverScenario, Supply, mask_probe
 from ..solver import SchemeOptions, Solver
 from ..sources import ForestField
-from ..state import State
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -87,13 +86,17 @@ class LabConfig:
     """Everything that defines a virtual lab run (SI inside, lab units at the boundary).
 
     ``t_end_s = None`` runs until the reservoir has been empty for ``tail_s`` seconds.
-    ``ny = None`` in 2D picks square-ish cells.
+    ``ny = None`` in 2D picks square-ish cells. The default reservoir (15 kg, ≈ 73 s at the
+    default gate) outlasts the start-up of the slowest default flow (29.5°, χ = 0.51 cm⁻²:
+    the foot flux is within 0.5 % of the gate flux after ≈ 30 s), so the plateau is steady.
+    ``steady_flux_tol`` and ``min_plateau_s`` define a steady plateau (see
+    :func:`summarize`).
     """
 
     theta_deg: float
     chi_per_cm2: float = 0.0
     gate_mm: float = 5.5
-    reservoir_kg: float = 5.0
+    reservoir_kg: float = 15.0
     t_end_s: float | None = None
     tail_s: float = 5.0
     dims: int = 1
@@ -109,6 +112,8 @@ class LabConfig:
     sample_hz: float = 50.0
     snapshot_every_s: float = 1.0
     probe_halfwidth_m: float = 0.025
+    steady_flux_tol: float = 0.005
+    min_plateau_s: float = 5.0
     run_id: str = "virtual"
     params: ModelParams = PAPER
 
@@ -126,6 +131,10 @@ class LabConfig:
             raise ParameterError(f"dims = {self.dims!r}; valid choices: 1, 2")
         if self.nx < 4:
             raise ParameterError(f"nx = {self.nx!r} must be >= 4")
+        check_range("steady_flux_tol", scalar("steady_flux_tol", self.steady_flux_tol), 0.0,
+                    1.0)
+        check_range("min_plateau_s", scalar("min_plateau_s", self.min_plateau_s), 0.0,
+                    low_inclusive=True)
         check_lab_request(self)  # memory and work estimated before the run
 
     @property
@@ -199,41 +208,43 @@ def _probe_mask(grid: Grid, halfwidth_m: float) -> np.ndarray:
     return my[:, None] & mx[None, :]
 
 
-class _Recorder:
-    """Time series at the sampling rate and snapshots of the fields."""
+class LabScenario(SolverScenario):
+    """The lab chute as a scenario of the run controller: a dry plane, the reservoir
+    feeding the gate (or the prescribed inflow), the mid-plane thickness probe."""
 
-    def __init__(self) -> None:
-        self.series: dict[str, list[float]] = {k: [] for k in (
-            "time_s", "scale_kg", "reservoir_kg", "plane_kg", "h_center_m",
-            "inflow_kg_s")}
-        self.snap_t: list[float] = []
-        self.snap: dict[str, list[np.ndarray]] = {"h_m": [], "u_m_s": [], "v_m_s": []}
+    name = "lab"
 
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        out = {f"series_{k}": np.asarray(v, dtype=float) for k, v in self.series.items()}
-        out["snap_time_s"] = np.asarray(self.snap_t, dtype=float)
-        for k, v in self.snap.items():
-            out[f"snap_{k}"] = np.asarray(v, dtype=float)
-        return out
+    def __init__(self, cfg: LabConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self._q_vol, self._h_in = _inflow(cfg, cfg.params.grains.rho_bulk_kg_m3)
 
-    @classmethod
-    def from_arrays(cls, data: Any) -> _Recorder:
-        r = cls()
-        for k in r.series:
-            r.series[k] = list(data[f"series_{k}"])
-        r.snap_t = list(data["snap_time_s"])
-        for k in r.snap:
-            r.snap[k] = list(data[f"snap_{k}"])
-        return r
+    def build_solver(self) -> Solver:
+        return build_solver(self.cfg)
 
+    @property
+    def inflow_thickness_m(self) -> float:
+        return self._h_in
 
-def _save_checkpoint(path: Path, state: State, bookkeeping: dict[str, float],
-                     rec: _Recorder, cfg_json: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        np.savez(fh, q=state.q, time_s=state.time_s, config=np.array(cfg_json),
-                 **{f"book_{k}": v for k, v in bookkeeping.items()}, **rec.to_arrays())
-    os.replace(tmp, path)
+    def supply(self) -> Supply:
+        p = self.cfg.params
+        return Supply(q_m2_s=self._q_vol, h_m=self._h_in, mass_kg=float(self.cfg.reservoir_kg),
+                      rho_kg_m3=p.grains.rho_bulk_kg_m3, width_m=p.setup.width_m)
+
+    def probes(self) -> dict[str, np.ndarray]:
+        return {"center": mask_probe(_probe_mask(self.grid, self.cfg.probe_halfwidth_m))}
+
+    def identity(self) -> dict[str, Any]:
+        return self.cfg.to_attrs()
+
+    def t_end_s(self) -> float:
+        """The configured end, or the reservoir's emptying time plus ``tail_s``."""
+        cfg = self.cfg
+        if cfg.t_end_s is not None:
+            return float(cfg.t_end_s)
+        q_total = self.supply().mass_flux_kg_s
+        t_empty = cfg.reservoir_kg / q_total if q_total > 0 else 0.0
+        return t_empty + cfg.tail_s
 
 
 def run_lab(
@@ -244,7 +255,7 @@ def run_lab(
     resume: bool = False,
     progress: TextIO | None = sys.stderr,
 ) -> LabRun:
-    """Run the virtual experiment; returns the Dataset and the summary.
+    """Run the virtual experiment on the run controller; returns the Dataset and summary.
 
     Parameters
     ----------
@@ -256,130 +267,48 @@ def run_lab(
     progress : text stream or None
         Progress lines go here (default stderr).
     """
-    solver = build_solver(cfg)
-    grid = solver.grid
-    p = cfg.params
-    rho = p.grains.rho_bulk_kg_m3
-    width = p.setup.width_m
-    q_vol, h_in = _inflow(cfg, rho)
-    q_total_kg_s = rho * q_vol * width
-    t_empty = cfg.reservoir_kg / q_total_kg_s if q_total_kg_s > 0 else 0.0
-    t_end = cfg.t_end_s if cfg.t_end_s is not None else t_empty + cfg.tail_s
-    dt_sample = 1.0 / cfg.sample_hz
-    probe = _probe_mask(grid, cfg.probe_halfwidth_m)
-    cfg_json = json.dumps(cfg.to_attrs(), sort_keys=True, default=str)
-
-    state = State.from_fields(grid, 0.0)
-    book = {"reservoir_kg": float(cfg.reservoir_kg), "scale_kg": 0.0, "n_steps": 0.0,
-            "k_sample": 0.0, "k_snap": 0.0, "wall_s": 0.0}
-    rec = _Recorder()
-    ckpt = Path(checkpoint_path) if checkpoint_path is not None else None
-    if resume and ckpt is not None and ckpt.exists():
-        with np.load(ckpt, allow_pickle=False) as data:
-            if str(data["config"]) != cfg_json:
-                raise ParameterError(f"checkpoint {str(ckpt)!r} was written for another "
-                                     "configuration; remove it or drop --resume")
-            state.q[...] = data["q"]
-            state.time_s = float(data["time_s"])
-            book = {k: float(data[f"book_{k}"]) for k in book}
-            rec = _Recorder.from_arrays(data)
-        if progress is not None:
-            print(f"resumed from {ckpt} at t = {state.time_s:.3f} s", file=progress)
-
-    empty_tol = 1e-12 * max(cfg.reservoir_kg, 1e-300)
-
-    def record() -> None:
-        plane = rho * state.volume_m3()
-        if not (math.isfinite(plane) and math.isfinite(book["scale_kg"])):
-            raise ConvergenceError(
-                f"virtual lab run {cfg.run_id!r}: the solution became non-finite at "
-                f"t = {state.time_s:.4g} s; valid range: a smaller cfl (now {cfg.cfl:g}) or "
-                "order = 1")
-        rec.series["time_s"].append(state.time_s)
-        rec.series["scale_kg"].append(book["scale_kg"])
-        rec.series["reservoir_kg"].append(book["reservoir_kg"])
-        rec.series["plane_kg"].append(plane)
-        rec.series["h_center_m"].append(float(np.mean(state.h_m[probe])))
-        rec.series["inflow_kg_s"].append(q_total_kg_s if book["reservoir_kg"] > empty_tol
-                                          else 0.0)
-
-    def snapshot() -> None:
-        u, v = state.velocity(solver.scheme.h_dry_m)
-        rec.snap_t.append(state.time_s)
-        rec.snap["h_m"].append(state.h_m.copy())
-        rec.snap["u_m_s"].append(u)
-        rec.snap["v_m_s"].append(v)
-
-    if book["k_sample"] == 0:
-        record()
-        snapshot()
-        book["k_sample"] = book["k_snap"] = 1.0
-    wall0 = time.perf_counter() - book["wall_s"]
-    last_ckpt = last_msg = time.perf_counter()
-    while state.time_s < t_end * (1 - 1e-14):
-        t_next = min(book["k_sample"] * dt_sample, t_end)
-        while state.time_s < t_next * (1 - 1e-14):
-            full = book["reservoir_kg"] > empty_tol and q_vol > 0
-            dt = solver.stable_dt(state, inflow_h_m=h_in, inflow_q_m2_s=q_vol if full else 0)
-            dt = min(dt, t_next - state.time_s)
-            q_now = 0.0
-            if full:
-                q_now = min(q_vol, book["reservoir_kg"] / (rho * width * dt))
-            v_in, v_out = solver.step(state, dt, inflow_q_m2_s=q_now, inflow_h_m=h_in)
-            book["reservoir_kg"] -= rho * v_in
-            book["scale_kg"] += rho * v_out
-            book["n_steps"] += 1
-        record()
-        book["k_sample"] += 1
-        if state.time_s >= book["k_snap"] * cfg.snapshot_every_s * (1 - 1e-12):
-            snapshot()
-            book["k_snap"] += 1
-        now = time.perf_counter()
-        if progress is not None and now - last_msg > 2.0:
-            print(f"t = {state.time_s:8.3f} / {t_end:.3f} s   scale = {book['scale_kg']:.4f}"
-                  f" kg   reservoir = {book['reservoir_kg']:.4f} kg", file=progress)
-            last_msg = now
-        if ckpt is not None and now - last_ckpt > checkpoint_every_s:
-            book["wall_s"] = now - wall0
-            _save_checkpoint(ckpt, state, book, rec, cfg_json)
-            last_ckpt = now
-    if state.time_s > rec.snap_t[-1]:
-        snapshot()
-    wall = time.perf_counter() - wall0
-    book["wall_s"] = wall
-    ds = _dataset(cfg, grid, rec, book, q_total_kg_s, h_in)
-    summary = summarize(ds, cfg, wall_s=wall, n_steps=int(book["n_steps"]),
+    scenario = LabScenario(cfg)
+    ctl = Controller(scenario, StopRules(t_end_s=scenario.t_end_s()),
+                     OutputPlan(sample_every_s=1.0 / cfg.sample_hz,
+                                snapshot_every_s=cfg.snapshot_every_s),
+                     checkpoint_path=checkpoint_path, checkpoint_every_s=checkpoint_every_s,
+                     resume=resume, progress=progress)
+    rec = ctl.run()
+    grid = scenario.grid
+    q_total_kg_s = scenario.supply().mass_flux_kg_s
+    ds = _dataset(cfg, grid, rec, q_total_kg_s, scenario.inflow_thickness_m)
+    summary = summarize(ds, cfg, wall_s=rec.wall_s, n_steps=rec.n_steps,
                         n_cells=grid.n_cells, stages=cfg.order)
-    ds.attrs.update({f"summary_{k}": (v if v is not None else np.nan)
-                     for k, v in summary.items() if isinstance(v, (int, float))})
-    if ckpt is not None and ckpt.exists():
-        ckpt.unlink()
+    ds.attrs.update({f"summary_{k}": (int(v) if isinstance(v, bool) else v)
+                     for k, v in summary.items()
+                     if isinstance(v, (int, float, str)) and v is not None})
     return LabRun(ds, summary, cfg)
 
 
-def _dataset(cfg: LabConfig, grid: Grid, rec: _Recorder, book: dict[str, float],
-             q_total_kg_s: float, h_in: float) -> xr.Dataset:
-    s = {k: np.asarray(v, dtype=float) for k, v in rec.series.items()}
-    budget = s["reservoir_kg"] + s["plane_kg"] + s["scale_kg"] - cfg.reservoir_kg
+def _dataset(cfg: LabConfig, grid: Grid, rec: RunRecord, q_total_kg_s: float,
+             h_in: float) -> xr.Dataset:
+    s = rec.series
+    scale, reservoir, plane = s["outflow_kg"], s["supply_kg"], s["plane_kg"]
+    budget = reservoir + plane + scale - cfg.reservoir_kg
+    snap = rec.snapshots
     ds = xr.Dataset(
         {
-            "mass_kg": ("time_s", s["scale_kg"], {"long_name": "mass on the scale",
-                                                  "units": "kg"}),
-            "reservoir_kg": ("time_s", s["reservoir_kg"], {"units": "kg"}),
-            "plane_kg": ("time_s", s["plane_kg"], {"units": "kg"}),
+            "mass_kg": ("time_s", scale, {"long_name": "mass on the scale", "units": "kg"}),
+            "reservoir_kg": ("time_s", reservoir, {"units": "kg"}),
+            "plane_kg": ("time_s", plane, {"units": "kg"}),
             "budget_error_kg": ("time_s", budget, {
                 "long_name": "reservoir + plane + scale - initial mass", "units": "kg"}),
-            "h_center_m": ("time_s", s["h_center_m"], {
+            "h_center_m": ("time_s", s["probe_center_m"], {
                 "long_name": "mean thickness at mid-plane (probe)", "units": "m"}),
             "inflow_kg_s": ("time_s", s["inflow_kg_s"], {"units": "kg/s"}),
-            "h_m": (("snapshot_time_s", "y_m", "x_m"), np.asarray(rec.snap["h_m"]),
+            "h_m": (("snapshot_time_s", "y_m", "x_m"), snap["h_m"],
                     {"units": "m"}),
-            "u_m_s": (("snapshot_time_s", "y_m", "x_m"), np.asarray(rec.snap["u_m_s"]),
+            "u_m_s": (("snapshot_time_s", "y_m", "x_m"), snap["u_m_s"],
                       {"units": "m/s"}),
-            "v_m_s": (("snapshot_time_s", "y_m", "x_m"), np.asarray(rec.snap["v_m_s"]),
+            "v_m_s": (("snapshot_time_s", "y_m", "x_m"), snap["v_m_s"],
                       {"units": "m/s"}),
         },
-        coords={"time_s": s["time_s"], "snapshot_time_s": np.asarray(rec.snap_t),
+        coords={"time_s": s["time_s"], "snapshot_time_s": rec.snapshot_time_s,
                 "x_m": grid.x_m, "y_m": grid.y_m},
     )
     ds.attrs.update({
@@ -413,9 +342,93 @@ def plateau_window(time_s: np.ndarray, mass_kg: np.ndarray) -> tuple[float, floa
     return float(win.t_start_s), float(win.t_end_s)
 
 
+@dataclass(frozen=True, slots=True)
+class MaxSteadyFlux:
+    """The largest steady uniform flux of the model at a slope and forest density.
+
+    With forest drag (β > 0) the steady flux Q(h) rises from 0, passes through a maximum
+    and falls to 0 at the arrest thickness h_arrest = (tan θ − tan θ1)/(βχD)
+    (:func:`pillarflow.steady.arrest_thickness`): a supply above the maximum cannot be
+    carried by any steady layer, and a deposit builds on the plane.
+    """
+
+    Q_kg_s: float
+    Q_tilde: float
+    h_m: float
+    h_over_d: float
+
+
+def max_steady_flux(theta_rad: float, chi_m2: float, *, params: ModelParams = PAPER,
+                    friction: str = "mu_i") -> MaxSteadyFlux | None:
+    """The maximum over h of the steady model's flux Q(h) at (θ, χ), or None when the
+    steady flux has no maximum below the arrest thickness (no drag, or an accelerating
+    layer: the forest then limits no supply).
+
+    The maximum is bracketed on a log grid of 400 thicknesses in (10⁻³, 1) h_arrest and
+    refined by bounded scalar minimisation (:func:`scipy.optimize.minimize_scalar`) of
+    −Q(h) from :func:`pillarflow.steady.solve_steady`.
+    """
+    from scipy.optimize import minimize_scalar
+
+    from ...steady import arrest_thickness
+
+    h_arr = float(arrest_thickness(theta_rad, chi_m2, params=params))
+    if not (math.isfinite(h_arr) and h_arr > 0):
+        return None
+    law = None if FrictionName.parse(friction).value == "mu_i" else make_friction(friction,
+                                                                                  params)
+
+    def q_of(h: np.ndarray) -> np.ndarray:
+        sol = solve_steady(theta_rad, h, chi_m2, params=params, law=law)
+        return np.where(np.asarray(sol.state_code) == 0, np.asarray(sol.Q_kg_s, float),
+                        np.where(np.asarray(sol.state_code) == 2, np.inf, 0.0))
+
+    h = h_arr * np.geomspace(1e-3, 1.0, 401)[:-1]
+    q = q_of(h)
+    if not np.all(np.isfinite(q)):
+        return None
+    k = int(np.argmax(q))
+    lo, hi = h[max(k - 1, 0)], h[min(k + 1, h.size - 1)]
+    res = minimize_scalar(lambda x: -float(q_of(np.array([x]))[0]), bounds=(lo, hi),
+                          method="bounded", options={"xatol": 1e-12 * h_arr})
+    h_max = float(res.x) if -res.fun >= q[k] else float(h[k])
+    sol = solve_steady(theta_rad, h_max, chi_m2, params=params, law=law)
+    return MaxSteadyFlux(Q_kg_s=float(sol.Q_kg_s), Q_tilde=float(sol.Q_tilde), h_m=h_max,
+                         h_over_d=h_max / params.grains.diameter_m)
+
+
+def _settled_time(t: np.ndarray, m: np.ndarray, q_gate: float, t_close: float,
+                  tol: float) -> float:
+    """First time after which the foot flux (the noise-free scale's rate, averaged over
+    0.5 s) stays within ``tol`` of the gate flux until the gate closes; inf if never."""
+    if t.size < 3 or q_gate <= 0:
+        return math.inf
+    dt = float(np.median(np.diff(t)))
+    n = max(1, round(0.5 / dt))
+    rate = np.convolve(np.gradient(m, t), np.ones(n) / n, mode="same")
+    inside = t <= t_close
+    bad = np.flatnonzero(inside & (np.abs(rate / q_gate - 1.0) > tol))
+    if bad.size == 0:
+        return float(t[0])
+    last = bad[-1]
+    return float(t[last + 1]) if last + 1 < t.size and inside[last + 1] else math.inf
+
+
 def summarize(ds: xr.Dataset, cfg: LabConfig, *, wall_s: float, n_steps: int, n_cells: int,
               stages: int) -> dict[str, Any]:
-    """Plateau flux, Q̃, mean mid-plane thickness, Fr, mass balance, speed."""
+    """Plateau flux, Q̃, mean mid-plane thickness, Fr, steadiness, mass balance, speed.
+
+    The plateau is the lab pipeline's window (:func:`plateau_window`) cut to the part
+    where the flow is steady: it starts once the foot flux stays within
+    ``cfg.steady_flux_tol`` of the gate flux and ends when the reservoir is empty (the
+    gate closes); Q_plateau (a linear fit of M(t)) and h_center (the probe's mean) are taken
+    over that same window. ``steady`` is true when that window lasts at least
+    ``cfg.min_plateau_s`` and its flux is within the tolerance of the gate flux; else
+    ``not_steady_reason`` says why. When the gate's flux exceeds the largest steady flux of
+    the model at this slope and forest (:func:`max_steady_flux`), no steady layer exists:
+    Q_plateau, Q_tilde, h_center and Fr are null and ``max_steady_Q_tilde`` and
+    ``max_steady_h_over_d`` give that maximum.
+    """
     p = cfg.params
     rho = p.grains.rho_bulk_kg_m3
     w = p.setup.width_m
@@ -423,15 +436,48 @@ def summarize(ds: xr.Dataset, cfg: LabConfig, *, wall_s: float, n_steps: int, n_
     g = p.setup.g_m_s2
     t = ds["time_s"].values
     m = ds["mass_kg"].values
-    win = plateau_window(t, m)
+    q_gate = float(ds.attrs["gate_flux_kg_s"])
+    t_close = cfg.reservoir_kg / q_gate if q_gate > 0 else 0.0
+    t_close = min(t_close, float(t[-1]))
+    tol = cfg.steady_flux_tol
+    limit = max_steady_flux(cfg.theta_rad, cfg.chi_per_cm2 * PER_CM2, params=p,
+                            friction=cfg.friction)
+    exceeds = limit is not None and q_gate > limit.Q_kg_s
+    detected = plateau_window(t, m)
+    win = None
+    reason = None
+    if detected is not None:
+        start = max(detected[0], _settled_time(t, m, q_gate, t_close, tol))
+        end = min(detected[1], t_close)
+        win = (start, end) if end > start else None
     q_plateau = h_c = fr = q_tilde = math.nan
     if win is not None:
         sel = (t >= win[0]) & (t <= win[1])
-        q_plateau = float(np.polyfit(t[sel], m[sel], 1)[0])
-        h_c = float(np.mean(ds["h_center_m"].values[sel]))
-        q_tilde = q_plateau / (rho * w * math.sqrt(g) * d**1.5)
-        u = q_plateau / (rho * w * h_c)
-        fr = float(froude_number(u, h_c, theta_rad=cfg.theta_rad, g_m_s2=g))
+        if np.count_nonzero(sel) >= 3:
+            q_plateau = float(np.polyfit(t[sel], m[sel], 1)[0])
+            h_c = float(np.mean(ds["h_center_m"].values[sel]))
+            q_tilde = q_plateau / (rho * w * math.sqrt(g) * d**1.5)
+            u = q_plateau / (rho * w * h_c)
+            fr = float(froude_number(u, h_c, theta_rad=cfg.theta_rad, g_m_s2=g))
+        else:
+            win = None
+    if exceeds:
+        assert limit is not None
+        reason = (f"the gate's flux {q_gate:.4g} kg/s exceeds the largest steady flux the "
+                  f"forest can carry at this slope, {limit.Q_kg_s:.4g} kg/s (Q_tilde = "
+                  f"{limit.Q_tilde:.4g} at h/d = {limit.h_over_d:.4g}): a deposit builds")
+        q_plateau = h_c = fr = q_tilde = math.nan
+    elif detected is None:
+        reason = "the scale record has no plateau"
+    elif win is None:
+        reason = ("the foot flux does not settle within "
+                  f"{100 * tol:g} % of the gate flux before the reservoir empties")
+    elif win[1] - win[0] < cfg.min_plateau_s:
+        reason = (f"the steady window lasts {win[1] - win[0]:.3g} s before the reservoir "
+                  f"empties (at least {cfg.min_plateau_s:g} s needed): a larger reservoir")
+    elif abs(q_plateau / q_gate - 1.0) > tol:
+        reason = (f"the plateau flux is {100 * (q_plateau / q_gate - 1):+.2f} % off the gate "
+                  f"flux (tolerance {100 * tol:g} %)")
     budget = ds["budget_error_kg"].values
     rel = float(np.max(np.abs(budget)) / cfg.reservoir_kg) if cfg.reservoir_kg > 0 else 0.0
     return {
@@ -440,12 +486,20 @@ def summarize(ds: xr.Dataset, cfg: LabConfig, *, wall_s: float, n_steps: int, n_
         "h_center_over_d": h_c / d if math.isfinite(h_c) else math.nan,
         "h_center_m": h_c,
         "Fr": fr,
+        "steady": reason is None,
+        "not_steady_reason": reason,
+        "gate_exceeds_max_steady_flux": bool(exceeds),
+        "max_steady_Q_kg_s": limit.Q_kg_s if limit is not None else math.nan,
+        "max_steady_Q_tilde": limit.Q_tilde if limit is not None else math.nan,
+        "max_steady_h_over_d": limit.h_over_d if limit is not None else math.nan,
         "mass_balance_rel_error": rel,
         "wall_s": wall_s,
         "cell_updates_per_s": n_cells * n_steps / wall_s if wall_s > 0 else math.nan,
         "plateau_start_s": win[0] if win else math.nan,
         "plateau_end_s": win[1] if win else math.nan,
-        "gate_flux_kg_s": float(ds.attrs["gate_flux_kg_s"]),
+        "detected_window_s": list(detected) if detected else None,
+        "reservoir_empty_s": cfg.reservoir_kg / q_gate if q_gate > 0 else math.nan,
+        "gate_flux_kg_s": q_gate,
         "final_mass_kg": float(m[-1]),
         "deposit_kg": float(ds["plane_kg"].values[-1]),
         "n_steps": n_steps,
@@ -467,5 +521,6 @@ def with_noise(run: LabRun, noise: ScaleNoise) -> np.ndarray:
     return noise.apply(run.dataset["mass_kg"].values)
 
 
-__all__ = ["BeverlooDischarge", "LabConfig", "LabRun", "PrescribedInflow", "build_solver",
-           "plateau_window", "run_lab", "scale_metadata", "summarize", "with_noise"]
+__all__ = ["BeverlooDischarge", "LabConfig", "LabRun", "LabScenario", "MaxSteadyFlux",
+           "PrescribedInflow", "build_solver", "max_steady_flux", "plateau_window", "run_lab",
+           "scale_metadata", "summarize", "with_noise"]
