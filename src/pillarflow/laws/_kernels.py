@@ -5,7 +5,9 @@
 - :func:`newton_speed`: the implicit friction speed by safeguarded Newton, for any law given
   its ``mu_dmu`` and ``mu_static`` (the ``solve`` of the laws without a solve of their own);
 - :func:`quadratic_speed`: the same in closed form for a τ quadratic in the speed;
-- :func:`no_fast_solve`: the ``solve_fast`` of a law without a vectorisable solve.
+- :func:`no_fast_solve`, :func:`no_fast_row`: the ``solve_fast`` and ``solve_row`` of a law
+  without a vectorisable solve; :func:`row_speeds`, :func:`store_fast`: the common parts of
+  a law's ``solve_row`` loop.
 
 Identity and the disk cache: a jitted function passed as an argument to another jitted
 function (the generic step kernel takes the law's pieces so) becomes part of that kernel's
@@ -60,10 +62,50 @@ def law_kernel(fn):
     return dispatcher
 
 
+def law_kernel_inline(fn):
+    """:func:`law_kernel` with numba-level inlining (``inline="always"``) into the callers
+    that name it as a global: for a ``solve_fast``, so that the loop of the law's
+    ``solve_row`` holds the whole solve and LLVM vectorises it (a large function called per
+    cell is otherwise not inlined by LLVM, and the loop stays scalar)."""
+    dispatcher = njit(inline="always", **JIT_OPTIONS)(fn)
+    _stable_identity(dispatcher, fn.__module__, fn.__qualname__)
+    return dispatcher
+
+
 @law_kernel
 def no_fast_solve(p, h, m, dt, gc, a, chid, beta, cd, s_guess):
     """The ``solve_fast`` of a law without one: never accepted (``ok`` False)."""
     return 0.0, False
+
+
+@njit(inline="always", **JIT_OPTIONS)
+def row_speeds(mx, my, u, v):
+    """|m| of the momentum after the explicit step and the speed before it (warm start)."""
+    return math.sqrt(mx * mx + my * my), math.sqrt(u * u + v * v)
+
+
+@njit(inline="always", **JIT_OPTIONS)
+def store_fast(fac_b, ok_b, t, s, ok, h, m, h_dry):
+    """Stores the result of a ``solve_fast`` for cell t of a row: the factor s h/|m| (0 for a
+    dry cell or one at rest) and the flag ``ok_b`` (0.0: the cell moves and the solve was
+    not accepted: ``solve`` redoes it). Returns 1 for such a cell, else 0. Branch-free."""
+    moving = (h > h_dry) & (m != 0.0)
+    fac_b[t] = s * h / m if moving else 0.0
+    bad = moving & (not ok)
+    ok_b[t] = 0.0 if bad else 1.0
+    return 1 if bad else 0
+
+
+@law_kernel
+def no_fast_row(p, hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, dt, gc, g, beta,
+                cd):
+    """The ``solve_row`` of a law without ``solve_fast``: every moving cell is left to
+    ``solve`` (``ok_b`` 0.0). Returns their number."""
+    nbad = 0
+    for t in range(n):
+        m, _ = row_speeds(mx_b[t], my_b[t], uo[t], vo[t])
+        nbad += store_fast(fac_b, ok_b, t, 0.0, False, hn_b[t], m, h_dry)
+    return nbad
 
 
 @law_kernel

@@ -14,6 +14,7 @@ import numpy as np
 from .._cubic import ACCELERATING, ARRESTED, STEADY
 from ..physics.friction_laws import coulomb_mu
 from . import _kernels as K
+from ._kernels import row_speeds, store_fast
 from .registry import FrictionLawBase, LawKernels, Param, register_law
 
 # slots of the parameter vector
@@ -36,11 +37,27 @@ def mu_static(p, h, chid):
     return p[TAN_DELTA]
 
 
-@K.law_kernel
+@K.law_kernel_inline
 def solve_fast(p, h, m, dt, gc, a, chid, beta, cd, s_guess):
     """Closed form: with τ(s) = g cosθ h (tan δ + βχD h) + C_d χD h s², quadratic in s."""
     tau0 = gc * h * (p[TAN_DELTA] + beta * chid * h)
     return K.quadratic_speed(h, m, dt, tau0, h, dt * cd * chid * h)
+
+
+@K.law_kernel
+def solve_row(p, hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, dt, gc, g, beta, cd):
+    """:func:`solve_fast` over the n cells of a row (1-D views), warm-started from the speed
+    before the step; the loop is here so that the solve is inlined and vectorised. Writes
+    the factor s h/|m| and the accepted flags (:func:`~pillarflow.laws._kernels.store_fast`);
+    returns the number of cells left to :func:`solve`."""
+    nbad = 0
+    for t in range(n):
+        h = hn_b[t]
+        m, s_guess = row_speeds(mx_b[t], my_b[t], uo[t], vo[t])
+        s, ok = solve_fast(p, h, m, dt, gc, prefactor(p, h, gc, g), chid[t], beta, cd,
+                           s_guess)
+        nbad += store_fast(fac_b, ok_b, t, s, ok, h, m, h_dry)
+    return nbad
 
 
 @register_law
@@ -57,7 +74,7 @@ class CoulombFriction(FrictionLawBase):
               lambda mp: mp.friction.theta1_deg, 0.0, 90.0, low_inclusive=True,
               field="delta_rad", to_field=math.radians, from_field=math.degrees),
     )
-    KERNELS = LawKernels(prefactor, mu_dmu, mu_static, solve_fast, K.newton_speed)
+    KERNELS = LawKernels(prefactor, mu_dmu, mu_static, solve_fast, K.newton_speed, solve_row)
 
     @classmethod
     def from_degrees(cls, delta_deg: float) -> CoulombFriction:

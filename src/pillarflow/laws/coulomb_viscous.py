@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 
 from .._cubic import ARRESTED, STEADY
 from . import _kernels as K
+from ._kernels import row_speeds, store_fast
 from .registry import FrictionLawBase, LawKernels, Param, register_law
 
 # slots of the parameter vector
@@ -58,12 +59,28 @@ def mu_static(p, h, chid):
     return p[MU]
 
 
-@K.law_kernel
+@K.law_kernel_inline
 def solve_fast(p, h, m, dt, gc, a, chid, beta, cd, s_guess):
     """Closed form: h s + dt τ(s) − m is quadratic in s, with the linear coefficient
     h + dt g cosθ h a and the quadratic dt C_d χD h."""
     tau0 = gc * h * (p[MU] + beta * chid * h)
     return K.quadratic_speed(h, m, dt, tau0, h + dt * gc * h * a, dt * cd * chid * h)
+
+
+@K.law_kernel
+def solve_row(p, hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, dt, gc, g, beta, cd):
+    """:func:`solve_fast` over the n cells of a row (1-D views), warm-started from the speed
+    before the step; the loop is here so that the solve is inlined and vectorised. Writes
+    the factor s h/|m| and the accepted flags (:func:`~pillarflow.laws._kernels.store_fast`);
+    returns the number of cells left to :func:`solve`."""
+    nbad = 0
+    for t in range(n):
+        h = hn_b[t]
+        m, s_guess = row_speeds(mx_b[t], my_b[t], uo[t], vo[t])
+        s, ok = solve_fast(p, h, m, dt, gc, prefactor(p, h, gc, g), chid[t], beta, cd,
+                           s_guess)
+        nbad += store_fast(fac_b, ok_b, t, s, ok, h, m, h_dry)
+    return nbad
 
 
 @register_law
@@ -81,7 +98,7 @@ class CoulombViscousFriction(FrictionLawBase):
               lambda mp: mp.friction.mu1, 0.0, low_inclusive=True, field="mu_coulomb"),
         Param("nu_m2_s", "m²/s", "kinematic viscosity ν of the flowing layer", 1e-2, 0.0),
     )
-    KERNELS = LawKernels(prefactor, mu_dmu, mu_static, solve_fast, K.newton_speed)
+    KERNELS = LawKernels(prefactor, mu_dmu, mu_static, solve_fast, K.newton_speed, solve_row)
 
     def kernel_params(self) -> np.ndarray:
         return np.array([self.mu_coulomb, self.nu_m2_s], dtype=float)

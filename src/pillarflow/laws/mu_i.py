@@ -23,6 +23,7 @@ from .. import _cubic
 from ..errors import ParameterError
 from ..physics import bagnold_inertial_number, mu_of_i
 from . import _kernels as K
+from ._kernels import row_speeds, store_fast
 from .registry import FROM_MODEL, FrictionLawBase, LawKernels, Param, register_law
 
 # slots of the parameter vector: μ1, μ2, I0, d, φ
@@ -122,7 +123,7 @@ def solve(mu_dmu_, mu_static_, p, h, m, dt, gc, a, chid, beta, cd, s_guess):
     return s
 
 
-@K.law_kernel
+@K.law_kernel_inline
 def solve_fast(p, h, m, dt, gc, a, chid, beta, cd, s_guess):
     """Branch-free form of :func:`solve`: the same warm start, two unconditional Halley
     steps and its convergence test on the second. ``ok`` is False where a step left the
@@ -151,6 +152,22 @@ def solve_fast(p, h, m, dt, gc, a, chid, beta, cd, s_guess):
     return (0.0 if stopped else s2), stopped | (good & conv)
 
 
+@K.law_kernel
+def solve_row(p, hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, dt, gc, g, beta, cd):
+    """:func:`solve_fast` over the n cells of a row (1-D views), warm-started from the speed
+    before the step; the loop is here so that the solve is inlined and vectorised. Writes
+    the factor s h/|m| and the accepted flags (:func:`~pillarflow.laws._kernels.store_fast`);
+    returns the number of cells left to :func:`solve`."""
+    nbad = 0
+    for t in range(n):
+        h = hn_b[t]
+        m, s_guess = row_speeds(mx_b[t], my_b[t], uo[t], vo[t])
+        s, ok = solve_fast(p, h, m, dt, gc, prefactor(p, h, gc, g), chid[t], beta, cd,
+                           s_guess)
+        nbad += store_fast(fac_b, ok_b, t, s, ok, h, m, h_dry)
+    return nbad
+
+
 @register_law
 @dataclass(frozen=True, slots=True)
 class MuIFriction(FrictionLawBase):
@@ -175,7 +192,7 @@ class MuIFriction(FrictionLawBase):
         Param("grain_diameter_m", "m", "grain diameter d", FROM_MODEL, 0.0),
         Param("phi", "1", "packing fraction φ", FROM_MODEL, 0.0, 1.0),
     )
-    KERNELS = LawKernels(prefactor, mu_dmu, mu_static, solve_fast, solve)
+    KERNELS = LawKernels(prefactor, mu_dmu, mu_static, solve_fast, solve, solve_row)
 
     def __post_init__(self) -> None:
         FrictionLawBase.__post_init__(self)

@@ -124,7 +124,8 @@ class PouliquenForterreFriction(FrictionLawBase):
         Param("alpha_theta1", "1", "α of the forest shift tan θ1(χ) = tan θ1 + α χ D d "
               "(0: none; the paper's 10.2)", 0.0, 0.0, low_inclusive=True, field="alpha"),
     )
-    KERNELS = LawKernels(prefactor, mu_dmu, mu_static, K.no_fast_solve, K.newton_speed)
+    KERNELS = LawKernels(prefactor, mu_dmu, mu_static, K.no_fast_solve, K.newton_speed,
+                         K.no_fast_row)
 
     def __post_init__(self) -> None:
         FrictionLawBase.__post_init__(self)

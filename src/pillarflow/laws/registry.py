@@ -37,7 +37,9 @@ class LawKernels(NamedTuple):
 
     ``prefactor(p, h, gc, g) -> a``; ``mu_dmu(p, h, s, a, chid) -> (μ, ∂μ/∂s)``;
     ``mu_static(p, h, chid) -> μ_s``; ``solve_fast(p, h, m, dt, gc, a, chid, beta, cd,
-    s_guess) -> (s, ok)``; ``solve(p, h, m, dt, gc, a, chid, beta, cd, s_guess) -> s``.
+    s_guess) -> (s, ok)``; ``solve(mu_dmu, mu_static, p, h, m, dt, gc, a, chid, beta, cd,
+    s_guess) -> s``; ``solve_row(p, hn, mx, my, u_old, v_old, chid, fac, ok, n, h_dry, dt,
+    gc, g, beta, cd) -> n_left``: ``solve_fast`` over a row.
     """
 
     prefactor: Callable
@@ -45,6 +47,7 @@ class LawKernels(NamedTuple):
     mu_static: Callable
     solve_fast: Callable
     solve: Callable
+    solve_row: Callable
 
 
 #: a default read from the model parameters: ``ModelParams.to_dict()[name]``

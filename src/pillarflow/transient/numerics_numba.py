@@ -40,7 +40,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, typeof
+from numba.core.typing.typeof import Purpose
 
 from ..laws._kernels import JIT_OPTIONS as _JIT
 
@@ -362,32 +363,6 @@ def _explicit_update(q, rows, j, fp, two_d):
 
 
 @njit(**_JIT)
-def _fast_friction_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, h_dry, dt, gc, g,
-                       beta, cd, prefactor, solve_fast, p):
-    """The law's ``solve_fast`` over the cells of a row, warm-started from the speed
-    before the step: ``fac_b`` the factor s h/|m| (0: dry, at rest or stopped), ``ok_b``
-    0.0 where the solve was not accepted. Returns the number of such cells.
-    Branch-free (vectorises)."""
-    nbad = 0
-    for t in range(n):
-        h = hn_b[t]
-        mx = mx_b[t]
-        my = my_b[t]
-        m = math.sqrt(mx * mx + my * my)
-        u = uo[t]
-        v = vo[t]
-        s_guess = math.sqrt(u * u + v * v)
-        a = prefactor(p, h, gc, g)
-        s, ok = solve_fast(p, h, m, dt, gc, a, chid[t], beta, cd, s_guess)
-        moving = (h > h_dry) & (m != 0.0)
-        fac_b[t] = s * h / m if moving else 0.0
-        bad = moving & (not ok)
-        ok_b[t] = 0.0 if bad else 1.0
-        nbad += 1 if bad else 0
-    return nbad
-
-
-@njit(**_JIT)
 def _redo_friction_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, dt, gc, g, beta, cd,
                        prefactor, mu_dmu, mu_static, solve, p):
     """The law's safeguarded ``solve`` for the cells of a row whose ``solve_fast`` was not
@@ -406,8 +381,7 @@ def _redo_friction_row(hn_b, mx_b, my_b, uo, vo, chid, fac_b, ok_b, n, dt, gc, g
 
 
 @njit(**_JIT)
-def _friction_row(prim, rows, chid, j, fp, prefactor, mu_dmu, mu_static, solve_fast, solve,
-                  p):
+def _friction_row(prim, rows, chid, j, fp, prefactor, mu_dmu, mu_static, solve, solve_row, p):
     """Implicit friction and forest drag of the cells of row j: the factor by which their
     momentum is scaled into rows[FAC]."""
     nx = rows.shape[1] - 2 * NG
@@ -419,8 +393,8 @@ def _friction_row(prim, rows, chid, j, fp, prefactor, mu_dmu, mu_static, solve_f
     cd = fp[F_CD]
     hn_b, mx_b, my_b = rows[HN, NG:], rows[MXN, NG:], rows[MYN, NG:]
     uo, vo, chid_j = prim[k, P_U, NG:], prim[k, P_V, NG:], chid[j, NG:]
-    nbad = _fast_friction_row(hn_b, mx_b, my_b, uo, vo, chid_j, rows[FAC, NG:], rows[OK, NG:],
-                              nx, fp[F_HDRY], dt, gc, g, beta, cd, prefactor, solve_fast, p)
+    nbad = solve_row(p, hn_b, mx_b, my_b, uo, vo, chid_j, rows[FAC, NG:], rows[OK, NG:], nx,
+                     fp[F_HDRY], dt, gc, g, beta, cd)
     if nbad > 0:
         _redo_friction_row(hn_b, mx_b, my_b, uo, vo, chid_j, rows[FAC, NG:], rows[OK, NG:],
                            nx, dt, gc, g, beta, cd, prefactor, mu_dmu, mu_static, solve, p)
@@ -493,7 +467,7 @@ def _start_sweep(q, prim, inert, rows, chid, fp, order, limiter, two_d, mu_stati
 
 @njit(**_JIT)
 def _stage(q, dst, average, want_rate, prim, inert, rows, chid, fp, bc, order, limiter,
-           two_d, prefactor, mu_dmu, mu_static, solve_fast, solve, p):
+           two_d, prefactor, mu_dmu, mu_static, solve_fast, solve, solve_row, p):
     """One forward-Euler stage of q, written into dst (``average``: dst ← ½(dst + new),
     the Heun step, with the stopped-cell rule). dst may be q itself at first order.
 
@@ -520,15 +494,14 @@ def _stage(q, dst, average, want_rate, prim, inert, rows, chid, fp, bc, order, l
                 _yslopes(q, prim, rows, j + 1, limiter)
             _yfluxes(q, prim, inert, rows, j, gc, order)
         _explicit_update(q, rows, j, fp, two_d)
-        _friction_row(prim, rows, chid, j, fp, prefactor, mu_dmu, mu_static, solve_fast, solve,
-                      p)
+        _friction_row(prim, rows, chid, j, fp, prefactor, mu_dmu, mu_static, solve, solve_row, p)
         rate = max(rate, _write_cells(rows, dst, j, fp, average, want_rate, two_d))
     return f_lo, f_hi, rate
 
 
 @njit(**_JIT)
 def step(q, q1, prim, inert, rows, chid, fp, bc, order, limiter, two_d, prefactor, mu_dmu,
-         mu_static, solve_fast, solve, p):
+         mu_static, solve_fast, solve, solve_row, p):
     """One time step in place on q: forward Euler (order 1) or SSP-RK2 (order 2).
 
     Parameters
@@ -545,8 +518,10 @@ def step(q, q1, prim, inert, rows, chid, fp, bc, order, limiter, two_d, prefacto
         Boundary codes x_lo, x_hi, y_lo, y_hi.
     order, limiter, two_d : int, int, bool
         1 or 2; 0 minmod, 1 MC; 2D or 1D.
-    prefactor, mu_dmu, mu_static, solve_fast, solve : numba functions
-        The friction law's compiled pieces (:class:`pillarflow.laws.LawKernels`).
+    prefactor, mu_dmu, mu_static, solve_fast, solve, solve_row : numba functions
+        The friction law's compiled pieces (:class:`pillarflow.laws.LawKernels`, in its
+        order); the kernel runs ``solve_row`` on each row, then ``solve`` where it left
+        cells (``solve_fast`` is its scalar form, for other kernels).
     p : ndarray
         The law's parameter vector.
 
@@ -559,12 +534,27 @@ def step(q, q1, prim, inert, rows, chid, fp, bc, order, limiter, two_d, prefacto
     """
     if order == 1:
         return _stage(q, q, False, True, prim, inert, rows, chid, fp, bc, 1, limiter, two_d,
-                      prefactor, mu_dmu, mu_static, solve_fast, solve, p)
+                      prefactor, mu_dmu, mu_static, solve_fast, solve, solve_row, p)
     f_lo, f_hi, _ = _stage(q, q1, False, False, prim, inert, rows, chid, fp, bc, 2, limiter,
-                           two_d, prefactor, mu_dmu, mu_static, solve_fast, solve, p)
+                           two_d, prefactor, mu_dmu, mu_static, solve_fast, solve, solve_row, p)
     g_lo, g_hi, rate = _stage(q1, q, True, True, prim, inert, rows, chid, fp, bc, 2, limiter,
-                              two_d, prefactor, mu_dmu, mu_static, solve_fast, solve, p)
+                              two_d, prefactor, mu_dmu, mu_static, solve_fast, solve, solve_row, p)
     return 0.5 * (f_lo + g_lo), 0.5 * (f_hi + g_hi), rate
+
+
+def step_entry(*args):
+    """The compiled entry point of :func:`step` for the types of ``args`` (compiled, or
+    loaded from the disk cache, on first use).
+
+    Calling it skips numba's type dispatch of each call, which for the six function-typed
+    arguments costs about 0.1 ms (more than a whole step of a small grid); later calls must
+    pass arguments of the same types (the same law, C-contiguous writable float64 arrays of
+    the same dimensions).
+    """
+    sig = tuple(typeof(a, Purpose.argument) for a in args)
+    if sig not in step.overloads:
+        step.compile(sig)
+    return step.overloads[sig].entry_point
 
 
 @njit(**_JIT)

@@ -137,6 +137,7 @@ class Solver:
     _fpar: np.ndarray = field(init=False, repr=False)
     _rate_key: tuple | None = field(init=False, repr=False, default=None)
     _rate: float = field(init=False, repr=False, default=0.0)
+    _entry: Callable | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
         check_range("theta_deg", math.degrees(scalar("theta_rad", self.theta_rad)), 0.0, 90.0,
@@ -272,10 +273,17 @@ class Solver:
             fp[nb.F_DT] = dt
             fp[nb.F_QIN] = inflow_q_m2_s
             fp[nb.F_HIN] = inflow_h_m
-            f_lo, f_hi, rate = nb.step(
-                state.q, w["q1"], w["prim"], w["inert"], w["rows"], self._chid, fp,
-                self._codes, s.order, int(s.limiter), g.dims == 2, *self.friction.KERNELS,
-                self._lawp)
+            args = (state.q, w["q1"], w["prim"], w["inert"], w["rows"], self._chid, fp,
+                    self._codes, s.order, int(s.limiter), g.dims == 2, *self.friction.KERNELS,
+                    self._lawp)
+            q = state.q
+            kernel = nb.step
+            if q.dtype == np.float64 and q.flags.c_contiguous and q.flags.writeable:
+                # the kernel's compiled entry point: no per-call type dispatch
+                if self._entry is None:
+                    self._entry = nb.step_entry(*args)
+                kernel = self._entry
+            f_lo, f_hi, rate = kernel(*args)
             state.time_s += dt
             self._rate = rate
             self._rate_key = self._key(state)
