@@ -8,16 +8,27 @@ that compiles the kernels), checks that both give the same result bitwise, and p
 times, the speed-up, cell-updates per second (active cells, see ``docs/terrain.md``) and the
 targets of the issue (≤ 4 s on one core, ≥ 1.6× on two, ≥ 20 M cell-updates/s per core).
 
+The wall times are those of a quiet machine only: on a shared one (load average above the
+number of cores) the process is descheduled, and with OpenMP's default active waiting the
+two threads spin at every barrier (three per step). The script therefore also prints the
+CPU time of each run (``time.process_time``) and the load average, and ``--passive-wait``
+sets ``OMP_WAIT_POLICY=PASSIVE`` (threads sleep at barriers; better on a loaded machine).
+
 Usage: ``.venv/bin/python benchmarks/bench_terrain.py [--data DIR] [--t-end-s 200]
-[--no-forest] [--json]``
+[--ke-stop-fraction 0.01] [--no-forest] [--passive-wait] [--json]``
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import time
 from pathlib import Path
+
+if "--passive-wait" in sys.argv:  # before the OpenMP runtime starts
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numba
 import numpy as np
@@ -40,18 +51,22 @@ def read_asc(path: Path) -> tuple[np.ndarray, float]:
     return a, head["cellsize"]
 
 
-def run(z, dx, rel, nd, t_end, threads):
+def run(z, dx, rel, nd, t_end, threads, ke_stop=0.01):
     numba.set_num_threads(threads)
-    return run_terrain(z, dx, rel, friction=VoellmyFriction(mu_coulomb=0.155, xi_m_s2=4000.0),
-                       forest_nd_per_m=nd, drag="paper", density_kg_m3=200.0, t_end_s=t_end,
-                       snapshot_every_s=None)
+    cpu0 = time.process_time()
+    r = run_terrain(z, dx, rel, friction=VoellmyFriction(mu_coulomb=0.155, xi_m_s2=4000.0),
+                    forest_nd_per_m=nd, drag="paper", density_kg_m3=200.0, t_end_s=t_end,
+                    ke_stop_fraction=ke_stop, snapshot_every_s=None)
+    return r, time.process_time() - cpu0
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=DEFAULT_DATA)
     ap.add_argument("--t-end-s", type=float, default=200.0)
+    ap.add_argument("--ke-stop-fraction", type=float, default=0.01)
     ap.add_argument("--no-forest", action="store_true")
+    ap.add_argument("--passive-wait", action="store_true")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     z, dx = read_asc(a.data / "dem_5m_sn1.asc")
@@ -62,14 +77,21 @@ def main(argv=None) -> int:
     # warm-up (compilation) on a small crop
     run(z[100:140, 100:140], dx, np.where(rel[100:140, 100:140] > 0, 1.0, 0.5), None, 2.0, 1)
     max_threads = numba.config.NUMBA_NUM_THREADS
-    r1 = run(z, dx, rel, nd, a.t_end_s, 1)
-    r2 = run(z, dx, rel, nd, a.t_end_s, min(2, max_threads)) if max_threads >= 2 else None
+    load0 = os.getloadavg()[0]
+    r1, cpu1 = run(z, dx, rel, nd, a.t_end_s, 1, a.ke_stop_fraction)
+    r2 = cpu2 = None
+    if max_threads >= 2:
+        r2, cpu2 = run(z, dx, rel, nd, a.t_end_s, 2, a.ke_stop_fraction)
     out = {
+        "load_average_1min": [load0, os.getloadavg()[0]], "cores": os.cpu_count(),
+        "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "default"),
         "grid": list(z.shape), "cell_size_m": dx, "t_end_s": a.t_end_s,
         "forest": not a.no_forest, "t_stop_s": r1.t_stop_s, "stop_reason": r1.stop_reason,
         "n_steps": r1.n_steps, "cell_updates": r1.cell_updates,
         "mean_active_cells": r1.cell_updates / max(r1.n_steps, 1),
-        "wall_1_thread_s": r1.wall_s, "cell_updates_per_s_1_thread": r1.cell_updates_per_s,
+        "wall_1_thread_s": r1.wall_s, "cpu_1_thread_s": cpu1,
+        "cell_updates_per_s_1_thread": r1.cell_updates_per_s,
+        "cell_updates_per_cpu_s_1_thread": r1.cell_updates / cpu1,
         "max_speed_m_s": r1.max_speed_m_s, "max_thickness_m": r1.max_thickness_m,
         "affected_area_m2": r1.affected_area_m2(), "mass_balance_rel_error":
             r1.mass_balance_rel_error, "energy_forest_J": r1.energy_forest_J,
@@ -79,13 +101,16 @@ def main(argv=None) -> int:
         same = (np.array_equal(r1.peak_thickness_m, r2.peak_thickness_m)
                 and np.array_equal(r1.final_thickness_m, r2.final_thickness_m)
                 and r1.n_steps == r2.n_steps)
-        out.update({"wall_2_threads_s": r2.wall_s, "speedup_2_threads": r1.wall_s / r2.wall_s,
+        out.update({"wall_2_threads_s": r2.wall_s, "cpu_2_threads_s": cpu2,
+                    "speedup_2_threads": r1.wall_s / r2.wall_s,
                     "cell_updates_per_s_2_threads": r2.cell_updates_per_s,
                     "bitwise_equal_1_vs_2_threads": bool(same)})
     out["targets"] = {
         "wall_1_thread_le_4_s": r1.wall_s <= 4.0,
+        "cpu_1_thread_le_4_s": cpu1 <= 4.0,
         "speedup_ge_1_6": None if r2 is None else r1.wall_s / r2.wall_s >= 1.6,
-        "cell_updates_per_s_ge_20M": r1.cell_updates_per_s >= 20e6}
+        "cell_updates_per_s_ge_20M": r1.cell_updates_per_s >= 20e6,
+        "cell_updates_per_cpu_s_ge_20M": r1.cell_updates / cpu1 >= 20e6}
     if a.json:
         print(json.dumps(out))
     else:

@@ -163,6 +163,21 @@ def _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_t
             INERT[r, i] = 1 if held else 0
 
 
+@njit(**_JIT)
+def _face_row(hl, ul, vl, pl, cl, il, hr, ur, vr, pr, cr, ir, tnn, ttn, f0, f1, f2, n):
+    """Fluxes (mass, normal, tangential momentum) of n interior faces from 1-D views of
+    the cells on their two sides: HLL, or locked (no mass flux, the centred pressure)
+    between two inert cells. Branch-free, so that LLVM can vectorise the loop."""
+    for k in range(n):
+        a0, a1, a2 = _hll(hl[k], ul[k], vl[k], pl[k], cl[k], hr[k], ur[k], vr[k], pr[k],
+                          cr[k], tnn[k], ttn[k])
+        locked = (il[k] == 1) & (ir[k] == 1)
+        pm = 0.5 * (pl[k] + pr[k])
+        f0[k] = 0.0 if locked else a0
+        f1[k] = tnn[k] * pm if locked else a1
+        f2[k] = ttn[k] * pm if locked else a2
+
+
 @njit(parallel=True, **_JIT)
 def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
             rowred):
@@ -176,29 +191,31 @@ def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, l
             a = lo[r]
             b = hi[r]
             if b > a:
-                for f in range(a, b + 1):
-                    if f == 0:
-                        i = 0
-                        f0, f1, f2 = _edge_flux(H[r, i], U[r, i], V[r, i], P[r, i],
-                                                fx_txx[r, 0], fx_txy[r, 0], -1.0,
-                                                INERT[r, i] == 1)
-                        out -= f0
-                    elif f == nx:
-                        i = nx - 1
-                        f0, f1, f2 = _edge_flux(H[r, i], U[r, i], V[r, i], P[r, i],
-                                                fx_txx[r, f], fx_txy[r, f], 1.0,
-                                                INERT[r, i] == 1)
-                        out += f0
-                    elif INERT[r, f - 1] == 1 and INERT[r, f] == 1:
-                        pm = 0.5 * (P[r, f - 1] + P[r, f])
-                        f0, f1, f2 = 0.0, fx_txx[r, f] * pm, fx_txy[r, f] * pm
-                    else:
-                        f0, f1, f2 = _hll(H[r, f - 1], U[r, f - 1], V[r, f - 1], P[r, f - 1],
-                                          CX[r, f - 1], H[r, f], U[r, f], V[r, f], P[r, f],
-                                          CX[r, f], fx_txx[r, f], fx_txy[r, f])
-                    FX[0, r, f] = f0
-                    FX[1, r, f] = f1
-                    FX[2, r, f] = f2
+                if a == 0:
+                    f0, f1, f2 = _edge_flux(H[r, 0], U[r, 0], V[r, 0], P[r, 0], fx_txx[r, 0],
+                                            fx_txy[r, 0], -1.0, INERT[r, 0] == 1)
+                    FX[0, r, 0] = f0
+                    FX[1, r, 0] = f1
+                    FX[2, r, 0] = f2
+                    out -= f0
+                if b == nx:
+                    i = nx - 1
+                    f0, f1, f2 = _edge_flux(H[r, i], U[r, i], V[r, i], P[r, i], fx_txx[r, nx],
+                                            fx_txy[r, nx], 1.0, INERT[r, i] == 1)
+                    FX[0, r, nx] = f0
+                    FX[1, r, nx] = f1
+                    FX[2, r, nx] = f2
+                    out += f0
+                fa = max(a, 1)
+                fb = min(b, nx - 1) + 1  # interior faces fa..fb-1
+                if fb > fa:
+                    la = fa - 1
+                    lb = fb - 1
+                    _face_row(H[r, la:lb], U[r, la:lb], V[r, la:lb], P[r, la:lb],
+                              CX[r, la:lb], INERT[r, la:lb], H[r, fa:fb], U[r, fa:fb],
+                              V[r, fa:fb], P[r, fa:fb], CX[r, fa:fb], INERT[r, fa:fb],
+                              fx_txx[r, fa:fb], fx_txy[r, fa:fb], FX[0, r, fa:fb],
+                              FX[1, r, fa:fb], FX[2, r, fa:fb], fb - fa)
         # y-faces of row j: between rows j-1 (north) and j (south)
         a = nx
         b = 0
@@ -208,26 +225,25 @@ def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, l
         if j < r1 and hi[j] > lo[j]:
             a = min(a, lo[j])
             b = max(b, hi[j])
-        for i in range(a, b):
-            if j == 0:
-                f0, f2, f1 = _edge_flux(H[0, i], V[0, i], U[0, i], P[0, i], fy_tyy[0, i],
-                                        fy_txy[0, i], -1.0, INERT[0, i] == 1)
-                out -= f0
-            elif j == ny:
-                f0, f2, f1 = _edge_flux(H[ny - 1, i], V[ny - 1, i], U[ny - 1, i],
-                                        P[ny - 1, i], fy_tyy[ny, i], fy_txy[ny, i], 1.0,
-                                        INERT[ny - 1, i] == 1)
-                out += f0
-            elif INERT[j - 1, i] == 1 and INERT[j, i] == 1:
-                pm = 0.5 * (P[j - 1, i] + P[j, i])
-                f0, f1, f2 = 0.0, fy_txy[j, i] * pm, fy_tyy[j, i] * pm
-            else:
-                f0, f2, f1 = _hll(H[j - 1, i], V[j - 1, i], U[j - 1, i], P[j - 1, i],
-                                  CY[j - 1, i], H[j, i], V[j, i], U[j, i], P[j, i], CY[j, i],
-                                  fy_tyy[j, i], fy_txy[j, i])
-            FY[0, j, i] = f0
-            FY[1, j, i] = f1
-            FY[2, j, i] = f2
+        if b <= a:
+            rowred[R_OUT, j] = out
+            continue
+        if j == 0 or j == ny:
+            q = 0 if j == 0 else ny - 1
+            sgn = -1.0 if j == 0 else 1.0
+            for i in range(a, b):
+                f0, f2, f1 = _edge_flux(H[q, i], V[q, i], U[q, i], P[q, i], fy_tyy[j, i],
+                                        fy_txy[j, i], sgn, INERT[q, i] == 1)
+                FY[0, j, i] = f0
+                FY[1, j, i] = f1
+                FY[2, j, i] = f2
+                out += sgn * f0
+        else:
+            n = j - 1
+            _face_row(H[n, a:b], V[n, a:b], U[n, a:b], P[n, a:b], CY[n, a:b], INERT[n, a:b],
+                      H[j, a:b], V[j, a:b], U[j, a:b], P[j, a:b], CY[j, a:b], INERT[j, a:b],
+                      fy_tyy[j, a:b], fy_txy[j, a:b], FY[0, j, a:b], FY[2, j, a:b],
+                      FY[1, j, a:b], b - a)
         rowred[R_OUT, j] = out
 
 
