@@ -71,8 +71,10 @@ def base_map(ax: Any, elevation_m: np.ndarray, grid: Grid, *, forest_mask: np.nd
 def field_map(name: str, values: np.ndarray, elevation_m: np.ndarray, grid: Grid, *,
               forest_mask: np.ndarray | None = None,
               path_xy: tuple[np.ndarray, np.ndarray] | None = None,
-              runout_xy: tuple[float, float] | None = None, title: str = "") -> Any:
-    """One field over the base map (cells where it is 0 or NaN are left clear)."""
+              runout_xy: tuple[float, float] | None = None, title: str = "",
+              broken_mask: np.ndarray | None = None) -> Any:
+    """One field over the base map (cells where it is 0 or NaN are left clear); cells whose
+    stems broke are hatched."""
     from matplotlib.figure import Figure
 
     label, cmap = FIELDS.get(name, (name, "viridis"))
@@ -86,6 +88,11 @@ def field_map(name: str, values: np.ndarray, elevation_m: np.ndarray, grid: Grid
         im = ax.imshow(shown, cmap=cmap, extent=_extent(grid), origin="upper", alpha=0.85,
                        interpolation="nearest")
         fig.colorbar(im, ax=ax, label=label, shrink=0.9, fraction=0.04, pad=0.02)
+    if broken_mask is not None and np.any(broken_mask):
+        ax.contourf(grid.x_centres_m(), grid.y_centres_m(), np.asarray(broken_mask, float),
+                    levels=[0.5, 1.5], colors="none", hatches=["xxx"])
+        ax.contour(grid.x_centres_m(), grid.y_centres_m(), np.asarray(broken_mask, float),
+                   levels=[0.5], colors=["#6d4c41"], linewidths=0.8)
     if runout_xy is not None and None not in runout_xy:
         ax.plot(*runout_xy, marker="x", color="#d32f2f", ms=9, mew=2, ls="none",
                 label="runout (1 kPa)")
@@ -190,7 +197,8 @@ def write_maps(out: Path, result: Any, grid: Grid, *, forest_mask: np.ndarray | 
     runout_xy = (summary_doc.get("runout_x_m"), summary_doc.get("runout_y_m"))
     for name in FIELDS:
         fig = field_map(name, getattr(result, name), result.elevation_m, grid,
-                        forest_mask=forest_mask, path_xy=path_xy, runout_xy=runout_xy)
+                        forest_mask=forest_mask, path_xy=path_xy, runout_xy=runout_xy,
+                        broken_mask=getattr(result, "broken_stems_mask", None))
         files[name] = out / f"map_{name}.png"
         fig.savefig(files[name])
     fig = front_figure(front["time_s"], front["front_s_m"], summary_doc.get("runout_m"))

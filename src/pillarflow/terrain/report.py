@@ -75,7 +75,8 @@ def write_report(path: Path, *, summary_doc: dict[str, Any], case_toml: str,
     """Write ``report.html``; ``figures`` maps a name (see :mod:`.maps`) to its PNG."""
     captions = {
         "peak_pressure_kPa": "Peak pressure ρ|u|² over the hillshade; the forest is shaded "
-                             "green, the path dashed red, the runout point a cross.",
+                             "green, the path dashed red, the runout point a cross; cells "
+                             "whose stems broke are hatched.",
         "peak_thickness_m": "Peak thickness, normal to the bed.",
         "peak_speed_m_s": "Peak speed.",
         "travel_time_s": "Travel time: first arrival of the flow.",
