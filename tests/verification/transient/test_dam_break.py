@@ -50,14 +50,26 @@ def l1_error(nx, order):
     return float(np.sum(np.abs(state.h_m[0] - he)) * grid.dx), h_min[0]
 
 
-@pytest.mark.parametrize(("order", "min_rate"), [(1, 0.65), (2, 0.9)])
-def test_mangeney_dam_break_converges(order, min_rate):
+@pytest.mark.parametrize(("order", "min_rate", "first_rate"), [(1, 0.65, 0.6), (2, 0.9, 0.9)])
+def test_mangeney_dam_break_converges(order, min_rate, first_rate):
     nxs = [160, 320, 640, 1280]
     results = [l1_error(n, order) for n in nxs]
     errors = np.array([e for e, _ in results])
     assert all(hm >= 0.0 for _, hm in results)  # h never negative
     rates = np.log2(errors[:-1] / errors[1:])
-    # measured (this machine): order 1 ~ 0.72-0.75, order 2 ~ 0.97-1.0 (the solution has a
-    # wet/dry front with h ~ (x_f - x)^2 and a kink at the tail, so 2nd order gives ~1)
+    # measured (L1 orders between successive levels 160-320, 320-640, 640-1280):
+    # order 1: 0.64, 0.71, 0.74; order 2: 1.10, 1.03, 0.98. The solution has a wet/dry front
+    # with h ~ (x_f - x)^2 and a kink at the tail of the rarefaction, so second order
+    # gives ~1 and first order approaches its rate from below: on the coarsest pair the
+    # rarefaction (3 c0 T = 0.43 m) spans only 42 cells at 160 cells, the smearing of the
+    # front and of the kink is not yet small against it, the error is pre-asymptotic and
+    # the first-order rate lower (0.64); the test asserts that level too, and that the
+    # order-1 rate rises from level to level.
+    assert np.all(errors[1:] < errors[:-1]), errors  # every level is more accurate
+    assert rates[0] > first_rate, rates  # the pre-asymptotic first pair
     assert np.all(rates[1:] > min_rate), rates
+    if order == 1:
+        assert np.all(np.diff(rates) > 0.0), rates  # the rate rises towards its asymptote
+    else:
+        assert abs(rates[-1] - 1.0) < 0.1, rates  # ~1 on the finest pair
     assert errors[-1] < 0.02 * H0 * 0.6  # < 2 % of the released volume per unit width
