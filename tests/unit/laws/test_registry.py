@@ -77,3 +77,34 @@ def test_old_make_friction_spellings_still_work():
     assert make_friction("voellmy", mu=0.2).mu_coulomb == 0.2
     with pytest.raises(ParameterError):
         make_friction("mu_i", theta1_deg=40.0)  # theta1 must stay below theta2
+
+
+@pytest.mark.parametrize("name", law_names())
+def test_solve_row_agrees_with_the_scalar_solve(name):
+    # the row form used by the transient kernel against the safeguarded scalar solve
+    law = make_law(name)
+    k, p = law.KERNELS, law.kernel_params()
+    rng = np.random.default_rng(1)
+    n = 64
+    h = rng.uniform(1e-3, 8e-3, n)
+    h[:4] = (0.0, 1e-12, 5e-3, 5e-3)  # dry, below h_dry, and two at rest
+    mx = rng.uniform(-2e-3, 4e-3, n)
+    my = rng.uniform(-5e-4, 5e-4, n)
+    mx[2:4] = my[2:4] = 0.0
+    uo, vo = rng.uniform(0, 0.4, n), rng.uniform(-0.05, 0.05, n)
+    chid = rng.uniform(0.0, 12.0, n)
+    fac, ok = np.full(n, np.nan), np.full(n, np.nan)
+    g, gc, dt, beta, cd, h_dry = 9.81, 9.81 * math.cos(0.5), 2e-3, 1.5, 3.0, 1e-9
+    n_left = k.solve_row(p, h, mx, my, uo, vo, chid, fac, ok, n, h_dry, dt, gc, g, beta, cd)
+    assert n_left == int(np.sum(ok == 0.0))
+    for t in range(n):
+        m = math.hypot(mx[t], my[t])
+        if not (h[t] > h_dry and m != 0.0):
+            assert fac[t] == 0.0 and ok[t] == 1.0  # dry or at rest: nothing to solve
+            continue
+        if ok[t] == 0.0:
+            continue  # left to the scalar solve by the kernel
+        a = k.prefactor(p, h[t], gc, g)
+        s = k.solve(k.mu_dmu, k.mu_static, p, h[t], m, dt, gc, a, chid[t], beta, cd,
+                    math.hypot(uo[t], vo[t]))
+        assert fac[t] == pytest.approx(s * h[t] / m, rel=1e-11, abs=1e-300)
