@@ -62,8 +62,31 @@ def _adapt_solve(mu_dmu, mu_static, p, h, m, dt, gc, a, chid, beta, cd, s_guess)
                        cd, s_guess)
 
 
+def resolve_friction(friction):
+    """A friction-law object from itself, a flow-preset name (``snow``, ``snow_salm``,
+    ``glass_beads``, see :mod:`pillarflow.terrain.presets`) or a registered law name (with
+    the registry's default parameters)."""
+    if not isinstance(friction, str):
+        return friction
+    from .presets import PRESETS
+
+    if friction in PRESETS:
+        return PRESETS[friction].friction()
+    try:
+        from ..laws import law_names, make_law
+    except ImportError:  # pragma: no cover - before the registry lands
+        names: tuple[str, ...] = ()
+    else:
+        names = law_names()
+        if friction in names:
+            return make_law(friction)
+    raise ParameterError(f"friction = {friction!r} is not a friction law or preset; valid "
+                         f"choices: {', '.join((*PRESETS, *names))}")
+
+
 def law_pieces(friction) -> LawPieces:
-    """The scalar pieces and parameter vector of a friction law object."""
+    """The scalar pieces and parameter vector of a friction law (object or name)."""
+    friction = resolve_friction(friction)
     name = str(getattr(friction, "name", type(friction).__name__))
     kernels = getattr(friction, "KERNELS", None)
     if kernels is not None:
@@ -85,6 +108,7 @@ def law_pieces(friction) -> LawPieces:
 
 def voellmy_coulomb_values(friction) -> tuple[float, float] | None:
     """(μ, ξ [m/s²]) of a Voellmy law, (μ, inf) of a Coulomb law, None otherwise."""
+    friction = resolve_friction(friction)
     name = str(getattr(friction, "name", ""))
     if name == "voellmy":
         mu = getattr(friction, "mu_coulomb", getattr(friction, "mu", None))

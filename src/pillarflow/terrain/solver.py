@@ -52,7 +52,7 @@ def run_terrain(
     cell_size_m: float,
     release_thickness_m: np.ndarray,
     *,
-    friction,
+    friction: object,
     forest_nd_per_m: np.ndarray | float | None = None,
     forest_stems_per_m2: np.ndarray | float | None = None,
     tree_diameter_m: np.ndarray | float | None = None,
@@ -85,10 +85,11 @@ def run_terrain(
         Cell size dx = dy [m].
     release_thickness_m : array (ny, nx)
         Released thickness h0 [m], measured normal to the bed (0 or NaN: no release).
-    friction : friction law
+    friction : friction law or str
         A law of the friction-law registry (``pillarflow.laws.make_law``) or of
-        :mod:`pillarflow.transient.friction` (``make_friction``); e.g. Voellmy μ = 0.155,
-        ξ = 4000 m/s² (see :mod:`pillarflow.terrain.presets`).
+        :mod:`pillarflow.transient.friction` (``make_friction``); or the name of a flow
+        preset (``snow``: Voellmy μ = 0.155, ξ = 4000 m/s²; ``snow_salm``; ``glass_beads``,
+        see :mod:`pillarflow.terrain.presets`) or of a registered law (its defaults).
     forest_nd_per_m : array or float, optional
         Stem density × trunk diameter n D per unit map area [1/m] (NaN = no forest).
     forest_stems_per_m2, tree_diameter_m : array or float, optional

@@ -59,11 +59,21 @@ def test_kinetic_energy_stop():
     assert ke[-1] < 0.05 * ke.max() <= ke[-2]
 
 
-@pytest.mark.parametrize("law", ["mu_i", "pouliquen_forterre", "coulomb", "voellmy"])
-def test_every_law_runs_and_conserves_mass(law):
-    f = make_friction(law, coulomb_delta_deg=20.0, voellmy_mu_coulomb=0.2) \
-        if law in ("coulomb", "voellmy") else make_friction(law)
-    r = run(friction=f, t_end_s=5.0, snapshot_every_s=None)
+def _law_names():
+    try:
+        from pillarflow.laws import law_names
+    except ImportError:  # before the registry
+        return ("mu_i", "pouliquen_forterre", "coulomb", "voellmy")
+    return law_names()
+
+
+@pytest.mark.parametrize("law", _law_names())
+def test_every_registered_law_runs_and_conserves_mass(law):
+    from pillarflow.laws import make_law
+
+    # 32° slope; friction at tan 20° where the law has a Coulomb-like μ
+    over = {"coulomb": {"delta_deg": 20.0}, "voellmy": {"mu": 0.2}}.get(law, {})
+    r = run(friction=make_law(law, **over), t_end_s=5.0, snapshot_every_s=None)
     assert r.mass_balance_rel_error < 1e-12
     assert r.max_speed_m_s > 0.5
     assert np.all(r.final_thickness_m >= 0)
@@ -201,7 +211,7 @@ def test_checkpoint_resume_equals_the_uninterrupted_run(tmp_path):
     ({"forest_nd_per_m": -0.1}, "forest_nd_per_m"),
     ({"mu_raster": np.zeros((24, 60))}, "mu_raster"),
     ({"drag": "bogus"}, "drag"),
-    ({"friction": "voellmy"}, "friction"),
+    ({"friction": "no_such_law"}, "friction"),
     ({"cfl": 0.9}, "cfl"),
 ])
 def test_bad_inputs_name_the_parameter(kw, match):
@@ -229,6 +239,16 @@ def test_bad_rasters():
         run_terrain(z, DX, rel, friction=make_friction("mu_i"), mu_raster=np.ones(z.shape))
     with pytest.raises(ParameterError, match="cell_size_m"):
         run_terrain(z, 0.0, rel, friction=f)
+
+
+def test_friction_by_preset_or_law_name():
+    z, rel = slope_case()
+    kw = dict(t_end_s=5.0, snapshot_every_s=None)
+    a = run_terrain(z, DX, rel, friction="snow", **kw)
+    b = run_terrain(z, DX, rel, friction=voellmy(), **kw)
+    np.testing.assert_array_equal(a.peak_thickness_m, b.peak_thickness_m)
+    c = run_terrain(z, DX, rel, friction="coulomb", **kw)  # registry defaults: tan θ1
+    assert c.parameters["friction"] == "coulomb"
 
 
 def test_custom_drag_object():
