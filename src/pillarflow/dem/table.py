@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .._fs import check_writable
+from .._fs import check_writable, save_figure
 from ..errors import ParameterError
 from ..published import BETA, CD, I0, THETA1_DEG, THETA2_DEG
 
@@ -194,5 +194,5 @@ def write_figures(figure_dir: Path, results: list[dict], *, force: bool, steady_
     for path in paths:
         check_writable(path, force=force, what="--figure-dir file")
     for path, fig in zip(paths, figs, strict=True):
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path, what="--figure-dir file", dpi=120)
     return [str(p) for p in paths]
