@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._fs import open_npz
 from .._validate import check_range, scalar
 from ..errors import DataFormatError, ParameterError
 from . import kernel_numba as kn
@@ -143,12 +144,8 @@ class TerrainScenario:
 
     def load(self, path: Path, fingerprint: np.ndarray) -> dict[str, np.ndarray]:
         """Restore the state from a checkpoint of the same case; returns its extras."""
-        try:
-            with np.load(path) as data:
-                stored = {k: data[k] for k in data.files}
-        except (OSError, ValueError) as exc:
-            raise DataFormatError(f"checkpoint_path = {str(path)!r} is not a terrain "
-                                  f"checkpoint ({exc})") from None
+        with open_npz(path, "checkpoint_path") as data:  # damaged: one DataFormatError
+            stored = {k: data[k] for k in data.files}
         if "fingerprint" not in stored or not np.array_equal(stored["fingerprint"],
                                                               fingerprint):
             raise DataFormatError(f"checkpoint_path = {str(path)!r} belongs to another case "
