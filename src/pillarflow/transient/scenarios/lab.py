@@ -322,11 +322,8 @@ def _dataset(cfg: LabConfig, grid: Grid, rec: RunRecord, q_total_kg_s: float,
     return ds
 
 
-def plateau_window(time_s: np.ndarray, mass_kg: np.ndarray) -> tuple[float, float] | None:
-    """The steady window of the scale record, found by the lab pipeline's own detector
-    (:func:`pillarflow.lab.detect_steady_window` on the Savitzky–Golay Q(t)), so the
-    virtual and the real experiments share one definition of the plateau. Returns
-    (t_start, t_end) or None when the record has no plateau."""
+def _detected_window(time_s: np.ndarray, mass_kg: np.ndarray) -> Any:
+    """The lab pipeline's window of the scale record (its verdict included), or None."""
     from ...lab import detect_steady_window, flow_rate
 
     t = np.asarray(time_s, dtype=float)
@@ -334,10 +331,18 @@ def plateau_window(time_s: np.ndarray, mass_kg: np.ndarray) -> tuple[float, floa
     if t.size < 20 or m[-1] - m[0] <= 0:
         return None
     try:
-        win = detect_steady_window(flow_rate(t, m, smooth_s=min(1.0, (t[-1] - t[0]) / 10)))
+        return detect_steady_window(flow_rate(t, m, smooth_s=min(1.0, (t[-1] - t[0]) / 10)))
     except PillarflowError:
         return None
-    if not win.steady:
+
+
+def plateau_window(time_s: np.ndarray, mass_kg: np.ndarray) -> tuple[float, float] | None:
+    """The steady window of the scale record, found by the lab pipeline's own detector
+    (:func:`pillarflow.lab.detect_steady_window` on the Savitzky–Golay Q(t)), so the
+    virtual and the real experiments share one definition of the plateau. Returns
+    (t_start, t_end) or None when the record has no plateau."""
+    win = _detected_window(time_s, mass_kg)
+    if win is None or not win.steady:
         return None
     return float(win.t_start_s), float(win.t_end_s)
 
@@ -443,11 +448,15 @@ def summarize(ds: xr.Dataset, cfg: LabConfig, *, wall_s: float, n_steps: int, n_
     limit = max_steady_flux(cfg.theta_rad, cfg.chi_per_cm2 * PER_CM2, params=p,
                             friction=cfg.friction)
     exceeds = limit is not None and q_gate > limit.Q_kg_s
-    detected = plateau_window(t, m)
+    det = _detected_window(t, m)
+    detected = None if det is None else (float(det.t_start_s), float(det.t_end_s))
     win = None
     reason = None
+    settled = _settled_time(t, m, q_gate, t_close, tol)
     if detected is not None:
-        start = max(detected[0], _settled_time(t, m, q_gate, t_close, tol))
+        # the steady part of the detector's window (or, for a flow that never settles, the
+        # window up to the closing of the gate: its numbers are reported, not steady)
+        start = max(detected[0], settled) if math.isfinite(settled) else detected[0]
         end = min(detected[1], t_close)
         win = (start, end) if end > start else None
     q_plateau = h_c = fr = q_tilde = math.nan
@@ -467,9 +476,9 @@ def summarize(ds: xr.Dataset, cfg: LabConfig, *, wall_s: float, n_steps: int, n_
                   f"forest can carry at this slope, {limit.Q_kg_s:.4g} kg/s (Q_tilde = "
                   f"{limit.Q_tilde:.4g} at h/d = {limit.h_over_d:.4g}): a deposit builds")
         q_plateau = h_c = fr = q_tilde = math.nan
-    elif detected is None:
-        reason = "the scale record has no plateau"
-    elif win is None:
+    elif detected is None or win is None:
+        reason = "the scale record has no plateau before the reservoir empties"
+    elif not math.isfinite(settled):
         reason = ("the foot flux does not settle within "
                   f"{100 * tol:g} % of the gate flux before the reservoir empties")
     elif win[1] - win[0] < cfg.min_plateau_s:
