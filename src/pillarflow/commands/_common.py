@@ -91,8 +91,12 @@ def _check_count(flag: str, text: str, num: int, max_values: int) -> None:
     from ..errors import RequestTooLargeError
 
     if num > max_values:
-        raise RequestTooLargeError(f"{flag} = {text!r} asks for {num} values; at most "
-                                   f"{max_values} per option")
+        from .._validate import human_bytes
+
+        raise RequestTooLargeError(
+            f"{flag} = {text!r} asks for {num} values: a table of at least {num:.3g} rows, "
+            f"about {human_bytes(num * BYTES_PER_TABLE_ROW)}; at most {max_values} values "
+            "per option")
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
