@@ -113,9 +113,12 @@ def _history_figure(history: list[dict[str, Any]]) -> str:
     axes[0].set_ylabel("expected area Σ p ΔA [m²]")
     axes[1].set_ylabel("max |Δp| since last record")
     axes[2].set_ylabel("max s.e. of p")
+    from matplotlib.ticker import NullFormatter
+
     for ax in axes:
         ax.set_xlabel("members N")
         ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
     axes[2].plot(n, 0.5 / np.sqrt(np.asarray(n, float)), "k:", lw=1, label="0.5/√N bound")
     axes[2].legend(fontsize=7)
     fig.tight_layout()

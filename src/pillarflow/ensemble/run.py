@@ -261,6 +261,7 @@ def _write(out: Path, scen: Scenario, space: InputSpace, run: EnsembleRun,
     files[path.name] = str(path)
     path = write_json(out / "failures.json", result.failures)
     files[Path(path).name] = str(path)
+    result.outputs = files
     if report:
         from .report import write_report
 

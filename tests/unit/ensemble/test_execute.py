@@ -214,3 +214,13 @@ def test_existing_scheduler_by_address_and_by_file_gives_the_same_maps(serial, t
         res = run_ensemble(SyntheticField(), members=24, seed=5, vary=VARY,
                            scheduler=str(sched), progress=None)
         _same(ref, res)
+
+
+def test_report_has_inputs_convergence_maps_and_failures(tmp_path):
+    run_ensemble(SyntheticField(fail_above_a=55.0), members=40, seed=3, vary=VARY,
+                 out=tmp_path / "r", workers=0, progress=None)
+    html = (tmp_path / "r" / "report.html").read_text()
+    for part in ("<h2>Inputs</h2>", "Convergence with N", "Probability maps",
+                 "Failed members", "MC s.e. of mean", "uniform"):
+        assert part in html
+    assert html.count("data:image/png;base64,") == 4
