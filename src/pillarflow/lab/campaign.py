@@ -5,9 +5,10 @@ gate aperture H (when every run of the campaign gives ``gate_mm``) or the thickn
 Values are "the same" within the stated tolerances :data:`GROUP_TOLERANCES` (θ ±0.05°,
 χ ±0.5 % relative, H ±0.05 mm, h/d ±0.25 ≈ the 0.1 mm thickness reading for d = 0.45 mm):
 runs are clustered on each condition in turn (sorted values, a new cluster where the gap to
-the previous value exceeds the tolerance). A group reports the nominal θ and χ (the
-median run's value, not a float mean such as 0.5099999999999999), so groups of one density
-share one χ exactly. Only steady runs enter a group. Per group:
+the previous value exceeds the tolerance). A group reports the nominal θ and χ: the median
+run's value over the whole cluster of that density (and of that density and slope for θ),
+not a float mean such as 0.5099999999999999, so all groups of one density share one χ
+exactly. Only steady runs enter a group. Per group:
 
 * ``Q_kg_s`` is the mean of the runs' ⟨Q⟩;
 * ``Q_std_kg_s`` is the **standard error of that mean**: the larger of the between-run
@@ -188,18 +189,28 @@ def _clusters(values: np.ndarray, name: str) -> np.ndarray:
     return labels
 
 
-def _group_index(runs: Sequence[RunResult], by_gate: bool) -> list[list[int]]:
-    """Indices of the runs in each group of equal nominal conditions (the tolerances)."""
+def _group_index(runs: Sequence[RunResult], by_gate: bool
+                 ) -> list[tuple[list[int], dict[str, float]]]:
+    """Indices of the runs in each group of equal nominal conditions (the tolerances),
+    with the nominal χ and θ of the group.
+
+    The nominal value of a condition is taken over the whole cluster it was found in (all
+    runs of that density, then all runs of that density and slope), so every group of one
+    density reports the same χ and every group of one (χ, θ) the same θ.
+    """
     if not runs:
         return []
-    groups = [list(range(len(runs)))]
+    groups: list[tuple[list[int], dict[str, float]]] = [(list(range(len(runs))), {})]
     for name in ("chi_per_cm2", "theta_deg", "gate_mm" if by_gate else "h_over_d"):
-        nxt: list[list[int]] = []
-        for members in groups:
+        nxt: list[tuple[list[int], dict[str, float]]] = []
+        for members, nominal in groups:
             vals = np.array([getattr(runs[i], name) for i in members], dtype=float)
             lab = _clusters(vals, name)
             for k in np.unique(lab):
-                nxt.append([m for m, lk in zip(members, lab, strict=True) if lk == k])
+                sub = [m for m, lk in zip(members, lab, strict=True) if lk == k]
+                nom = dict(nominal)
+                nom[name] = _nominal(float(getattr(runs[i], name)) for i in sub)
+                nxt.append((sub, nom))
         groups = nxt
     return groups
 
@@ -243,10 +254,11 @@ class Campaign:
     def groups(self) -> list[GroupResult]:
         """Repeat-averaged groups, sorted by χ, θ, h/d (module docstring for the rules)."""
         by_gate = bool(self.runs) and all(np.isfinite(r.gate_mm) for r in self.runs)
-        buckets = [[self.runs[i] for i in idx] for idx in _group_index(self.runs, by_gate)]
+        buckets = [([self.runs[i] for i in idx], nominal)
+                   for idx, nominal in _group_index(self.runs, by_gate)]
         scale = q_tilde_scale_kg_s(self.params)
         out = []
-        for runs in buckets:
+        for runs, nominal in buckets:
             good = [r for r in runs if r.steady and np.isfinite(r.Q_kg_s)]
             dropped = [r.run_id for r in runs if r not in good]
             if dropped:
@@ -263,11 +275,11 @@ class Campaign:
             else:
                 mean = sem = spread = math.nan
             src = good or runs
-            theta = _nominal(r.theta_deg for r in src)
+            theta = nominal["theta_deg"]
             h_mm = _nanmean(r.h_mm for r in src)
             der = derived_quantities(mean, h_mm * 1e-3, theta, self.params)
             out.append(GroupResult(
-                theta_deg=theta, chi_per_cm2=_nominal(r.chi_per_cm2 for r in src),
+                theta_deg=theta, chi_per_cm2=nominal["chi_per_cm2"],
                 h_over_d=_nanmean(r.h_over_d for r in src), h_mm=h_mm,
                 gate_mm=_nanmean(r.gate_mm for r in src), n_repeats=int(n),
                 n_runs=int(len(runs)),

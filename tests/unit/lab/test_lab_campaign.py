@@ -191,3 +191,18 @@ def test_thickness_grouping_tolerance_without_gates():
             runs.append(analyse_run(rec))
     groups = Campaign(runs).groups()
     assert sorted(g.n_runs for g in groups) == [1, 2]
+
+
+def test_one_density_one_chi_across_slopes():
+    """Review of issue 11: runs of one density typed 0.51 and 0.5099999999999 (within the
+    0.5 % tolerance) are one density, so every group of it, at every slope, reports the same
+    nominal χ — not 0.51 in one group and 0.5099999999999 in another (duplicate legends)."""
+    runs = [_run_at(0.20, 0, chi_per_cm2=0.51),
+            _run_at(0.20, 1, chi_per_cm2=0.51),
+            _run_at(0.20, 2, chi_per_cm2=0.5099999999999),
+            _run_at(0.15, 3, chi_per_cm2=0.5099999999999, theta_deg=30.0),
+            _run_at(0.15, 4, chi_per_cm2=0.5099999999999, theta_deg=30.0)]
+    groups = Campaign(runs).groups()
+    assert sorted(g.n_repeats for g in groups) == [2, 3]
+    assert {g.chi_per_cm2 for g in groups} == {0.5099999999999}  # median of the 5 runs
+    assert all(type(g.n_repeats) is int for g in groups)
