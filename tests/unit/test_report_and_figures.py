@@ -44,12 +44,12 @@ def test_decimals_without_sigma():
 
 def test_parameter_table_names_for_people_and_the_papers_error():
     rows = [ParameterRow("cd (inertial fit)", "–", 3.0, 2.7646, 0.1734, 3.0, (2.4651, 3.0547),
-                         label="C_d (inertial fit, Eq. 8)", published_error=1.0),
+                         label="C_d (inertial fit, Eq. 6)", published_error=1.0),
             ParameterRow("theta1_deg (chi = 0.25 cm^-2)", "°", 22.4, 23.3448, 0.0628,
                          23.318, (23.24, 23.46), label="θ1 (χ = 0.25 cm⁻²)",
                          note="truth: the paper's linear law")]
     html = parameter_table_html(rows)
-    assert "C_d (inertial fit, Eq. 8)" in html and "θ1 (χ = 0.25 cm⁻²)" in html
+    assert "C_d (inertial fit, Eq. 6)" in html and "θ1 (χ = 0.25 cm⁻²)" in html
     assert "theta1_deg" not in html and "cd (inertial" not in html and "^{" not in html
     assert "2.76 ± 0.17" in html and "[2.47, 3.05]" in html
     assert "23.34 ± 0.06" in html and "± 1<" in html
@@ -118,3 +118,19 @@ def test_h10_panels_take_the_slope_series_only():
     rows = [{"run_ids": "a_r0;a_r1"}, {"run_ids": "b_r0"}, {"run_ids": "c_r0;c_r1"},
             {"run_ids": ""}]
     assert slope_series_mask(rows, series).tolist() == [True, False, True, False]
+
+
+@pytest.mark.skipif(not PAPER_TEXT.exists(), reason="paper text not available")
+def test_equation_numbers_cited_by_the_report_exist_in_the_paper():
+    """The report's labels and captions cite the paper's equations by number: every number
+    must be one of the paper's numbered equations (its text has 7; 'Eq. 8' was cited for
+    the inertial fit, whose balance is Eq. 6). Independent source: the LaTeX text."""
+    n_eq = PAPER_TEXT.read_text(errors="replace").count(r"\begin{equation")
+    src = Path(__file__).resolve().parents[2] / "src" / "pillarflow"
+    cited = {}
+    for path in [*(src / "reproduce").glob("*.py"), *(src / "fitting").glob("*.py")]:
+        for m in re.finditer(r"\bEqs?\.\s*(\d+)", path.read_text()):
+            cited.setdefault(int(m.group(1)), []).append(path.name)
+    assert n_eq == 7
+    bad = {k: v for k, v in cited.items() if not 1 <= k <= n_eq}
+    assert not bad, bad

@@ -2,9 +2,10 @@
 
 The model is :func:`pillarflow.steady.solve_steady` with a
 :class:`~pillarflow.params.ModelParams` built by ``params.replace(...)`` from the free
-parameters: C_d = 0 gives the paper's closed form (Eq. 7, Eq. 5 at χ = 0), C_d > 0 the
-inertial model (Eq. 8). Any of ``theta1_deg``, ``theta2_deg``, ``i0``, ``beta``, ``cd`` can
-be free (:func:`fit_flow`); :func:`fit_flow_sequence` does what the paper does:
+parameters: C_d = 0 gives the paper's closed form (Eq. 7, Eq. 4 at χ = 0), C_d > 0 the
+inertial model (the balance Eq. 6; the paper's text has 7 numbered equations). Any of
+``theta1_deg``, ``theta2_deg``, ``i0``, ``beta``, ``cd`` can be free (:func:`fit_flow`);
+:func:`fit_flow_sequence` does what the paper does:
 
 1. I0 from the points without pillars (χ = 0), θ1 and θ2 fixed;
 2. β (C_d = 0), or β and C_d together (inertial), from the points with pillars, with θ1,

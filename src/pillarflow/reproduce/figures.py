@@ -131,7 +131,7 @@ def write_figures(out: CampaignOutputs, fig_dir: Path, gate_runs: Sequence[Any] 
                       "fig3a_scale_records.png"))
     items.append(("Figs. 3b and 6 — (a) Q̃ against h/d at θ = 29.5°; (b) Q̃/(h/d)⁵ᐟ² "
                   "against θ for the slope series at h ≈ 10 d. Dashed: the C_d = 0 fit "
-                  "(Eq. 7); solid: the inertial fit (Eq. 8).",
+                  "(Eq. 7); solid: the inertial fit (Eq. 6).",
                   plot_flow_fit(out.flow_data, inertial=out.flow_fit_inertial,
                                 noninertial=out.flow_fit_noninertial, slope_rows=slope_fit,
                                 slope_h_over_d=10.0),

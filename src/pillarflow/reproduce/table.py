@@ -75,12 +75,14 @@ def parameter_rows(out: CampaignOutputs) -> list[ParameterRow]:
                                      published_error=pv.error,
                                      note=note if abs(pv.value - true) > 1e-3 * true else ""))
     inert = out.flow_fit_inertial
-    for name, true, pv in (("I0", truth.friction.i0, pub.I0), ("beta", truth.drag.beta, pub.BETA),
-                           ("cd", truth.drag.cd, pub.CD)):
+    # the paper's equation numbers (arXiv:2303.01617, 7 numbered equations): I0 from Eq. 4
+    # on the bare plane, β and C_d from the numerical solutions of Eq. 6
+    for name, true, pv, how in (("I0", truth.friction.i0, pub.I0, "χ = 0, Eq. 4"),
+                                ("beta", truth.drag.beta, pub.BETA, "inertial fit, Eq. 6"),
+                                ("cd", truth.drag.cd, pub.CD, "inertial fit, Eq. 6")):
         v, s, ci = _estimate(inert, name)
         rows.append(ParameterRow(f"{name} (inertial fit)", "–", pv.value, v, s, true, ci,
-                                 label=f"{pv.symbol} (inertial fit, Eq. 8)",
-                                 published_error=pv.error))
+                                 label=f"{pv.symbol} ({how})", published_error=pv.error))
     non = out.flow_fit_noninertial
     v, s, ci = _estimate(non, "beta")
     rows.append(ParameterRow(
