@@ -4,9 +4,8 @@ A law of the friction-law registry (``pillarflow.laws``, ``docs/architecture.md`
 them as ``law.KERNELS`` (``prefactor(p, h, gc, g)``, ``mu_dmu(p, h, s, a, chid)``,
 ``mu_static(p, h, chid)``, ``solve_fast(p, h, m, dt, gc, a, chid, beta, cd, s_guess) ->
 (s, ok)`` and ``solve(mu_dmu, mu_static, p, h, m, dt, gc, a, chid, beta, cd, s_guess)``)
-and ``law.kernel_params()``. A law object of :mod:`pillarflow.transient.friction` without them
-(``kernel_spec()`` only) is served by the adapters below, which call the transient solver's
-scalar functions with the law code stored in slot 0 of the parameter vector.
+and ``law.kernel_params()`` (the classes of :mod:`pillarflow.transient.friction` are the
+registry's).
 """
 
 from __future__ import annotations
@@ -14,16 +13,8 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
 
 from ..errors import ParameterError
-from ..transient import numerics_numba as tnb
-
-try:  # the registry's deterministic-identity decorator (disk cache of the kernels)
-    from ..laws._kernels import law_kernel as _piece
-except ImportError:  # pragma: no cover - before the registry lands
-    def _piece(fn):
-        return njit(cache=True, error_model="numpy")(fn)
 
 
 class LawPieces(NamedTuple):
@@ -36,32 +27,6 @@ class LawPieces(NamedTuple):
     name: str
 
 
-@_piece
-def _adapt_prefactor(p, h, gc, g):
-    return tnb._lfac(int(p[0]), p[1], p[2], p[3], p[4], p[5], h, gc, g)
-
-
-@_piece
-def _adapt_mu_dmu(p, h, s, a, chid):
-    return tnb._mu(int(p[0]), p[1], p[2], p[3], p[4], p[5], h, s, a, chid)
-
-
-@_piece
-def _adapt_mu_static(p, h, chid):
-    return tnb._mus(int(p[0]), p[1], p[2], p[3], p[4], p[5], h, chid)
-
-
-@_piece
-def _adapt_solve_fast(p, h, m, dt, gc, a, chid, beta, cd, s_guess):
-    return 0.0, False
-
-
-@_piece
-def _adapt_solve(mu_dmu, mu_static, p, h, m, dt, gc, a, chid, beta, cd, s_guess):
-    return tnb._fspeed(int(p[0]), p[1], p[2], p[3], p[4], p[5], h, m, dt, gc, a, chid, beta,
-                       cd, s_guess)
-
-
 def resolve_friction(friction):
     """A friction-law object from itself, a flow-preset name (``snow``, ``snow_salm``,
     ``glass_beads``, see :mod:`pillarflow.terrain.presets`) or a registered law name (with
@@ -72,14 +37,11 @@ def resolve_friction(friction):
 
     if friction in PRESETS:
         return PRESETS[friction].friction()
-    try:
-        from ..laws import law_names, make_law
-    except ImportError:  # pragma: no cover - before the registry lands
-        names: tuple[str, ...] = ()
-    else:
-        names = law_names()
-        if friction in names:
-            return make_law(friction)
+    from ..laws import law_names, make_law
+
+    names = law_names()
+    if friction in names:
+        return make_law(friction)
     raise ParameterError(f"friction = {friction!r} is not a friction law or preset; valid "
                          f"choices: {', '.join((*PRESETS, *names))}")
 
@@ -93,17 +55,8 @@ def law_pieces(friction) -> LawPieces:
         p = np.ascontiguousarray(friction.kernel_params(), dtype=float)
         return LawPieces(kernels.prefactor, kernels.mu_dmu, kernels.mu_static,
                          kernels.solve_fast, kernels.solve, p, name)
-    spec = getattr(friction, "kernel_spec", None)
-    if spec is None:
-        raise ParameterError(f"friction = {friction!r} is not a friction law (no KERNELS or "
-                             "kernel_spec)")
-    kind, p = spec()
-    # the adapters read the law code from slot 0 and up to five parameters after it
-    padded = np.zeros(6)
-    padded[0] = int(kind)
-    padded[1:1 + len(p)] = np.asarray(p, dtype=float)
-    return LawPieces(_adapt_prefactor, _adapt_mu_dmu, _adapt_mu_static, _adapt_solve_fast,
-                     _adapt_solve, padded, name)
+    raise ParameterError(f"friction = {friction!r} is not a friction law of the registry "
+                         "(pillarflow.laws: no KERNELS)")
 
 
 def voellmy_coulomb_values(friction) -> tuple[float, float] | None:

@@ -29,7 +29,8 @@ count):
 3. update: a held cell whose four faces are locked keeps its state bitwise; every other
    cell takes the explicit flux update, gravity −g c² H ∇z with the new H, then the
    implicit friction and drag (backward Euler on the tangent speed: stops, never
-   reverses), detrainment and breakage, and its peaks, arrival time, energies and CFL rate.
+   reverses), the front-speed cap of thin cells (:data:`H_THIN_M`), detrainment and
+   breakage, and its peaks, arrival time, energies and CFL rate.
 
 Per-row sums (kinetic energy, dissipated energies, outflow, CFL rate, wet bounds) are
 reduced serially in row order.
@@ -55,8 +56,15 @@ _JIT = {"cache": cache_option(__file__), "error_model": "numpy", "fastmath": _FM
 
 # slots of the float parameter vector
 (F_DT, F_DX, F_G, F_HDRY, F_BETA, F_CD, F_HCAP, F_RHO, F_MOR, F_KDET, F_HARR, F_T,
- F_CFL) = range(13)
-N_FPAR = 13
+ F_CFL, F_HTHIN) = range(14)
+N_FPAR = 14
+
+H_THIN_M = 0.01
+"""Cells thinner than this before a step get the front-speed cap (:func:`_front_speed_cap`):
+the first-order update can give a cell that is just being wetted a momentum out of all
+proportion to its mass (a speed of 10⁴ m/s once on the Norwegian path with μ(I), whose
+friction does not grow with the speed at small h); a front cannot outrun the Ritter speed
+|u| + 2c of the flow that feeds it."""
 
 # rows of the per-row reduction array
 R_RATE, R_KE, R_EBED, R_EFOR, R_OUT, R_WLO, R_WHI, R_DET = range(8)
@@ -259,8 +267,24 @@ def _raster_voellmy_speed(h, m, dt, gc, g, mu_c, xi_c, chid, beta, cde):
     return 2.0 * r / (h + math.sqrt(h * h + 4.0 * dt * q * r))
 
 
+@njit(inline="always", **_JIT)
+def _front_speed_cap(U, V, CX, CY, r, i, ny, nx, gdt):
+    """Largest horizontal speed a thin cell may take (the old state's U, V, CX, CY): its own
+    speed plus one step of gravity, or the Ritter front speed |u| + 2c of a neighbour."""
+    cap = math.sqrt(U[r, i] ** 2 + V[r, i] ** 2) + gdt
+    if i > 0:
+        cap = max(cap, math.sqrt(U[r, i - 1] ** 2 + V[r, i - 1] ** 2) + 2.0 * CX[r, i - 1])
+    if i < nx - 1:
+        cap = max(cap, math.sqrt(U[r, i + 1] ** 2 + V[r, i + 1] ** 2) + 2.0 * CX[r, i + 1])
+    if r > 0:
+        cap = max(cap, math.sqrt(U[r - 1, i] ** 2 + V[r - 1, i] ** 2) + 2.0 * CY[r - 1, i])
+    if r < ny - 1:
+        cap = max(cap, math.sqrt(U[r + 1, i] ** 2 + V[r + 1, i] ** 2) + 2.0 * CY[r + 1, i])
+    return cap
+
+
 @njit(parallel=True, **_JIT)
-def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam, mu_r,
+def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam, mu_r,
             xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
             prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster):
     ny, nx = H.shape
@@ -275,6 +299,7 @@ def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam, mu_r,
     mor = fp[F_MOR]
     kdet = fp[F_KDET]
     harr = fp[F_HARR]
+    h_thin = fp[F_HTHIN]
     t_new = fp[F_T] + dt
     k = dt / dx
     area0 = dx * dx
@@ -357,6 +382,9 @@ def _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam, mu_r,
                     e_stop = 0.5 * mt * mt / (c * h) / (fb + ff)
                     ebed += e_stop * fb
                     efor += e_stop * ff
+                if ho < h_thin and s > 0.0:
+                    s = min(s, _front_speed_cap(U, V, CX, CY, r, i, ny, nx, g * dt) * mt
+                            / (c * math.sqrt(q2)))
                 if s > 0.0 and kdet > 0.0 and chid > 0.0:
                     dh = min(dt * kdet / (rho * s), h)
                     vdet += dh / c
@@ -514,8 +542,8 @@ def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, 
         for j in range(ny):
             rowred[R_WLO, j] = nx
             rowred[R_WHI, j] = 0
-        _update(H, MX, MY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam, mu_r,
-                xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
+        _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam,
+                mu_r, xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
                 prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster)
         rate = 0.0
         ke = 0.0

@@ -80,6 +80,7 @@ class TerrainScenario:
         fp[kn.F_KDET] = 0.0 if self.detrainment is None else self.detrainment.k_pa
         fp[kn.F_HARR] = self.arrival_thickness_m
         fp[kn.F_CFL] = self.cfl
+        fp[kn.F_HTHIN] = kn.H_THIN_M
         self.fp = fp
         self.acc = np.zeros(8)
         self.acc[1] = kn.initial_rate(self.H, self.MX, self.MY, self.geo.sgx, self.geo.sgy,

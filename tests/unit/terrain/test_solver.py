@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from pillarflow.errors import DataFormatError, ParameterError
+from pillarflow.laws import law_names
 from pillarflow.terrain import Breakage, Detrainment, ForestDrag, run_terrain
 from pillarflow.terrain.forest import MOT_VOELLMY_DRAG, parse_drag
 from pillarflow.terrain.presets import preset
@@ -59,15 +60,7 @@ def test_kinetic_energy_stop():
     assert ke[-1] < 0.05 * ke.max() <= ke[-2]
 
 
-def _law_names():
-    try:
-        from pillarflow.laws import law_names
-    except ImportError:  # before the registry
-        return ("mu_i", "pouliquen_forterre", "coulomb", "voellmy")
-    return law_names()
-
-
-@pytest.mark.parametrize("law", _law_names())
+@pytest.mark.parametrize("law", law_names())
 def test_every_registered_law_runs_and_conserves_mass(law):
     from pillarflow.laws import make_law
 
