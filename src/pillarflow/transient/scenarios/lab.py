@@ -409,7 +409,7 @@ def _settled_time(t: np.ndarray, m: np.ndarray, q_gate: float, t_close: float,
     if t.size < 3 or q_gate <= 0:
         return math.inf
     dt = float(np.median(np.diff(t)))
-    n = max(1, round(0.5 / dt))
+    n = max(1, min(round(0.5 / dt), t.size))  # mode="same" returns max(len) samples
     rate = np.convolve(np.gradient(m, t), np.ones(n) / n, mode="same")
     inside = t <= t_close
     bad = np.flatnonzero(inside & (np.abs(rate / q_gate - 1.0) > tol))
