@@ -110,3 +110,49 @@ def test_mangeney_dam_break_converges():
     # measured here: 0.62, 0.69
     assert np.all(rates > 0.5) and rates[-1] > 0.6, rates
     assert errs[-1] < 0.02 * 0.01 * 0.6  # < 2 % of the released volume per unit width
+
+
+def test_front_speed_bounded_by_the_dam_break_front():
+    # μ(I) of the lab grains at field scale (μ ≥ μ1 = tan θ1): no material can move faster
+    # than the front of Mangeney's dam break with Coulomb friction tan θ1, u = m t + 2 c0
+    # (c0 = √(g cos θ h0))
+    from pillarflow.laws import make_law
+
+    law = make_law("mu_i")
+    ny, nx, dx_h = 40, 160, 5.0 * math.cos(THETA)
+    y, x = np.mgrid[0:ny, 0:nx]
+    z = -(x + 0.5) * dx_h * math.tan(THETA)
+    h0 = 2.0
+    rel = np.where((np.abs(y - 20) < 8) & (x > 10) & (x < 26), h0, 0.0)
+    t = 10.0
+    res = run_terrain(z, dx_h, rel, friction=law, t_end_s=t, ke_stop_fraction=0.0,
+                      snapshot_every_s=None)
+    gc = G * math.cos(THETA)
+    bound = gc * (math.tan(THETA) - law.mu1) * t + 2.0 * math.sqrt(gc * h0)
+    assert 0.5 * bound < res.max_speed_m_s <= bound
+
+
+def test_no_speed_above_free_fall_on_real_terrain():
+    # energy bound: nothing moves faster than a frictionless fall from the highest released
+    # cell to the lowest terrain, √(2 g Δz). On the bundled Norwegian path (20 m cells) with
+    # μ(I), a cell being wetted reached 2.5e3 m/s (bound 125 m/s) before the front-speed cap
+    # of thin cells
+    from pathlib import Path
+
+    import pillarflow
+    from pillarflow.laws import make_law
+
+    d = Path(pillarflow.__file__).parent / "data" / "field" / "norway_forest_20m"
+
+    def read(name):
+        a = np.loadtxt(d / name, skiprows=6)
+        return np.where(a == -9999, np.nan, a)
+
+    z = read("dem.asc")
+    rel = np.nan_to_num(read("release.asc"))
+    nd = np.nan_to_num(read("nd_per_m.asc"))
+    res = run_terrain(z, 20.0, rel, friction=make_law("mu_i"), forest_nd_per_m=nd,
+                      t_end_s=200.0, snapshot_every_s=None)
+    bound = math.sqrt(2 * G * (z[rel > 0].max() - z.min()))
+    assert 10.0 < res.max_speed_m_s < bound
+    assert res.mass_balance_rel_error < 1e-12
