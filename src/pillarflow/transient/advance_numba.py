@@ -341,6 +341,22 @@ def _compiled(sig: Any) -> Callable[..., int]:
     return njit(sig, cache=False, error_model="numpy")(_advance)
 
 
+def _quick_key(kernel: Any, args: tuple) -> tuple:
+    """A cheap key that determines the numba types of (kernel, args)."""
+    out: list[Any] = [id(kernel)]
+    for a in args:
+        if isinstance(a, np.ndarray):
+            out.append((a.dtype.str, a.ndim, a.flags.c_contiguous, a.flags.writeable))
+        elif isinstance(a, (bool, int, float)):
+            out.append(type(a))
+        else:
+            out.append(id(a))
+    return tuple(out)
+
+
+_BY_KEY: dict[tuple, Callable[..., int]] = {}
+
+
 def advance_for(kernel: Any, args: tuple) -> Callable[..., int]:
     """The compiled loop for a step kernel and its arguments (compiled once per signature).
 
@@ -349,6 +365,10 @@ def advance_for(kernel: Any, args: tuple) -> Callable[..., int]:
     """
     if not isinstance(kernel, numba.core.registry.CPUDispatcher):
         return _advance
+    key = _quick_key(kernel, args)
+    found = _BY_KEY.get(key)
+    if found is not None:
+        return found
     arg_types = tuple(_typeof(a) for a in args)
     step_t = types.FunctionType(types.UniTuple(types.float64, 3)(*arg_types))
     f8 = types.Array(types.float64, 1, "C")
@@ -357,7 +377,9 @@ def advance_for(kernel: Any, args: tuple) -> Callable[..., int]:
     f4 = types.Array(types.float64, 4, "C")
     sig = types.int64(step_t, types.Tuple(arg_types), f3, f8,
                       types.UniTuple(types.int64, 3), f8, f8, f2, f2, f3, f3, f3, f8, f4)
-    return _compiled(sig)
+    loop = _compiled(sig)
+    _BY_KEY[key] = loop
+    return loop
 
 
 def new_book() -> np.ndarray:

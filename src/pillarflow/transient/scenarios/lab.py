@@ -22,6 +22,7 @@ Alternatively :class:`PrescribedInflow` sets the inflow thickness and velocity d
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import sys
@@ -371,8 +372,19 @@ def max_steady_flux(theta_rad: float, chi_m2: float, *, params: ModelParams = PA
 
     The maximum is bracketed on a log grid of 400 thicknesses in (10⁻³, 1) h_arrest and
     refined by bounded scalar minimisation (:func:`scipy.optimize.minimize_scalar`) of
-    −Q(h) from :func:`pillarflow.steady.solve_steady`.
+    −Q(h) from :func:`pillarflow.steady.solve_steady`. (Memoised: a pure function of its
+    arguments.)
     """
+    try:
+        return _max_steady_flux(float(theta_rad), float(chi_m2), params, str(friction))
+    except TypeError:  # unhashable parameters
+        return _max_steady_flux.__wrapped__(float(theta_rad), float(chi_m2), params,
+                                            str(friction))
+
+
+@functools.lru_cache(maxsize=256)
+def _max_steady_flux(theta_rad: float, chi_m2: float, params: ModelParams,
+                     friction: str) -> MaxSteadyFlux | None:
     from scipy.optimize import minimize_scalar
 
     from ...steady import arrest_thickness
