@@ -7,6 +7,7 @@ process per core, started and warmed up before the clock starts):
    workers — throughput (members/s) and the speed-up T1/T2 (target ≥ 1.7 on 2 cores);
    ``--member field --case CASE.toml``: a terrain case instead (varying μ and the stem
    density); ``--member busy``: a fixed CPU load (the executor without the physics);
+   ``--member sleep``: members that wait 1 s on no core (the executor's concurrency alone);
 2. dask's overhead per member on 1 worker: (wall − Σ member compute time)/N, as a share
    of the mean member time (target ≤ 2 %); it includes scheduling, transfer of inputs and
    results, and the streaming reduction in the client;
@@ -60,6 +61,22 @@ class BusyMember:
         for _ in range(self.repeats):
             total += float(np.sort(rng.random(200_000))[100_000])
         return MemberOutput({"checksum": total})
+
+
+class SleepMember(BusyMember):
+    """A member that waits ``seconds`` without using a core: shows the executor's
+    concurrency apart from the cores a loaded machine has left."""
+
+    name = "sleep"
+
+    def describe(self) -> dict:
+        return {"scenario": "sleep", "seconds": self.repeats}
+
+    def run(self, inputs: dict):
+        from pillarflow.ensemble.members import MemberOutput
+
+        time.sleep(float(self.repeats))
+        return MemberOutput({"checksum": float(inputs.get("k", 0.0))})
 
 
 def _warm() -> float:
@@ -127,7 +144,7 @@ def main() -> None:
     ap.add_argument("--members", type=int, default=8, help="lab members per run")
     ap.add_argument("--nx", type=int, default=250, help="cells of the lab chute")
     ap.add_argument("--steady", type=int, default=4000, help="steady members")
-    ap.add_argument("--member", choices=["lab", "busy", "field"], default="lab",
+    ap.add_argument("--member", choices=["lab", "busy", "field", "sleep"], default="lab",
                     help="long members: the virtual lab (default), a fixed CPU load, or "
                          "the terrain case --case (cached to a temporary directory)")
     ap.add_argument("--case", default=None,
@@ -148,6 +165,8 @@ def main() -> None:
 
         case = args.case or _norway_case()
         lab, vary = make_scenario("terrain", case), ["mu=0.14:0.2", "forest_scale=0.5:1.5"]
+    elif args.member == "sleep":
+        lab, vary = SleepMember(1), ["k=0:1"]
     else:
         lab, vary = BusyMember(args.busy_repeats), ["k=0:1"]
     out["long_member"] = args.member
