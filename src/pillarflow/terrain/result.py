@@ -59,7 +59,7 @@ class TerrainResult:
         Σ over steps of the cells updated (the active cells: the rows' wet column bounds
         widened by one cell; dry cells outside are skipped).
     wall_s : float
-        Wall-clock time of the time loop [s] (compilation excluded when warm).
+        Wall-clock time of the time loop [s] (without loading or compiling the kernel).
     cell_updates_per_s : float
         cell_updates / wall_s.
     snapshot_time_s : ndarray (n_snap,)
@@ -70,6 +70,10 @@ class TerrainResult:
         The terrain the run used.
     cos_theta : ndarray (ny, nx)
         cos of the local slope angle (bed normal's vertical component).
+    parameters : dict
+        The run's parameters (law, drag, density, numerics).
+    compile_s : float
+        Time spent loading (or compiling) the kernel before the loop [s].
     """
 
     cell_size_m: float
@@ -103,6 +107,7 @@ class TerrainResult:
     elevation_m: np.ndarray
     cos_theta: np.ndarray
     parameters: dict = field(default_factory=dict)
+    compile_s: float = 0.0
 
     @property
     def max_speed_m_s(self) -> float:

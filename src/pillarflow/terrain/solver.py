@@ -188,6 +188,10 @@ def run_terrain(
     next_snap = (snaps_t[-1] + snap_dt) if snap_dt is not None else math.inf
     next_ck = (math.floor(sc.time_s / ck_dt) + 1) * ck_dt if ck_path is not None else math.inf
 
+    # load (or compile) the kernel for these argument types before the clock starts
+    c0 = time.perf_counter()
+    sc.advance(0.0, t_end, ke_frac, 0)
+    compile_s = time.perf_counter() - c0
     wall0 = time.perf_counter()
     while code == 0:
         target = min(next_snap, next_ck, t_end)
@@ -240,7 +244,7 @@ def run_terrain(
         snapshot_time_s=np.array(snaps_t),
         snapshot_thickness_m=np.array(snaps_h, dtype=np.float32).reshape(-1, *sc.H.shape),
         snapshot_speed_m_s=np.array(snaps_s, dtype=np.float32).reshape(-1, *sc.H.shape),
-        elevation_m=sc.geo.z, cos_theta=sc.geo.cos,
+        elevation_m=sc.geo.z, cos_theta=sc.geo.cos, compile_s=compile_s,
         parameters={"friction": sc.law.name, "law_params": sc.law.params.tolist(),
                     "drag": sc.drag.name, "beta": sc.drag.beta, "cd": sc.drag.cd,
                     "h_cap_m": sc.drag.h_cap_m, "density_kg_m3": sc.density_kg_m3,
