@@ -235,14 +235,31 @@ class EnsembleRun:
     """Time the client spent reducing and caching results [s] (serial, in this process)."""
 
 
-def chunks_of(sample: Sample, size: int) -> list[list[tuple[int, dict[str, Any]]]]:
-    """Consecutive members' (index, inputs) in chunks of ``size`` (plain Python values)."""
-    cols = {k: v.tolist() for k, v in sample.values.items()}
-    names = list(cols)
-    rows = [dict(zip(names, vals, strict=True)) for vals in zip(*cols.values(), strict=True)] \
-        if names else [{} for _ in range(sample.n)]
-    return [[(i, rows[i]) for i in range(s, min(s + size, sample.n))]
-            for s in range(0, sample.n, size)]
+class Chunks:
+    """Consecutive members' (index, inputs) in chunks of ``size``, built when asked for
+    (plain Python values), so that no N dictionaries are held at once."""
+
+    def __init__(self, sample: Sample, size: int) -> None:
+        self.cols = {k: v.tolist() for k, v in sample.values.items()}
+        self.n = sample.n
+        self.size = int(size)
+
+    def __len__(self) -> int:
+        return -(-self.n // self.size)
+
+    def __getitem__(self, c: int) -> list[tuple[int, dict[str, Any]]]:
+        if not 0 <= c < len(self):
+            raise IndexError(c)
+        lo, hi = c * self.size, min((c + 1) * self.size, self.n)
+        return [(i, {k: v[i] for k, v in self.cols.items()}) for i in range(lo, hi)]
+
+    def __iter__(self):
+        return (self[c] for c in range(len(self)))
+
+
+def chunks_of(sample: Sample, size: int) -> Chunks:
+    """The members of ``sample`` in chunks of ``size`` (see :class:`Chunks`)."""
+    return Chunks(sample, size)
 
 
 def execute(scenario: Scenario, sample: Sample, *, cache: MemberCache | None = None,
@@ -290,6 +307,10 @@ def execute(scenario: Scenario, sample: Sample, *, cache: MemberCache | None = N
 
     cached = {c for c in range(len(chunks)) if cache is not None and cache.has(c)
               and not (retry_failed and cache.has_failures(c))}
+    if cached and progress is not None:
+        n_cached = sum(min(size, sample.n - c * size) for c in cached)
+        print(f"ensemble: resuming, {n_cached} of {sample.n} members read from the cache",
+              file=progress)
     t0 = time.perf_counter()
     if backend.client is None:
         for c, items in enumerate(chunks):
@@ -307,7 +328,7 @@ def execute(scenario: Scenario, sample: Sample, *, cache: MemberCache | None = N
                        time.perf_counter() - t0, cache, walls, client_s[0])
 
 
-def _execute_dask(backend: Backend, scenario: Scenario, chunks: list, cached: set[int],
+def _execute_dask(backend: Backend, scenario: Scenario, chunks: Chunks, cached: set[int],
                   cache: MemberCache | None, fields: tuple[str, ...],
                   feed: Callable, store: Callable) -> None:
     from distributed import as_completed
