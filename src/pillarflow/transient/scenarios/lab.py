@@ -461,7 +461,10 @@ def summarize(ds: xr.Dataset, cfg: LabConfig, *, wall_s: float, n_steps: int, n_
                             friction=cfg.friction)
     exceeds = limit is not None and q_gate > limit.Q_kg_s
     det = _detected_window(t, m)
-    detected = None if det is None else (float(det.t_start_s), float(det.t_end_s))
+    # the detector's window, also when it rejects it for a drift (its level is above 0:
+    # grains flowed); a window at rest (level 0) is no plateau
+    detected = None if det is None or not (det.steady or det.q_ref_kg_s > 0) else (
+        float(det.t_start_s), float(det.t_end_s))
     win = None
     reason = None
     settled = _settled_time(t, m, q_gate, t_close, tol)
