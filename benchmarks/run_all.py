@@ -17,6 +17,7 @@ BENCHES = [
     ("steady model (issue 2)", ["bench_steady.py"]),
     ("fits (issue 4)", ["bench_fits.py"]),
     ("transient solver (issue 5)", ["bench_transient.py"]),
+    ("run controller: end to end vs kernel (issue 12)", ["bench_controller.py"]),
     ("DEM driver (issue 7, needs the dem extra)", ["bench_dem.py", "--np", "2",
                                                    "--steps", "5000"]),
 ]
