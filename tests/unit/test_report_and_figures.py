@@ -134,3 +134,33 @@ def test_equation_numbers_cited_by_the_report_exist_in_the_paper():
     assert n_eq == 7
     bad = {k: v for k, v in cited.items() if not 1 <= k <= n_eq}
     assert not bad, bad
+
+
+def test_theta1_note_states_the_law_that_gives_the_truth():
+    """The truth of θ1(χ = 0.25) is tan 22.2° + 10.2 χDd (23.32°), not the paper's fitted
+    line 0.404 + 10.2 χDd (23.12°): the note must name the law it evaluates. Independent
+    route: both lines evaluated here by hand (χDd = 2500 m⁻² · 2 mm · 0.45 mm)."""
+    import math
+
+    from pillarflow.reproduce.table import theta1_note
+    x = 2500 * 2e-3 * 450e-6
+    truth = math.degrees(math.atan(math.tan(math.radians(22.2)) + 10.2 * x))
+    paper_line = math.degrees(math.atan(0.404 + 10.2 * x))
+    assert abs(truth - paper_line) > 0.15  # so "the paper's linear law gives 23.32°" was false
+    note = theta1_note(22.4, truth, 22.2, 10.2)
+    m = re.search(r"tan θ1 = tan ([\d.]+)° \+ ([\d.]+) χDd .* gives ([\d.]+)°", note)
+    assert m, note
+    t0, a, stated = (float(g) for g in m.groups())
+    assert math.degrees(math.atan(math.tan(math.radians(t0)) + a * x)) == pytest.approx(
+        stated, abs=0.006)
+    assert stated == pytest.approx(truth, abs=0.006)
+    assert f"{22.4 - truth:+.2f}°" in note
+    assert theta1_note(22.2, 22.2, 22.2, 10.2) == ""
+
+
+def test_published_value_written_with_the_papers_digits():
+    """The paper gives θ1(χ = 0.51) = 25.0°; the table must not print it as '25'."""
+    row = ParameterRow("theta1_deg (chi = 0.51 cm^-2)", "°", 25.0, 24.5, 0.05, 24.46,
+                       label="θ1 (χ = 0.51 cm⁻²)", published_text="25.0")
+    html = parameter_table_html([row])
+    assert "<td>25.0</td>" in html and "<td>25</td>" not in html

@@ -37,6 +37,8 @@ class ParameterRow:
     label: str = ""
     published_error: float | None = None
     note: str = ""
+    published_text: str | None = None
+    """The published value as the paper writes it ("25.0", not "25"); default: ``%g``."""
 
     @property
     def z_score(self) -> float | None:
@@ -166,7 +168,8 @@ def parameter_table_html(rows: Sequence[ParameterRow]) -> str:
             r.truth, None if dec is None else max(dec, 0) + 1, 5)
         lines.append(
             f"<tr><td>{html.escape(r.label or r.name)}</td><td>{html.escape(r.unit)}</td>"
-            f"<td>{_fmt(r.published)}</td><td>{err}</td><td>{rec}</td><td>{ci}</td>"
+            f"<td>{r.published_text or _fmt(r.published)}</td><td>{err}</td><td>{rec}</td>"
+            f"<td>{ci}</td>"
             f"<td>{truth}</td><td{cls}>{'–' if z is None else f'{round(z, 1) + 0.0:+.1f}'}</td>"
             f"<td class='txt'>{html.escape(r.note)}</td></tr>")
     return f"<table><thead>{head}</thead><tbody>{''.join(lines)}</tbody></table>"

@@ -18,8 +18,21 @@ from ..physics import tan_theta1_of_chi
 from .pipeline import CampaignOutputs
 from .report import ParameterRow
 
-_TRUTH_IS_LAW = ("truth: the paper's linear law (Fig. 2 inset) gives {truth:.2f}°; the "
-                 "paper's own per-density fit lies {diff:+.2f}° off its line")
+
+def theta1_note(published_deg: float, truth_deg: float, theta1_0_deg: float,
+                alpha: float) -> str:
+    """Why the published θ1(χ) and the virtual lab's truth differ ('' when they agree).
+
+    The virtual lab's θ1(χ) is the line tan θ1 = tan θ1(0) + α χ D d with the paper's bare
+    plane θ1(0) and the slope α of its Fig. 2 inset (not the inset's intercept 0.404), so
+    neither the paper's per-density values nor its fitted line (0.404 + 10.2 χ D d) are the
+    truth exactly.
+    """
+    if abs(published_deg - truth_deg) <= 0.05:
+        return ""
+    return (f"truth: tan θ1 = tan {theta1_0_deg:g}° + {alpha:g} χDd (the paper's θ1(0) with "
+            f"its Fig. 2 inset's slope) gives {truth_deg:.2f}°; the paper's per-density fit "
+            f"lies {published_deg - truth_deg:+.2f}° off it")
 
 
 def _estimate(fit: Any, name: str) -> tuple[float | None, float | None, tuple | None]:
@@ -55,14 +68,15 @@ def parameter_rows(out: CampaignOutputs) -> list[ParameterRow]:
             grain_diameter_m=truth.grains.diameter_m))))
         ci = item.get("theta1_ci95_deg")
         pv = next((p for c, p in pub.THETA1_DEG.items() if abs(c - chi) < 1e-6), None)
-        note = ""
-        if pv is not None and abs(pv.value - true) > 0.05:
-            note = _TRUTH_IS_LAW.format(truth=true, diff=pv.value - true)
+        note = "" if pv is None else theta1_note(pv.value, true, truth.friction.theta1_deg,
+                                                 truth.stopping.alpha)
         rows.append(ParameterRow(
             f"theta1_deg (chi = {chi:g} cm^-2)", "°", None if pv is None else pv.value,
             item["theta1_deg"], item["theta1_std_deg"], true, tuple(ci) if ci else None,
-            label=f"θ1 (χ = {_chi_text(chi)} cm⁻²)",
-            published_error=None if pv is None else pv.error, note=note))
+            label="θ1 (χ = 0)" if chi == 0 else f"θ1 (χ = {_chi_text(chi)} cm⁻²)",
+            published_error=None if pv is None else pv.error, note=note,
+            # the paper gives every θ1 to 0.1° (22.2, 22.4, 25.0, 26.2)
+            published_text=None if pv is None else f"{pv.value:.1f}"))
     law = out.stop_fit.linear_law
     if law is not None:
         for name, true, pv, note in (
