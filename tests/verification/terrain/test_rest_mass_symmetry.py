@@ -125,3 +125,20 @@ def test_runout_converges_with_the_grid():
     # measured: 700, 710, 717.5 m (and 721.25 m at dx = 1.25 m): differences shrink
     assert d2 < d1
     assert d2 < 0.02 * r[2]
+
+
+@pytest.mark.parametrize(("h_mm", "moves"), [(2.0, False), (6.0, True)])
+def test_pouliquen_forterre_layer_rests_below_h_stop(h_mm, moves):
+    # lab law: h_stop(25°) = λ d (tan θ2 − tan 25°)/(tan 25° − tan θ1) = 3.3 mm (paper
+    # Eq. 1 with θ1 = 22.2°, θ2 = 36.6°, λ = 1.55, d = 0.45 mm): a uniform layer thinner
+    # than that is held, bitwise; a thicker one flows
+    from pillarflow.laws import make_law
+
+    law = make_law("pouliquen_forterre")
+    z = tilted_plane(6, 40, 0.005, 25.0)
+    rel = np.full(z.shape, h_mm * 1e-3)
+    res = run_terrain(z, 0.005, rel, friction=law, t_end_s=0.5, ke_stop_fraction=0.0,
+                      snapshot_every_s=None, density_kg_m3=1512.0, h_dry_m=1e-9)
+    still = np.array_equal(res.final_thickness_m, rel / res.cos_theta * res.cos_theta)
+    assert still is not moves
+    assert (res.max_speed_m_s > 0.01) is moves
