@@ -105,7 +105,7 @@ def check_lab_request(cfg: Any, *, t_end_s: float | None = None) -> None:
     speed = math.sqrt(2 * g * length * math.sin(theta)) + math.sqrt(
         g * float(cfg.gate_mm) * 1e-3)
     dx = min(length / nx, width / ny if cfg.dims == 2 else math.inf)
-    steps = t_end / (float(cfg.cfl) * dx / speed)
+    steps = max(t_end / (float(cfg.cfl) * dx / speed), samples)  # a step per sample at least
     check_work(f"a lab run of {t_end:g} s on {cells:.3g} cells ({steps:.3g} steps)",
                steps * cells, MAX_CELL_UPDATES, "cell updates",
                hint="shorten --t-end-s or use fewer cells")
