@@ -3,7 +3,8 @@
 The blocks are taken from the README itself (fenced ```bash and ```python blocks), after its
 two set-up commands (the section "Fresh machine", not re-run: the venv they make is the one
 the tests run in). They run in one ``bash`` session, as a reader pastes them, from a fresh
-directory that holds the repository's ``.venv``, ``examples/`` and ``benchmarks/`` (links), and
+directory that holds the repository's ``.venv``, ``examples/``, ``benchmarks/`` and ``src/``
+(links: the bundled data live in ``src/pillarflow/data``), and
 with a PATH that does not hold the venv: ``python`` and ``pillarflow`` must come from the
 README's own activation line. Python blocks are fed to that shell's ``python``.
 
@@ -19,7 +20,17 @@ README command (regular expression)                runs as / why
 ``pillarflow dem run ...``                         ``pillarflow dem run --help``: a DEM cell
                                                    takes hours (``tests/dem`` runs tiny ones)
 ``.venv/bin/python benchmarks/<name>.py ...``      ``... --help``: benchmarks take minutes
+``pillarflow simulate terrain ...``                the same with ``--t-end-s 20`` appended:
+                                                   the avalanche runs 20 s of its ~120 s
+``pillarflow ensemble ...``                        ``pillarflow ensemble --help``: hundreds of
+                                                   members on a terrain case and a reproduce
+                                                   run's ``fits.json``
+                                                   (``tests/unit/ensemble`` runs small ones)
+``pillarflow design ... --posterior FILE ...``     ``pillarflow design --help``: needs a
+                                                   reproduce run's ``fits.json``
 =================================================  ==========================================
+
+A command continued over several lines (trailing backslash) is one line for these rules.
 """
 
 from __future__ import annotations
@@ -40,6 +51,10 @@ SUBSTITUTIONS: tuple[tuple[re.Pattern[str], str], ...] = (
     (re.compile(r"^(\s*)pillarflow reproduce\b.*$"), r"\1pillarflow reproduce --help >/dev/null"),
     (re.compile(r"^(\s*)pillarflow dem run\b.*$"), r"\1pillarflow dem run --help >/dev/null"),
     (re.compile(r"^(\s*)(\.venv/bin/python benchmarks/\w+\.py)\b.*$"), r"\1\2 --help >/dev/null"),
+    (re.compile(r"^(\s*pillarflow simulate terrain\b.*?)\s*(#.*)?$"), r"\1 --t-end-s 20"),
+    (re.compile(r"^(\s*)pillarflow ensemble\b.*$"), r"\1pillarflow ensemble --help >/dev/null"),
+    (re.compile(r"^(\s*)pillarflow design\b.*--posterior\b.*$"),
+     r"\1pillarflow design --help >/dev/null"),
 )
 
 
@@ -63,6 +78,21 @@ def readme_blocks(text: str) -> list[tuple[str, str, str]]:
     return blocks
 
 
+def _logical_lines(code: str) -> list[str]:
+    """Lines with backslash continuations joined (one command per line)."""
+    out: list[str] = []
+    pending = ""
+    for line in code.splitlines():
+        if line.rstrip().endswith("\\"):
+            pending += line.rstrip()[:-1] + " "
+            continue
+        out.append(pending + line)
+        pending = ""
+    if pending:
+        out.append(pending)
+    return out
+
+
 def substitute(line: str) -> str:
     for pattern, repl in SUBSTITUTIONS:
         if pattern.match(line):
@@ -81,7 +111,7 @@ def readme_script(text: str) -> tuple[str, int]:
         title = re.sub(r"[^\w ,.:-]", "", section.split("(")[0]).strip()
         parts.append(f"echo '--- README block {k} ({title})' >&2")
         if lang == "bash":
-            parts += [substitute(line) for line in code.splitlines()]
+            parts += [substitute(line) for line in _logical_lines(code)]
         else:
             parts += ["python - <<'PILLARFLOW_README_EOF'", code, "PILLARFLOW_README_EOF"]
     return "\n".join(parts) + "\n", n
@@ -102,7 +132,7 @@ def test_script_is_built_from_the_readme():
 @pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
 def test_readme_runs_as_written(tmp_path):
     script, _ = readme_script(README.read_text(encoding="utf-8"))
-    for name in (".venv", "examples", "benchmarks"):
+    for name in (".venv", "examples", "benchmarks", "src"):
         (tmp_path / name).symlink_to(ROOT / name)
     (tmp_path / "readme.sh").write_text(script)
     env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "PYTHONHOME")}
