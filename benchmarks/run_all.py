@@ -20,6 +20,8 @@ BENCHES = [
     ("run controller: end to end vs kernel (issue 12)", ["bench_controller.py"]),
     ("DEM driver (issue 7, needs the dem extra)", ["bench_dem.py", "--np", "2",
                                                    "--steps", "5000"]),
+    # optional: exits 0 with a message when no AvaFrame venv is found (AVAFRAME_PYTHON)
+    ("terrain vs AvaFrame com1DFA (issue 13, optional)", ["avaframe_compare.py"]),
 ]
 
 
