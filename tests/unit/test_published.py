@@ -198,7 +198,7 @@ def test_protocol_as_the_paper_states_it(paper):
 
 #: modules not yet reading their defaults from pillarflow.published (their owners are told);
 #: this list may only shrink
-NOT_YET_MIGRATED = {"commands/design_map.py", "dem/setup.py", "dem/units.py",
+NOT_YET_MIGRATED = {"commands/design_map.py",
                     "terrain/design_map.py"}
 
 

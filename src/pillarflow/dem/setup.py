@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from enum import Enum
 
+from .. import published
 from .._enums import parse_enum
 from .._validate import check_range, scalar
 from ..errors import ParameterError
@@ -28,8 +29,10 @@ class Arrangement(str, Enum):
 def cell_config(*, theta_deg: float, h_over_d: float, chi_per_cm2: float, cells: int = 1,
                 orientation_deg: float = 0.0, arrangement: str | Arrangement = "lattice",
                 n_random_pillars: int = 4, min_gap_d: float = 2.0,
-                grain_diameter_m: float = 450e-6, pillar_diameter_m: float = 2e-3,
-                rho_grain_kg_m3: float = 2520.0, bare_cell_d: float = 20.0, seed: int = 1,
+                grain_diameter_m: float = published.GRAIN_DIAMETER_M.value,
+                pillar_diameter_m: float = published.PILLAR_DIAMETER_M.value,
+                rho_grain_kg_m3: float = published.RHO_GRAIN_KG_M3.value,
+                bare_cell_d: float = 20.0, seed: int = 1,
                 contact: ContactModel | None = None, **config_kw: float
                 ) -> tuple[DemConfig, ReducedUnits]:
     """The DEM cell of a lab point and its unit scales.

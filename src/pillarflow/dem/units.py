@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .. import published
 from .._validate import check_range, scalar
 
 #: density of the grain material in reduced units, so that a grain of diameter 1 has mass 1
@@ -24,15 +25,15 @@ class ReducedUnits:
     Parameters
     ----------
     grain_diameter_m : float
-        Mean grain diameter d [m] (paper: 450e-6).
+        Mean grain diameter d [m] (default: the paper's, :mod:`pillarflow.published`).
     rho_grain_kg_m3 : float
-        Density of the grain material ρ_g [kg/m³] (paper: 2520).
+        Density of the grain material ρ_g [kg/m³] (default: the paper's).
     g_m_s2 : float
         Gravity g [m/s²].
     """
 
-    grain_diameter_m: float = 450e-6
-    rho_grain_kg_m3: float = 2520.0
+    grain_diameter_m: float = published.GRAIN_DIAMETER_M.value
+    rho_grain_kg_m3: float = published.RHO_GRAIN_KG_M3.value
     g_m_s2: float = 9.81
 
     def __post_init__(self) -> None:
