@@ -27,11 +27,11 @@ first parameter itself and each later one is "this parameter given the earlier o
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
+from .._jsonio import to_jsonable
 from ..errors import ParameterError
 from .distributions import InputSpace, Posterior, Sample, Sampling, check_members, uniform_matrix
 
@@ -153,9 +153,7 @@ def ensemble_indices(run: Any, layout: dict[str, Any], space: InputSpace, seed: 
     return out
 
 
-def _num(x: float) -> float | None:
-    x = float(x)
-    return x if math.isfinite(x) else None
+_num = to_jsonable  # the package's one JSON encoder (pillarflow._jsonio)
 
 
 __all__ = ["ensemble_indices", "factor_names", "saltelli_matrices", "saltelli_rows",
