@@ -30,26 +30,34 @@ def _fits(tmp_path: Path) -> Path:
     return p
 
 
-def test_steady_json_contract(tmp_path):
+def cli(capsys, *args: str) -> tuple[int, str, str]:
+    """The command in this process (the console script's entry point)."""
+    from pillarflow.cli import main
+
+    status = main(["ensemble", *args])
+    cap = capsys.readouterr()
+    return status, cap.out, cap.err
+
+
+def test_steady_json_contract(tmp_path, capsys):
     out = tmp_path / "ens"
-    r = run_cli("--scenario", "steady", "--posterior", str(_fits(tmp_path)), "--vary",
-                "theta_deg=28:31", "--members", "64", "--workers", "0", "--seed", "3",
-                "--out", str(out), "--json")
-    assert r.returncode == 0, r.stderr
-    doc = json.loads(r.stdout)
+    args = ["--scenario", "steady", "--posterior", str(_fits(tmp_path)), "--vary",
+            "theta_deg=28:31", "--members", "64", "--workers", "0", "--seed", "3",
+            "--out", str(out), "--json"]
+    status, stdout, stderr = cli(capsys, *args)
+    assert status == 0, stderr
+    doc = json.loads(stdout)
     for key in ("members_done", "members_failed", "wall_s", "workers"):
         assert key in doc
     assert doc["members_done"] + doc["members_failed"] == 64
     q = doc["Q_tilde"]
     assert q["p05"] <= q["p50"] <= q["p95"]
-    assert "members" in r.stderr and "ETA" in r.stderr  # progress on stderr
+    assert "members" in stderr and "ETA" in stderr  # progress on stderr
     assert (out / "report.html").exists() and (out / "Q_tilde_cdf.csv").exists()
     # the same command again: same numbers from the cache
-    again = json.loads(run_cli("--scenario", "steady", "--posterior", str(_fits(tmp_path)),
-                               "--vary", "theta_deg=28:31", "--members", "64", "--workers",
-                               "0", "--seed", "3", "--out", str(out), "--json",
-                               "--no-report").stdout)
-    assert again["Q_tilde"] == doc["Q_tilde"]
+    status, stdout, stderr = cli(capsys, *args, "--no-report")
+    assert status == 0 and json.loads(stdout)["Q_tilde"] == doc["Q_tilde"]
+    assert "read from the cache" in stderr
 
 
 @pytest.mark.parametrize("args, words", [
@@ -72,13 +80,13 @@ def test_bad_input_one_line_exit_2(tmp_path, capsys, args, words):
     assert not (tmp_path / "o").exists()
 
 
-def test_posterior_that_is_not_a_fit_refused(tmp_path):
+def test_posterior_that_is_not_a_fit_refused(tmp_path, capsys):
     bad = tmp_path / "x.json"
     bad.write_text('{"hello": 1}')
-    r = run_cli("--scenario", "steady", "--posterior", str(bad), "--members", "4", "--seed",
-                "1", "--out", str(tmp_path / "o"))
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
-    assert "not a fit result" in r.stderr
+    status, stdout, stderr = cli(capsys, "--scenario", "steady", "--posterior", str(bad),
+                                 "--members", "4", "--seed", "1", "--out", str(tmp_path / "o"))
+    assert status == 2 and len(stderr.strip().splitlines()) == 1 and stdout == ""
+    assert "not a fit result" in stderr
 
 
 def test_unreachable_scheduler_exit_2_within_seconds(tmp_path):
@@ -92,12 +100,12 @@ def test_unreachable_scheduler_exit_2_within_seconds(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
-def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
+def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path, capsys):
     args = ["--scenario", "steady", "--vary", "theta_deg=28:31", "--vary", "beta=1.3:1.7",
             "--members", "1500", "--chunk-size", "5", "--workers", "0", "--seed", "8",
             "--no-report"]
     ref = tmp_path / "ref"
-    assert run_cli(*args, "--out", str(ref)).returncode == 0
+    assert cli(capsys, *args, "--out", str(ref))[0] == 0
     out = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-m", "pillarflow.cli", "ensemble", *args,
                              "--out", str(out)], stdout=subprocess.DEVNULL,
@@ -112,8 +120,8 @@ def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
     proc.wait()
     n_cached = len(list((out / "members").glob("chunk_*")))
     assert 20 <= n_cached < 300, "the kill came too late to test a resume"
-    r = run_cli(*args, "--out", str(out), "--json")
-    assert r.returncode == 0, r.stderr
+    status, _, stderr = cli(capsys, *args, "--out", str(out), "--json")
+    assert status == 0, stderr
     assert (out / "members.csv").read_text() == (ref / "members.csv").read_text()
     assert (out / "Q_tilde_cdf.csv").read_text() == (ref / "Q_tilde_cdf.csv").read_text()
 
