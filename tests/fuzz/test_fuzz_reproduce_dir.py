@@ -109,3 +109,18 @@ def test_second_run_on_a_locked_directory_is_told(tmp_path, plans):
     # released: usable again (and the lock does not make the directory foreign)
     lock = DirectoryLock(out).acquire()
     lock.release()
+
+
+def test_many_damaged_records_one_warning(tmp_path):
+    paths = []
+    for i in range(5):
+        p = tmp_path / f"r{i}.csv"
+        p.write_text(RECORD)
+        cache.seal(p)
+        paths.append(p)
+    for p in paths[1:]:
+        p.write_text(RECORD[:100])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert cache.valid_records([*paths, tmp_path / "missing.csv"]) == [True] + [False] * 5
+    assert len(caught) == 1 and "4 cached record(s)" in str(caught[0].message)

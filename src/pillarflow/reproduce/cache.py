@@ -76,3 +76,21 @@ def is_valid(path: Path | str, *, warn: bool = True) -> bool:
         with contextlib.suppress(OSError):
             p.unlink()
     return False
+
+
+def valid_records(paths: list[Path]) -> list[bool]:
+    """:func:`is_valid` of each record, with one :class:`CacheWarning` for all bad ones."""
+    bad: list[str] = []
+    ok = []
+    for p in paths:
+        exists = Path(p).is_file()
+        good = is_valid(p, warn=False)
+        if exists and not good:
+            bad.append(Path(p).name)
+        ok.append(good)
+    if bad:
+        shown = ", ".join(bad[:3]) + (f" and {len(bad) - 3} more" if len(bad) > 3 else "")
+        warnings.warn(f"{len(bad)} cached record(s) not used ({shown}): cut, changed or "
+                      "unsealed since they were written; recomputing them", CacheWarning,
+                      stacklevel=2)
+    return ok

@@ -108,8 +108,9 @@ def simulate_flow_runs(plan: Plan, runs_dir: Path, *, jobs: int = 1,
     settings = settings or VirtualLabSettings()
     runs_dir.mkdir(parents=True, exist_ok=True)
     paths = [runs_dir / f"{r.run_id}.csv" for r in plan.flow_runs]
-    todo = [(r, plan.truth, p, settings) for r, p in zip(plan.flow_runs, paths, strict=True)
-            if not _record_is_complete(p)]
+    valid = cache.valid_records(paths)  # one warning for all damaged records
+    todo = [(r, plan.truth, p, settings)
+            for r, p, ok in zip(plan.flow_runs, paths, valid, strict=True) if not ok]
     if len(todo) < len(paths):
         _say(progress, f"reusing {len(paths) - len(todo)} cached scale records")
     ticker = Ticker(progress, "virtual lab: flow runs", len(todo)).start(
