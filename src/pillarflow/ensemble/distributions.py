@@ -324,7 +324,19 @@ def _number_or_name(text: str) -> Any:
 
 
 def parse_vary(text: str) -> Uniform | Choice:
-    """Parse ``NAME=LO:HI`` (uniform range) or ``NAME=a,b,c`` (list; one value: fixed)."""
+    """Parse ``NAME=LO:HI`` (uniform range) or ``NAME=a,b,c`` (list; one value: fixed).
+
+    Examples
+    --------
+    >>> parse_vary("beta=1.2:1.8")
+    Uniform(name='beta', low=1.2, high=1.8)
+    >>> parse_vary("friction=mu_i,coulomb").values
+    ('mu_i', 'coulomb')
+    >>> parse_vary("beta=2:1")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    pillarflow.errors.ParameterError: --vary beta=2:1 has no support: ...
+    """
     name, sep, rest = text.partition("=")
     name, rest = name.strip(), rest.strip()
     if not sep or not name or not rest:
