@@ -30,7 +30,7 @@ def to_plain(value: Any, *, finite: bool = True) -> Any:
         True (JSON): NaN and ±inf become ``None``. False: they stay floats (for in-memory
         records that still compute with them).
     """
-    if value is None or isinstance(value, str) and type(value) is str:
+    if value is None or type(value) is str:
         return value
     if isinstance(value, Mapping):
         return {str(k): to_plain(v, finite=finite) for k, v in value.items()}
@@ -52,7 +52,7 @@ def to_plain(value: Any, *, finite: bool = True) -> Any:
     if isinstance(value, (float, np.floating)):
         v = float(value)
         return v if (math.isfinite(v) or not finite) else None
-    if isinstance(value, np.str_ | str):
+    if isinstance(value, str):  # np.str_ and other str subclasses
         return str(value)
     if isinstance(value, np.generic):
         return to_plain(value.item(), finite=finite)
