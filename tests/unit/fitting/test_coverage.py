@@ -37,6 +37,16 @@ def _rate(hits):
     return float(np.mean(hits))
 
 
+def _assert_sigma_matches_scatter(values, stds, truth, tol=0.2):
+    """σ against the spread of the estimates over the seeds: sd(estimates)/median(σ) in
+    [1 − tol, 1 + tol]. The coverage band alone lets σ 30 % too wide pass (±2.55 σ covers
+    98.9 %); with 200 seeds the sample sd is good to ≈ 5 %, so ±20 % fails that."""
+    v = np.asarray(values, dtype=float)
+    s = np.asarray(stds, dtype=float)
+    ratio = float(np.std(v, ddof=1) / np.median(s))
+    assert 1 - tol <= ratio <= 1 + tol, (truth, ratio)
+
+
 def _angle_cov():
     s1, s2 = ANGLE_STD_DEG
     c = ANGLE_CORR * s1 * s2
@@ -48,6 +58,8 @@ def test_standard_error_coverage_hstop():
              "theta1_deg[chi=1]": math.degrees(math.atan(math.tan(math.radians(22.2))
                                                          + 10.2 * 1e4 * 9e-7))}
     hits = {k: [] for k in truth}
+    vals: dict = {}
+    sds: dict = {}
     for seed in range(N_SEEDS):
         data = synthetic_stopping(seed=1000 + seed, chi_per_cm2=(0.0, 1.0))
         res = fit_hstop_per_density(data, n_boot=0)
@@ -55,8 +67,16 @@ def test_standard_error_coverage_hstop():
         for k, t in truth.items():
             e = res[k]
             hits[k].append(abs(e.value - t) <= Z95 * e.std)
+            vals.setdefault(k, []).append(e.value)
+            sds.setdefault(k, []).append(e.std)
     for k, h in hits.items():
         assert BAND[0] <= _rate(h) <= BAND[1], (k, _rate(h))
+    # θ1 is near-linear: σ matches the scatter. θ2 and λ are not (θ2's σ spans 0.7°–52° over
+    # these seeds and (θ2 − truth)/σ lies in [−6.4, +0.9]: the σ interval is lopsided; the
+    # bootstrap interval is the guide there, docs/fitting.md)
+    # (measured ratios 1.09 and 1.07; ±15 % fails a σ 30 % too wide: 0.84)
+    for k in ("theta1_deg[chi=0]", "theta1_deg[chi=1]"):
+        _assert_sigma_matches_scatter(vals[k], sds[k], k, tol=0.15)
 
 
 def test_standard_error_coverage_flow_with_propagated_angles():
@@ -66,6 +86,8 @@ def test_standard_error_coverage_flow_with_propagated_angles():
     cov = _angle_cov()
     rng = np.random.default_rng(7)
     hits = {k: [] for k in truth}
+    vals = {k: [] for k in truth}
+    sds = {k: [] for k in truth}
     hits_fixed = []
     for seed in range(N_SEEDS):
         data = synthetic_flow(seed=2000 + seed, chi_per_cm2=(0.0, 0.51),
@@ -75,11 +97,15 @@ def test_standard_error_coverage_flow_with_propagated_angles():
         res = fit_flow_sequence(data, n_boot=0, angles=FrictionAngles(t1, t2, cov))
         for k, t in truth.items():
             hits[k].append(abs(res.value(k) - t) <= Z95 * res[k].std)
+            vals[k].append(res.value(k))
+            sds[k].append(res[k].std)
         # the same fit without the angles' uncertainty (today's CLI): σ too small
         s_fit = math.sqrt(res.covariance[0, 0] - _angle_var_i0(res))
         hits_fixed.append(abs(res.value("I0") - 0.35) <= Z95 * s_fit)
     for k, h in hits.items():
         assert BAND[0] <= _rate(h) <= BAND[1], (k, _rate(h))
+        # measured ratios 0.94 (I0), 1.00 (β), 1.03 (C_d); σ 30 % too wide gives ≤ 0.79
+        _assert_sigma_matches_scatter(vals[k], sds[k], k)
     assert _rate(hits_fixed) < 0.85, _rate(hits_fixed)
 
 
@@ -104,13 +130,18 @@ def test_standard_error_coverage_linear_law_with_correlated_theta1():
     cov = corr * np.outer(sd, sd)
     rng = np.random.default_rng(11)
     hits = {"tan_theta1_0": [], "alpha": []}
+    vals: dict = {}
+    sds: dict = {}
     for _ in range(1000):
         th = rng.multivariate_normal(th_true, cov)
         res = fit_linear_law(chi, th, theta1_cov_deg2=cov, n_boot=0)
         for k, t in (("tan_theta1_0", 0.4081), ("alpha", 10.2)):
             hits[k].append(abs(res.value(k) - t) <= Z95 * res[k].std)
+            vals.setdefault(k, []).append(res.value(k))
+            sds.setdefault(k, []).append(res[k].std)
     for k, h in hits.items():
         assert BAND[0] <= _rate(h) <= BAND[1], (k, _rate(h))
+        _assert_sigma_matches_scatter(vals[k], sds[k], k, tol=0.1)  # 1000 seeds: sd to 2 %
 
 
 def test_refused_weights_keep_coverage():
