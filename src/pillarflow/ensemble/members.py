@@ -354,7 +354,8 @@ def make_scenario(name: str, case: str | Path | None = None) -> Scenario:
 
         if case is None:
             raise ParameterError("--scenario terrain needs --case CASE.toml (a terrain case "
-                                 "file; `pillarflow terrain --demo` writes one)")
+                                 "file, docs/terrain.md; the line `demo = true` is the "
+                                 "embedded demo case)")
         return TerrainScenario.from_case(case)
     if name not in ("steady", "lab"):
         raise ParameterError(f"scenario = {name!r}; valid choices: steady, lab, terrain")

@@ -153,6 +153,11 @@ def run_ensemble(
         sample, layout = space.sample(members, seed, method), None
     from .execute import chunk_size_for
 
+    if chunk_size is not None and (int(chunk_size) != chunk_size or chunk_size < 1):
+        from ..errors import ParameterError
+
+        raise ParameterError(f"chunk_size = {chunk_size!r} is out of range; valid range: "
+                             "chunk_size >= 1 (members per task)")
     size = int(chunk_size) if chunk_size else chunk_size_for(scen, sample.n)
     spec = ensemble_spec(scen, space, sample.n, seed, Sampling.SOBOL if sensitivity else method,
                          size, design)
