@@ -31,7 +31,7 @@ from scipy import stats
 from .._validate import check_range, scalar
 from ..errors import ParameterError, PillarflowError
 from ..params import PAPER, PER_CM2, ModelParams, apply_overrides
-from .distributions import Posterior
+from .distributions import Posterior, check_seed
 
 
 @dataclass(frozen=True)
@@ -118,6 +118,7 @@ def design_with_confidence(theta_rad: float, h_m: float, target_ratio: float,
     from ..design import critical_density
 
     c = float(check_range("confidence", scalar("confidence", confidence), 0.0, 1.0))
+    seed = check_seed(seed)
     if int(n_draws) != n_draws or n_draws < 10:
         raise ParameterError(f"draws = {n_draws!r} is out of range; valid range: draws >= 10")
     base = apply_overrides(params, dict(zip(posterior.names, map(float, posterior.mean),

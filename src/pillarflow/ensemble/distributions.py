@@ -271,6 +271,7 @@ class InputSpace:
     def sample(self, n: int, seed: int, method: Sampling | str = Sampling.RANDOM) -> Sample:
         """``n`` members' inputs, reproducible from ``seed``."""
         n = check_members(n)
+        seed = check_seed(seed)
         m = Sampling.parse(method)
         u = uniform_matrix(n, self.dim, seed, m)
         return Sample(u, self.transform(u), m, int(seed))
@@ -289,6 +290,14 @@ def check_members(n: Any) -> int:
     if k != n or k < 1:
         raise ParameterError(f"members = {n!r} is out of range; valid range: members >= 1")
     return k
+
+
+def check_seed(seed: Any) -> int:
+    """The seed, an integer >= 0."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError(f"seed = {seed!r} is out of range; valid range: an integer "
+                             ">= 0")
+    return int(seed)
 
 
 def uniform_matrix(n: int, d: int, seed: int, method: Sampling) -> np.ndarray:
@@ -370,4 +379,4 @@ def build_space(vary: Sequence[str | Component] = (), posterior: Posterior | Non
 
 
 __all__ = ["Choice", "InputSpace", "Posterior", "Sample", "Sampling", "Uniform",
-           "build_space", "check_members", "parse_vary", "uniform_matrix"]
+           "build_space", "check_members", "check_seed", "parse_vary", "uniform_matrix"]

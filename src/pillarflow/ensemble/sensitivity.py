@@ -33,7 +33,15 @@ import numpy as np
 
 from .._jsonio import to_jsonable
 from ..errors import ParameterError
-from .distributions import InputSpace, Posterior, Sample, Sampling, check_members, uniform_matrix
+from .distributions import (
+    InputSpace,
+    Posterior,
+    Sample,
+    Sampling,
+    check_members,
+    check_seed,
+    uniform_matrix,
+)
 
 
 def saltelli_matrices(k: int, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -41,7 +49,7 @@ def saltelli_matrices(k: int, n: int, seed: int) -> tuple[np.ndarray, np.ndarray
     if k < 1:
         raise ParameterError("sensitivity needs at least one varied input (--vary or "
                              "--posterior)")
-    m = uniform_matrix(check_members(n), 2 * k, seed, Sampling.SOBOL)
+    m = uniform_matrix(check_members(n), 2 * k, check_seed(seed), Sampling.SOBOL)
     return m[:, :k], m[:, k:]
 
 

@@ -44,6 +44,12 @@ def test_members_below_one_refused(n):
         check_members(n)
 
 
+@pytest.mark.parametrize("seed", [-1, 1.5, "a", None, True])
+def test_bad_seed_refused(seed):
+    with pytest.raises(ParameterError, match="seed"):
+        build_space(["a=0:1"]).sample(4, seed)
+
+
 def test_same_seed_same_sample_other_seed_other():
     sp = build_space(["a=0:1", "b=10:20", "c=x,y,z"])
     for m in Sampling:
