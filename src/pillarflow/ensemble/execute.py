@@ -338,6 +338,7 @@ def _execute_dask(backend: Backend, scenario: Scenario, chunks: Chunks, cached: 
     [scen] = client.scatter([scenario], broadcast=True, hash=False)
     queue = deque(c for c in range(len(chunks)) if c not in cached)
     in_flight: dict[str, int] = {}
+    futures: dict[str, Any] = {}
     buffer: dict[int, list[MemberRecord]] = {}
     ac = as_completed(loop=client.loop)
 
@@ -346,6 +347,7 @@ def _execute_dask(backend: Backend, scenario: Scenario, chunks: Chunks, cached: 
             c = queue.popleft()
             fut = client.submit(run_chunk, scen, chunks[c], pure=False)
             in_flight[fut.key] = c
+            futures[fut.key] = fut
             ac.add(fut)
 
     try:
@@ -357,6 +359,7 @@ def _execute_dask(backend: Backend, scenario: Scenario, chunks: Chunks, cached: 
             while c not in buffer:
                 fut = next(ac)
                 cc = in_flight.pop(fut.key)
+                futures.pop(fut.key, None)
                 try:
                     recs = fut.result()
                 except Exception as exc:  # noqa: BLE001 - worker lost: not cached, retried
@@ -369,9 +372,10 @@ def _execute_dask(backend: Backend, scenario: Scenario, chunks: Chunks, cached: 
                 submit_more()
             feed(buffer.pop(c))
             submit_more()
-    finally:
-        for fut in list(ac.futures) if hasattr(ac, "futures") else []:
-            fut.cancel()
+    finally:  # stopped early (a kill, an error): nothing left running on the cluster
+        if futures:
+            client.cancel(list(futures.values()))
+        client.cancel([scen])
 
 
 def sample_inputs(space: InputSpace, n: int, seed: int, sampling: Sampling | str) -> Sample:
