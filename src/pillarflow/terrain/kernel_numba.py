@@ -67,8 +67,8 @@ friction does not grow with the speed at small h); a front cannot outrun the Rit
 |u| + 2c of the flow that feeds it."""
 
 # rows of the per-row reduction array
-R_RATE, R_KE, R_EBED, R_EFOR, R_OUT, R_WLO, R_WHI, R_DET = range(8)
-N_ROWRED = 8
+R_RATE, R_KE, R_EBED, R_EFOR, R_OUT, R_WLO, R_WHI, R_DET, R_SB, R_SF, R_SD = range(11)
+N_ROWRED = 11
 
 
 @njit(inline="always", **_JIT)
@@ -256,6 +256,190 @@ def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, l
 
 
 @njit(inline="always", **_JIT)
+def _minmod(a, b, c):
+    """Minmod-limited slope of the middle of three values."""
+    dl = b - a
+    dr = c - b
+    if dl * dr <= 0.0:
+        return 0.0
+    return min(dl, dr) if dl > 0.0 else max(dl, dr)
+
+
+@njit(parallel=True, **_JIT)
+def _slopes(H, U, V, SX, SY, r0, r1, plo, phi, h_dry):
+    """Minmod slopes (per cell, one cell apart) of H, u_x, u_y along x (SX) and y (SY) for
+    the MUSCL reconstruction of order 2; zero in dry cells and on the domain edge."""
+    ny, nx = H.shape
+    for r in prange(r0, r1):
+        for i in range(plo[r], phi[r]):
+            wet = H[r, i] > h_dry
+            if wet and 0 < i < nx - 1:
+                SX[0, r, i] = _minmod(H[r, i - 1], H[r, i], H[r, i + 1])
+                SX[1, r, i] = _minmod(U[r, i - 1], U[r, i], U[r, i + 1])
+                SX[2, r, i] = _minmod(V[r, i - 1], V[r, i], V[r, i + 1])
+            else:
+                SX[0, r, i] = 0.0
+                SX[1, r, i] = 0.0
+                SX[2, r, i] = 0.0
+            if wet and 0 < r < ny - 1:
+                SY[0, r, i] = _minmod(H[r - 1, i], H[r, i], H[r + 1, i])
+                SY[1, r, i] = _minmod(U[r - 1, i], U[r, i], U[r + 1, i])
+                SY[2, r, i] = _minmod(V[r - 1, i], V[r, i], V[r + 1, i])
+            else:
+                SY[0, r, i] = 0.0
+                SY[1, r, i] = 0.0
+                SY[2, r, i] = 0.0
+
+
+@njit(**_JIT)
+def _face_row2(hl, ul, vl, pl, il, shl, sul, svl, gl, cgl, hr, ur, vr, pr, ir, shr, sur, svr,
+               gr, cgr, tnn, ttn, f0, f1, f2, n):
+    """As :func:`_face_row` with MUSCL states: h ± ½ slope, u ± ½ slope (normal and
+    tangential), P = ½ g c³ h², c = √(g c³ T_nn h) of the reconstructed h (``g``: g c³,
+    ``cg``: √(g c³ T_nn) of each cell); locked faces keep the cells' centred pressure."""
+    for k in range(n):
+        a = hl[k] + 0.5 * shl[k]
+        b = hr[k] - 0.5 * shr[k]
+        a0, a1, a2 = _hll(a, ul[k] + 0.5 * sul[k], vl[k] + 0.5 * svl[k], 0.5 * gl[k] * a * a,
+                          cgl[k] * math.sqrt(a), b, ur[k] - 0.5 * sur[k], vr[k] - 0.5 * svr[k],
+                          0.5 * gr[k] * b * b, cgr[k] * math.sqrt(b), tnn[k], ttn[k])
+        locked = (il[k] == 1) & (ir[k] == 1)
+        pm = 0.5 * (pl[k] + pr[k])
+        f0[k] = 0.0 if locked else a0
+        f1[k] = tnn[k] * pm if locked else a1
+        f2[k] = ttn[k] * pm if locked else a2
+
+
+@njit(parallel=True, **_JIT)
+def _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, fy_tyy,
+             fy_txy, FX, FY, lo, hi, r0, r1, rowred):
+    """:func:`_fluxes` with the MUSCL states of order 2 at interior faces (the domain edge
+    takes the cell's own state)."""
+    ny, nx = H.shape
+    for j in prange(r0, r1 + 1):
+        out = 0.0
+        if j < r1:
+            r = j
+            a = lo[r]
+            b = hi[r]
+            if b > a:
+                if a == 0:
+                    f0, f1, f2 = _edge_flux(H[r, 0], U[r, 0], V[r, 0], P[r, 0], fx_txx[r, 0],
+                                            fx_txy[r, 0], -1.0, INERT[r, 0] == 1)
+                    FX[0, r, 0] = f0
+                    FX[1, r, 0] = f1
+                    FX[2, r, 0] = f2
+                    out -= f0
+                if b == nx:
+                    i = nx - 1
+                    f0, f1, f2 = _edge_flux(H[r, i], U[r, i], V[r, i], P[r, i], fx_txx[r, nx],
+                                            fx_txy[r, nx], 1.0, INERT[r, i] == 1)
+                    FX[0, r, nx] = f0
+                    FX[1, r, nx] = f1
+                    FX[2, r, nx] = f2
+                    out += f0
+                fa = max(a, 1)
+                fb = min(b, nx - 1) + 1
+                if fb > fa:
+                    la = fa - 1
+                    lb = fb - 1
+                    _face_row2(H[r, la:lb], U[r, la:lb], V[r, la:lb], P[r, la:lb],
+                               INERT[r, la:lb], SX[0, r, la:lb], SX[1, r, la:lb],
+                               SX[2, r, la:lb], gc3[r, la:lb], sgx[r, la:lb],
+                               H[r, fa:fb], U[r, fa:fb], V[r, fa:fb], P[r, fa:fb],
+                               INERT[r, fa:fb], SX[0, r, fa:fb], SX[1, r, fa:fb],
+                               SX[2, r, fa:fb], gc3[r, fa:fb], sgx[r, fa:fb],
+                               fx_txx[r, fa:fb], fx_txy[r, fa:fb], FX[0, r, fa:fb],
+                               FX[1, r, fa:fb], FX[2, r, fa:fb], fb - fa)
+        a = nx
+        b = 0
+        if j > r0 and hi[j - 1] > lo[j - 1]:
+            a = min(a, lo[j - 1])
+            b = max(b, hi[j - 1])
+        if j < r1 and hi[j] > lo[j]:
+            a = min(a, lo[j])
+            b = max(b, hi[j])
+        if b <= a:
+            rowred[R_OUT, j] = out
+            continue
+        if j == 0 or j == ny:
+            q = 0 if j == 0 else ny - 1
+            sgn = -1.0 if j == 0 else 1.0
+            for i in range(a, b):
+                f0, f2, f1 = _edge_flux(H[q, i], V[q, i], U[q, i], P[q, i], fy_tyy[j, i],
+                                        fy_txy[j, i], sgn, INERT[q, i] == 1)
+                FY[0, j, i] = f0
+                FY[1, j, i] = f1
+                FY[2, j, i] = f2
+                out += sgn * f0
+        else:
+            n = j - 1
+            _face_row2(H[n, a:b], V[n, a:b], U[n, a:b], P[n, a:b], INERT[n, a:b],
+                       SY[0, n, a:b], SY[2, n, a:b], SY[1, n, a:b], gc3[n, a:b], sgy[n, a:b],
+                       H[j, a:b], V[j, a:b], U[j, a:b], P[j, a:b], INERT[j, a:b],
+                       SY[0, j, a:b], SY[2, j, a:b], SY[1, j, a:b], gc3[j, a:b], sgy[j, a:b],
+                       fy_tyy[j, a:b], fy_txy[j, a:b], FY[0, j, a:b], FY[2, j, a:b],
+                       FY[1, j, a:b], b - a)
+        rowred[R_OUT, j] = out
+
+
+@njit(parallel=True, **_JIT)
+def _copy_active(H, MX, MY, H0, MX0, MY0, lo, hi, r0, r1):
+    for r in prange(r0, r1):
+        for i in range(lo[r], hi[r]):
+            H0[r, i] = H[r, i]
+            MX0[r, i] = MX[r, i]
+            MY0[r, i] = MY[r, i]
+
+
+@njit(parallel=True, **_JIT)
+def _heun_book(H, MX, MY, H0, MX0, MY0, geo_c, px, py, sgx, sgy, hmax, smax, tarr, lo, hi,
+               r0, r1, rowred, fp):
+    """Order 2: q = ½(q⁰ + q²) (SSP-RK2), a cell the second stage stopped stays at rest;
+    then the peaks, arrival times, kinetic energy, CFL rate and wet bounds."""
+    nx = H.shape[1]
+    dx = fp[F_DX]
+    h_dry = fp[F_HDRY]
+    harr = fp[F_HARR]
+    t_new = fp[F_T] + fp[F_DT]
+    for r in prange(r0, r1):
+        rate = 0.0
+        ke = 0.0
+        wlo = nx
+        whi = 0
+        for i in range(lo[r], hi[r]):
+            hn = 0.5 * (H0[r, i] + H[r, i])
+            H[r, i] = hn
+            if (MX[r, i] == 0.0 and MY[r, i] == 0.0) or hn <= h_dry:
+                MX[r, i] = 0.0
+                MY[r, i] = 0.0
+            else:
+                MX[r, i] = 0.5 * (MX0[r, i] + MX[r, i])
+                MY[r, i] = 0.5 * (MY0[r, i] + MY[r, i])
+            mx = MX[r, i]
+            my = MY[r, i]
+            h = geo_c[r, i] * hn
+            if h > hmax[r, i]:
+                hmax[r, i] = h
+            if hn > h_dry:
+                pm = px[r, i] * mx + py[r, i] * my
+                s = math.sqrt(mx * mx + my * my + pm * pm) / hn
+                wlo = min(wlo, i)
+                whi = i + 1
+                ke += hn * s * s
+                if s > smax[r, i]:
+                    smax[r, i] = s
+                if h > harr and math.isnan(tarr[r, i]):
+                    tarr[r, i] = t_new
+                rate = max(rate, (abs(mx) + abs(my)) / hn
+                           + math.sqrt(hn) * (sgx[r, i] + sgy[r, i]))
+        rowred[R_RATE, r] = rate / dx
+        rowred[R_KE, r] = ke
+        rowred[R_WLO, r] = wlo
+        rowred[R_WHI, r] = whi
+
+
+@njit(inline="always", **_JIT)
 def _raster_voellmy_speed(h, m, dt, gc, g, mu_c, xi_c, chid, beta, cde):
     """Closed-form implicit Voellmy speed with per-cell μ, ξ: h s + dt (τ0 + Q s²) = m,
     τ0 = gc h (μ + β χD h), Q = g/ξ + C_d,e χD h; 0 when m ≤ dt τ0."""
@@ -286,7 +470,10 @@ def _front_speed_cap(U, V, CX, CY, r, i, ny, nx, gdt):
 @njit(parallel=True, **_JIT)
 def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam, mu_r,
             xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
-            prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster):
+            prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster, book, wgt):
+    """The cell update (module docstring, pass 3). ``book``: also the peaks, arrival times,
+    kinetic energy, CFL rate and wet bounds (False in the stages of order 2, where the Heun
+    average does them); ``wgt`` weights the booked energies and detrainment (½ per stage)."""
     ny, nx = H.shape
     dt = fp[F_DT]
     dx = fp[F_DX]
@@ -319,7 +506,7 @@ def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd
                           and (r == ny - 1 or INERT[r + 1, i] == 1))
                 if locked:
                     hh = H[r, i]
-                    if hh > h_dry:
+                    if book and hh > h_dry:
                         wlo = min(wlo, i)
                         whi = i + 1
                         rate = max(rate, math.sqrt(hh) * (sgx[r, i] + sgy[r, i]))
@@ -337,7 +524,7 @@ def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd
             if hn <= h_dry:
                 MX[r, i] = 0.0
                 MY[r, i] = 0.0
-                if c * hn > hmax[r, i]:
+                if book and c * hn > hmax[r, i]:
                     hmax[r, i] = c * hn
                 continue
             gc2h = g * c * c * hn
@@ -389,7 +576,7 @@ def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd
                     dh = min(dt * kdet / (rho * s), h)
                     vdet += dh / c
                     efor += 0.5 * dh / c * s * s
-                    detr[r, i] += dh
+                    detr[r, i] += wgt * dh
                     h -= dh
                     hn = h / c
                     H[r, i] = hn
@@ -408,6 +595,8 @@ def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd
                 if d > 0.0 and 0.5 * rho * s * s * d * h * h > mor * math.pi * d * d * d / 32.0:
                     broken[r, i] = True
                     nbd[r, i] = 0.0
+            if not book:
+                continue
             if h > hmax[r, i]:
                 hmax[r, i] = h
             if hn > h_dry:
@@ -419,53 +608,55 @@ def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd
                 if h > harr and math.isnan(tarr[r, i]):
                     tarr[r, i] = t_new
                 rate = max(rate, vel + math.sqrt(hn) * (sgx[r, i] + sgy[r, i]))
-        rowred[R_RATE, r] = rate / dx
-        rowred[R_KE, r] = ke
-        rowred[R_EBED, r] = ebed * area0
-        rowred[R_EFOR, r] = efor * area0
-        rowred[R_DET, r] = vdet * area0
-        rowred[R_WLO, r] = wlo
-        rowred[R_WHI, r] = whi
+        rowred[R_EBED, r] = wgt * ebed * area0
+        rowred[R_EFOR, r] = wgt * efor * area0
+        rowred[R_DET, r] = wgt * vdet * area0
+        if book:
+            rowred[R_RATE, r] = rate / dx
+            rowred[R_KE, r] = ke
+            rowred[R_WLO, r] = wlo
+            rowred[R_WHI, r] = whi
 
 
 @njit(**_JIT)
-def active_bounds(rowred, lo, hi, plo, phi, nx):
-    """Active column bounds of each row for the next step: the wet bounds of rows r−1..r+1
-    widened by one cell (material moves at most one cell per step at CFL ≤ 0.5), and the
-    primitive bounds (one more cell around). Returns (r0, r1, p0, p1): the active rows and
-    the rows whose primitives are needed."""
+def active_bounds(rowred, lo, hi, plo, phi, nx, d):
+    """Active column bounds of each row for the next step: the wet bounds of rows r−d..r+d
+    widened by d cells (material moves at most one cell per Euler stage at CFL ≤ 0.5; d =
+    the number of stages), and the primitive bounds (d more cells around: the faces' and
+    the slopes' neighbours). Returns (r0, r1, p0, p1): the active rows and the rows whose
+    primitives are needed."""
     ny = lo.shape[0]
     r0 = ny
     r1 = 0
     for r in range(ny):
         a = nx
         b = 0
-        for q in range(max(r - 1, 0), min(r + 2, ny)):
+        for q in range(max(r - d, 0), min(r + d + 1, ny)):
             wl = int(rowred[R_WLO, q])
             wh = int(rowred[R_WHI, q])
             if wh > wl:
                 a = min(a, wl)
                 b = max(b, wh)
         if b > a:
-            lo[r] = max(a - 1, 0)
-            hi[r] = min(b + 1, nx)
+            lo[r] = max(a - d, 0)
+            hi[r] = min(b + d, nx)
             r0 = min(r0, r)
             r1 = r + 1
         else:
             lo[r] = 0
             hi[r] = 0
-    p0 = max(r0 - 1, 0)
-    p1 = min(r1 + 1, ny)
+    p0 = max(r0 - d, 0)
+    p1 = min(r1 + d, ny)
     for r in range(ny):
         a = nx
         b = 0
-        for q in range(max(r - 1, 0), min(r + 2, ny)):
+        for q in range(max(r - d, 0), min(r + d + 1, ny)):
             if hi[q] > lo[q]:
                 a = min(a, lo[q])
                 b = max(b, hi[q])
         if b > a:
-            plo[r] = max(a - 1, 0)
-            phi[r] = min(b + 1, nx)
+            plo[r] = max(a - d, 0)
+            phi[r] = min(b + d, nx)
         else:
             plo[r] = 0
             phi[r] = 0
@@ -505,7 +696,8 @@ def initial_rate(H, MX, MY, sgx, sgy, dx, h_dry):
 def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, tyy, fx_txx,
             fx_txy, fy_tyy, fy_txy, gc3, sgx, sgy, nbd, diam, mu_r, xi_r, hmax, smax, tarr,
             detr, broken, lo, hi, plo, phi, rowred, fp, acc, rec, t_chunk, t_end, ke_frac,
-            max_steps, prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster):
+            max_steps, prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster, order,
+            H0, MX0, MY0, SX, SY):
     """Steps until the time passes ``t_chunk`` (the step is not shortened for it), reaches
     ``t_end``, the kinetic energy falls below ``ke_frac`` of its peak, the grid empties, or
     ``max_steps`` (the record buffer) is full.
@@ -513,6 +705,9 @@ def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, 
     ``acc`` (float64[8]): t, rate, ke_peak, e_bed, e_forest, v_out, v_det, cell_updates;
     ``rec`` (5, max_steps): t, ke (Σ H s², times ½ρ dx² outside), v_out, v_det, n_active.
     Returns (n_steps, code): 0 running, 1 kinetic-energy stop, 2 t_end, 3 empty.
+
+    ``order`` 1: one Euler step; 2: SSP-RK2 (Heun) of two Euler stages with MUSCL (minmod)
+    states, using the copies ``H0, MX0, MY0`` and the slopes ``SX, SY``.
     """
     ny, nx = H.shape
     dx = fp[F_DX]
@@ -522,7 +717,7 @@ def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, 
     while n < max_steps:
         t = acc[0]
         rate = acc[1]
-        r0, r1, p0, p1 = active_bounds(rowred, lo, hi, plo, phi, nx)
+        r0, r1, p0, p1 = active_bounds(rowred, lo, hi, plo, phi, nx, order)
         if r1 <= r0 or rate <= 0.0:
             code = 3
             break
@@ -531,20 +726,18 @@ def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, 
             dt = t_end - t
         fp[F_DT] = dt
         fp[F_T] = t
-        _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_txx,
-               fx_txy, fy_tyy, fy_txy, nbd, mu_r, p0, p1, plo, phi, fp, mu_static, p,
-               use_raster)
-        _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
-                rowred)
-        vout = 0.0
-        for j in range(r0, r1 + 1):
-            vout += rowred[R_OUT, j]
-        for j in range(ny):
-            rowred[R_WLO, j] = nx
-            rowred[R_WHI, j] = 0
-        _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam,
-                mu_r, xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
-                prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster)
+        if order == 2:
+            vout = _heun_step(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py,
+                              fx_txx, fx_txy, fy_tyy, fy_txy, gc3, sgx, sgy, nbd, diam, mu_r,
+                              xi_r, hmax, smax, tarr, detr, broken, lo, hi, plo, phi, r0, r1,
+                              p0, p1, rowred, fp, prefactor, mu_dmu, mu_static, solve_fast,
+                              solve, p, use_raster, H0, MX0, MY0, SX, SY)
+        else:
+            vout = _euler_step(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py,
+                               fx_txx, fx_txy, fy_tyy, fy_txy, gc3, sgx, sgy, nbd, diam, mu_r,
+                               xi_r, hmax, smax, tarr, detr, broken, lo, hi, plo, phi, r0, r1,
+                               p0, p1, rowred, fp, prefactor, mu_dmu, mu_static, solve_fast,
+                               solve, p, use_raster)
         rate = 0.0
         ke = 0.0
         eb = 0.0
@@ -585,6 +778,71 @@ def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, 
     return n, code
 
 
+@njit(**_JIT)
+def _euler_step(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, fx_txx, fx_txy,
+                fy_tyy, fy_txy, gc3, sgx, sgy, nbd, diam, mu_r, xi_r, hmax, smax, tarr, detr,
+                broken, lo, hi, plo, phi, r0, r1, p0, p1, rowred, fp, prefactor, mu_dmu,
+                mu_static, solve_fast, solve, p, use_raster):
+    """One first-order step (three passes); returns the edge outflow Σ f [m²/s]."""
+    ny, nx = H.shape
+    _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_txx, fx_txy,
+           fy_tyy, fy_txy, nbd, mu_r, p0, p1, plo, phi, fp, mu_static, p, use_raster)
+    _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
+            rowred)
+    vout = 0.0
+    for j in range(r0, r1 + 1):
+        vout += rowred[R_OUT, j]
+    for j in range(ny):
+        rowred[R_WLO, j] = nx
+        rowred[R_WHI, j] = 0
+    _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam,
+            mu_r, xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
+            prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster, True, 1.0)
+    return vout
+
+
+@njit(**_JIT)
+def _heun_step(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, fx_txx, fx_txy,
+               fy_tyy, fy_txy, gc3, sgx, sgy, nbd, diam, mu_r, xi_r, hmax, smax, tarr, detr,
+               broken, lo, hi, plo, phi, r0, r1, p0, p1, rowred, fp, prefactor, mu_dmu,
+               mu_static, solve_fast, solve, p, use_raster, H0, MX0, MY0, SX, SY):
+    """One step of order 2: two Euler stages with MUSCL states, then the Heun average and
+    the bookkeeping; energies, outflow and detrainment are the mean of the two stages'."""
+    ny, nx = H.shape
+    _copy_active(H, MX, MY, H0, MX0, MY0, lo, hi, r0, r1)
+    vout = 0.0
+    for r in range(r0, r1):
+        rowred[R_SB, r] = 0.0
+        rowred[R_SF, r] = 0.0
+        rowred[R_SD, r] = 0.0
+    for _stage in range(2):
+        _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_txx,
+               fx_txy, fy_tyy, fy_txy, nbd, mu_r, p0, p1, plo, phi, fp, mu_static, p,
+               use_raster)
+        _slopes(H, U, V, SX, SY, p0, p1, plo, phi, fp[F_HDRY])
+        _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, fy_tyy,
+                 fy_txy, FX, FY, lo, hi, r0, r1, rowred)
+        for j in range(r0, r1 + 1):
+            vout += 0.5 * rowred[R_OUT, j]
+        _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam,
+                mu_r, xi_r, hmax, smax, tarr, detr, broken, lo, hi, r0, r1, rowred, fp,
+                prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster, False, 0.5)
+        for r in range(r0, r1):
+            rowred[R_SB, r] += rowred[R_EBED, r]
+            rowred[R_SF, r] += rowred[R_EFOR, r]
+            rowred[R_SD, r] += rowred[R_DET, r]
+    for r in range(r0, r1):
+        rowred[R_EBED, r] = rowred[R_SB, r]
+        rowred[R_EFOR, r] = rowred[R_SF, r]
+        rowred[R_DET, r] = rowred[R_SD, r]
+    for j in range(ny):
+        rowred[R_WLO, j] = nx
+        rowred[R_WHI, j] = 0
+    _heun_book(H, MX, MY, H0, MX0, MY0, geo_c, px, py, sgx, sgy, hmax, smax, tarr, lo, hi,
+               r0, r1, rowred, fp)
+    return vout
+
+
 def work_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
     """Work arrays of :func:`advance` for a grid of ``shape`` = (ny, nx)."""
     ny, nx = shape
@@ -596,4 +854,6 @@ def work_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
         "lo": np.zeros(ny, dtype=np.int64), "hi": np.zeros(ny, dtype=np.int64),
         "plo": np.zeros(ny, dtype=np.int64), "phi": np.zeros(ny, dtype=np.int64),
         "rowred": np.zeros((N_ROWRED, ny + 1)),
+        "H0": np.zeros(shape), "MX0": np.zeros(shape), "MY0": np.zeros(shape),
+        "SX": np.zeros((3, ny, nx)), "SY": np.zeros((3, ny, nx)),
     }

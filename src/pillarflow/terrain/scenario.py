@@ -39,6 +39,7 @@ class TerrainScenario:
     h_dry_m: float
     cfl: float
     arrival_thickness_m: float
+    order: int
     breakage: Breakage | None
     detrainment: Detrainment | None
     use_raster: bool
@@ -105,7 +106,8 @@ class TerrainScenario:
             self.tarr, self.detr, self.broken, w["lo"], w["hi"], w["plo"], w["phi"],
             w["rowred"], self.fp, self.acc, rec, float(t_chunk), float(t_end),
             float(ke_frac), int(max_steps), law.prefactor, law.mu_dmu, law.mu_static,
-            law.solve_fast, law.solve, law.params, self.use_raster)
+            law.solve_fast, law.solve, law.params, self.use_raster, self.order, w["H0"],
+            w["MX0"], w["MY0"], w["SX"], w["SY"])
         return int(n), int(code), rec[:, :n]
 
     def thickness_m(self) -> np.ndarray:
@@ -160,7 +162,7 @@ class TerrainScenario:
 def build_scenario(elevation_m, cell_size_m, release_thickness_m, *, friction, forest_nd_per_m,
                    forest_stems_per_m2, tree_diameter_m, drag, density_kg_m3, breakage,
                    detrainment, mu_raster, xi_raster, g_m_s2, h_dry_m, cfl,
-                   arrival_thickness_m) -> TerrainScenario:
+                   arrival_thickness_m, order=1) -> TerrainScenario:
     """Check the inputs and build the scenario (see ``run_terrain`` for the parameters)."""
     geo = bed_geometry(elevation_m, cell_size_m, g_m_s2)
     shape = geo.z.shape
@@ -207,6 +209,7 @@ def build_scenario(elevation_m, cell_size_m, release_thickness_m, *, friction, f
     return TerrainScenario(
         geo=geo, law=law, drag=drag, density_kg_m3=rho, g_m_s2=float(g_m_s2),
         h_dry_m=float(h_dry_m), cfl=float(cfl), arrival_thickness_m=float(arrival_thickness_m),
+        order=int(order),
         breakage=breakage, detrainment=detrainment, use_raster=use_raster, mu_r=mu_r, xi_r=xi_r,
         diam=np.ascontiguousarray(np.zeros(shape) if diam is None else diam),
         nbd=np.ascontiguousarray(nd_map * c), H=H, MX=np.zeros(shape), MY=np.zeros(shape),

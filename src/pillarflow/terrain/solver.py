@@ -111,7 +111,8 @@ def run_terrain(
         Per-cell Voellmy μ [-] and ξ [m/s²] (RAMMS-style); NaN cells take the law's value.
         Only with a Voellmy or Coulomb law.
     order : int
-        Spatial/temporal order; 1 (first order, the only one implemented).
+        1: first order (forward Euler, piecewise-constant states); 2: MUSCL (minmod on H,
+        u_x, u_y) with SSP-RK2 (Heun), about 2.5 times the cost per step.
     progress : bool or callable, optional
         True: a line on stderr about once a second; a callable gets
         ``(t_s, t_end_s, ke_over_peak)`` after each chunk of steps.
@@ -136,9 +137,8 @@ def run_terrain(
     -------
     TerrainResult
     """
-    if order != 1:
-        raise ParameterError(f"order = {order!r}; valid choices: 1 (second order is not "
-                             "implemented for the terrain solver)")
+    if isinstance(order, bool) or order not in (1, 2):
+        raise ParameterError(f"order = {order!r}; valid choices: 1, 2")
     t_end = float(check_range("t_end_s", scalar("t_end_s", t_end_s), 0.0))
     ke_frac = float(check_range("ke_stop_fraction", scalar("ke_stop_fraction",
                                                            ke_stop_fraction), 0.0, 1.0,
@@ -154,11 +154,12 @@ def run_terrain(
         forest_nd_per_m=forest_nd_per_m, forest_stems_per_m2=forest_stems_per_m2,
         tree_diameter_m=tree_diameter_m, drag=drag, density_kg_m3=density_kg_m3,
         breakage=breakage, detrainment=detrainment, mu_raster=mu_raster, xi_raster=xi_raster,
-        g_m_s2=g_m_s2, h_dry_m=h_dry_m, cfl=cfl, arrival_thickness_m=arrival_thickness_m)
+        g_m_s2=g_m_s2, h_dry_m=h_dry_m, cfl=cfl, arrival_thickness_m=arrival_thickness_m,
+        order=order)
     dx = sc.geo.dx
     ke_scale = 0.5 * sc.density_kg_m3 * dx * dx
     report = _progress_fn(progress)
-    fprint = fingerprint(sc, (t_end, ke_frac, snap_dt, ck_dt))
+    fprint = fingerprint(sc, (t_end, ke_frac, snap_dt, ck_dt, order))
 
     rec_parts = [np.array([[0.0], [0.0], [0.0], [0.0], [0.0]])]
     snaps_t: list[float] = []

@@ -199,7 +199,7 @@ def test_checkpoint_resume_equals_the_uninterrupted_run(tmp_path):
 @pytest.mark.parametrize(("kw", "match"), [
     ({"density_kg_m3": -1.0}, "density_kg_m3"),
     ({"t_end_s": 0.0}, "t_end_s"),
-    ({"order": 2}, "order"),
+    ({"order": 3}, "order"),
     ({"ke_stop_fraction": 1.5}, "ke_stop_fraction"),
     ({"forest_nd_per_m": -0.1}, "forest_nd_per_m"),
     ({"mu_raster": np.zeros((24, 60))}, "mu_raster"),

@@ -28,12 +28,12 @@ def plane(nx, dx_h):
     return np.tile(-x * math.tan(THETA), (NY, 1)), x
 
 
-def terrain_run(nx, dx_h, h0_slope, t_end):
+def terrain_run(nx, dx_h, h0_slope, t_end, order=1):
     z, _ = plane(nx, dx_h)
     rel = np.tile(h0_slope, (NY, 1))
     res = run_terrain(z, dx_h, rel, friction=CoulombFriction.from_degrees(DELTA_DEG),
                       t_end_s=t_end, ke_stop_fraction=0.0, snapshot_every_s=None,
-                      h_dry_m=1e-12, density_kg_m3=1500.0)
+                      h_dry_m=1e-12, density_kg_m3=1500.0, order=order)
     return res
 
 
@@ -80,13 +80,13 @@ def exact_h(xi, t, h0):
                     np.where(xs >= 2 * c0 * t, 0.0, (2 * c0 - xs / t) ** 2 / (9 * gc)))
 
 
-def dam_break_error(nx):
+def dam_break_error(nx, order=1):
     h0, t = 0.01, 0.5
     length = 2.6  # ξ in [-1.5, 1.1], the dam at ξ = 0 on a face (nx a multiple of 26)
     dxi = length / nx
     dx_h = dxi * math.cos(THETA)
     xi = -1.5 + (np.arange(nx) + 0.5) * dxi
-    res = terrain_run(nx, dx_h, np.where(xi < 0, h0, 0.0), t)
+    res = terrain_run(nx, dx_h, np.where(xi < 0, h0, 0.0), t, order)
     sub = (np.arange(10) + 0.5) / 10
     xe = -1.5 + (np.arange(nx)[:, None] + sub[None, :]) * dxi
     he = exact_h(xe, t, h0).mean(axis=1)
@@ -99,16 +99,17 @@ def dam_break_error(nx):
     return float(np.sum(np.abs(h - he)[keep]) * dxi), res
 
 
-def test_mangeney_dam_break_converges():
+@pytest.mark.parametrize(("order", "min_rate"), [(1, 0.6), (2, 0.9)])
+def test_mangeney_dam_break_converges(order, min_rate):
     errs = []
     for nx in (260, 520, 1040):
-        e, res = dam_break_error(nx)
+        e, res = dam_break_error(nx, order)
         errs.append(e)
         assert res.mass_balance_rel_error < 1e-13
     rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
-    # first order on a solution with a wet/dry front and a kink (as the lab solver's ~0.7);
-    # measured here: 0.62, 0.69
-    assert np.all(rates > 0.5) and rates[-1] > 0.6, rates
+    # a solution with a wet/dry front (h ~ (x_f - x)²) and a kink at the tail: order 1
+    # gives ~0.7, order 2 ~1 (as the lab solver); measured here 0.62, 0.69 and 1.05, 1.02
+    assert np.all(rates > min_rate - 0.1) and rates[-1] > min_rate, rates
     assert errs[-1] < 0.02 * 0.01 * 0.6  # < 2 % of the released volume per unit width
 
 

@@ -24,12 +24,12 @@ def pile(ny, nx, r0, c0, radius, h_max):
     return np.where(d < 1, h_max * (1 - d * d), 0.0)
 
 
-@pytest.mark.parametrize("azimuth_deg", [0.0, 30.0, 90.0])
-def test_pile_below_its_friction_angle_stays_put_bitwise(azimuth_deg):
+@pytest.mark.parametrize(("azimuth_deg", "order"), [(0.0, 1), (30.0, 1), (90.0, 1), (30.0, 2)])
+def test_pile_below_its_friction_angle_stays_put_bitwise(azimuth_deg, order):
     z = tilted_plane(40, 40, 5.0, 15.0, azimuth_deg)
     rel = pile(40, 40, 20, 20, 8, 2.0)
     res = run_terrain(z, 5.0, rel, friction=CoulombFriction.from_degrees(30.0), t_end_s=20.0,
-                      snapshot_every_s=None)
+                      snapshot_every_s=None, order=order)
     assert res.n_steps > 50
     # bitwise: the state H = h0 / cos θ never changed (h = H cos θ on the way out)
     assert np.array_equal(res.final_thickness_m, rel / res.cos_theta * res.cos_theta)
@@ -48,12 +48,13 @@ def test_pile_above_its_friction_angle_moves():
     assert not np.array_equal(res.final_thickness_m, rel)
 
 
-def test_mass_conserved_to_round_off_with_outflow():
+@pytest.mark.parametrize("order", [1, 2])
+def test_mass_conserved_to_round_off_with_outflow(order):
     # a flow that leaves the grid through its lower (eastern) edge
     z = tilted_plane(30, 60, 5.0, 35.0, 10.0)
     rel = pile(30, 60, 15, 15, 8, 3.0)
     res = run_terrain(z, 5.0, rel, friction=VoellmyFriction(mu_coulomb=0.2, xi_m_s2=2000.0),
-                      t_end_s=60.0, ke_stop_fraction=0.0, snapshot_every_s=None)
+                      t_end_s=60.0, ke_stop_fraction=0.0, snapshot_every_s=None, order=order)
     v0 = res.released_volume_m3
     # released volume from the input (bed area dx²/cos θ per cell)
     assert v0 == pytest.approx(np.sum(rel * 25.0 / res.cos_theta), rel=1e-14)
@@ -83,14 +84,15 @@ def test_mirror_symmetric_case_gives_a_mirror_symmetric_result():
     assert res.max_speed_m_s > 5.0
 
 
-def test_transposed_case_gives_the_transposed_result():
+@pytest.mark.parametrize("order", [1, 2])
+def test_transposed_case_gives_the_transposed_result(order):
     # x and y faces take different code paths: the transposed terrain must give the
     # transposed result
     ny, nx = 50, 36
     z = tilted_plane(ny, nx, 5.0, 30.0, 35.0) + 0.01 * np.sin(np.arange(nx) / 4.0)[None, :]
     rel = pile(ny, nx, 14, 12, 6, 2.0)
     kw = dict(friction=VoellmyFriction(mu_coulomb=0.25, xi_m_s2=1500.0), t_end_s=25.0,
-              snapshot_every_s=None)
+              snapshot_every_s=None, order=order)
     a = run_terrain(z, 5.0, rel, **kw)
     b = run_terrain(z.T.copy(), 5.0, rel.T.copy(), **kw)
     for fa, fb in ((a.peak_thickness_m, b.peak_thickness_m),
