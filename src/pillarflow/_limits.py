@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ._validate import check_memory, check_range, check_work, scalar
-from .errors import ParameterError
+from ._validate import check_int, check_memory, check_range, check_work, scalar
+from .errors import ParameterError, ParameterTypeError
 
 #: most cell updates one transient run may take (≈ 3 h at 10⁷ updates/s)
 MAX_CELL_UPDATES = 1e11
@@ -37,6 +37,7 @@ LAB_RANGES: dict[str, tuple[float, float]] = {
     "tail_s": (-1e-300, 1e7),
     "sample_hz": (0.0, 1e6),
     "snapshot_every_s": (0.0, 1e9),
+    "cfl": (0.0, 1.0),                         # explicit scheme: CFL <= 1
 }
 
 
@@ -78,15 +79,19 @@ def check_lab_request(cfg: Any, *, t_end_s: float | None = None) -> None:
     """
     p = cfg.params
     length, width, g = p.setup.length_m, p.setup.width_m, p.setup.g_m_s2
-    nx = int(cfg.nx)
-    if nx > 10**9:
-        raise ParameterError(f"nx = {nx} is out of range; valid range: 4 <= nx <= 1e9")
+    nx = check_int("nx", cfg.nx, 4, 10**9)
+    lab_range("cfl", cfg.cfl)
+    if cfg.ny is not None:
+        check_int("ny", cfg.ny, 1, 10**9)
     ny = 1 if cfg.dims == 1 else int(cfg.ny if cfg.ny is not None
                                      else max(4, round(nx * width / length)))
     cells = float(nx) * ny
     check_memory(f"a lab run of {cells:.3g} cells", cells * BYTES_PER_CELL,
                  hint="use fewer cells (--nx, --ny)")
     t_end = t_end_s if t_end_s is not None else cfg.t_end_s
+    if not hasattr(cfg.discharge, "mass_flux_per_width_kg_m_s"):
+        raise ParameterTypeError(f"discharge = {cfg.discharge!r:.40} is not a gate law "
+                                 "(BeverlooDischarge)")
     if t_end is None and getattr(cfg, "inflow", None) is None:  # until the reservoir empties
         q_kg_s = cfg.discharge.mass_flux_per_width_kg_m_s(
             float(cfg.gate_mm) * 1e-3, rho_kg_m3=p.grains.rho_bulk_kg_m3, g_m_s2=g,

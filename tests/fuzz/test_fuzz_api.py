@@ -111,3 +111,18 @@ def test_physical_ranges_at_construction(cls, field, key):
         with pytest.raises(pf.ParameterError, match=key):
             cls(**{field: bad})
     cls(**{field: high})  # the bound itself is a valid value
+
+
+@FUZZ
+@given(field=st.sampled_from(["theta_deg", "chi_per_cm2", "gate_mm", "reservoir_kg",
+                              "t_end_s", "tail_s", "nx", "ny", "sample_hz", "cfl",
+                              "snapshot_every_s", "forest_x_m", "dims", "order", "friction"]),
+       value=st.one_of(scalars, st.tuples(scalars, scalars)))
+def test_lab_config_any_object(field, value):
+    from pillarflow.transient.scenarios.lab import LabConfig
+
+    try:
+        LabConfig(theta_deg=29.5, **{field: value}) if field != "theta_deg" else LabConfig(
+            theta_deg=value)
+    except PillarflowError as exc:
+        assert "np.float64" not in str(exc)

@@ -34,9 +34,9 @@ import numpy as np
 import xarray as xr
 
 from ..._limits import check_forest_range, check_lab_request, lab_range
-from ..._validate import check_range, scalar
+from ..._validate import check_int, check_range, scalar
 from ...errors import ParameterError, PillarflowError
-from ...params import PAPER, PER_CM2, ModelParams
+from ...params import PAPER, PER_CM2, ModelParams, check_params
 from ...physics import froude_number
 from ...steady import solve_steady
 from ..boundaries import BC, Boundaries
@@ -119,6 +119,7 @@ class LabConfig:
     params: ModelParams = PAPER
 
     def __post_init__(self) -> None:
+        check_params(self.params)
         check_range("theta_deg", scalar("theta_deg", self.theta_deg), 0.0, 90.0)
         check_range("chi_per_cm2", scalar("chi_per_cm2", self.chi_per_cm2), 0.0,
                     1.0 / (PER_CM2 * self.params.drag.pillar_diameter_m**2), low_inclusive=True)
@@ -128,10 +129,9 @@ class LabConfig:
             lab_range("t_end_s", self.t_end_s)
         check_forest_range(self.forest_x_m, self.params.setup.length_m)
         FrictionName.parse(self.friction)
-        if self.dims not in (1, 2):
+        if isinstance(self.dims, bool) or self.dims not in (1, 2):
             raise ParameterError(f"dims = {self.dims!r}; valid choices: 1, 2")
-        if self.nx < 4:
-            raise ParameterError(f"nx = {self.nx!r} must be >= 4")
+        check_int("nx", self.nx, 4, 10**9)
         check_range("steady_flux_tol", scalar("steady_flux_tol", self.steady_flux_tol), 0.0,
                     1.0)
         check_range("min_plateau_s", scalar("min_plateau_s", self.min_plateau_s), 0.0,
