@@ -112,7 +112,7 @@ def run_terrain(
         Only with a Voellmy or Coulomb law.
     order : int
         1: first order (forward Euler, piecewise-constant states); 2: MUSCL (minmod on H,
-        u_x, u_y) with SSP-RK2 (Heun), about 2.5 times the cost per step.
+        u_x, u_y) with SSP-RK2 (Heun), about 3 times the cost of order 1 on field cases.
     progress : bool or callable, optional
         True: a line on stderr about once a second; a callable gets
         ``(t_s, t_end_s, ke_over_peak)`` after each chunk of steps.
