@@ -294,6 +294,13 @@ class ModelParams:
     drag: PillarDrag = field(default_factory=PillarDrag)
     setup: Setup = field(default_factory=Setup)
 
+    def __post_init__(self) -> None:
+        for part, cls in (("grains", Grains), ("friction", MuI), ("stopping", StoppingLaw),
+                          ("drag", PillarDrag), ("setup", Setup)):
+            if not isinstance(getattr(self, part), cls):
+                raise ParameterTypeError(f"{part} = {getattr(self, part)!r:.40} is not a "
+                                         f"{cls.__name__}")
+
     def replace(self, **overrides: float) -> ModelParams:
         """A copy with flat, unit-suffixed overrides applied.
 
