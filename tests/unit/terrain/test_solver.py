@@ -168,9 +168,10 @@ def test_breakage_and_detrainment():
                     breakage=Breakage())
 
 
-def test_checkpoint_resume_equals_the_uninterrupted_run(tmp_path):
+@pytest.mark.parametrize("order", [1, 2])
+def test_checkpoint_resume_equals_the_uninterrupted_run(tmp_path, order):
     z, rel = slope_case()
-    kw = dict(friction=voellmy(), t_end_s=12.0, snapshot_every_s=3.0)
+    kw = dict(friction=voellmy(), t_end_s=12.0, snapshot_every_s=3.0, order=order)
     full = run_terrain(z, DX, rel, **kw)
     ck = tmp_path / "ck.npz"
     calls = []
