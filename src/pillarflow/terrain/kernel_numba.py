@@ -1,5 +1,6 @@
-"""numba kernels of the terrain solver: first-order finite volumes in the horizontal
-projection, parallel over rows, restricted to the cells where the flow is.
+"""numba kernels of the terrain solver: finite volumes in the horizontal projection
+(first order, or MUSCL + SSP-RK2 at order 2), parallel over rows, restricted to the cells
+where the flow is.
 
 State per cell (volume per unit map area and horizontal momentum per unit map area):
 H = h / cos θ, (M_x, M_y) = H (u_x, u_y), with h the bed-normal thickness and (u_x, u_y)
@@ -34,6 +35,11 @@ count):
 
 Per-row sums (kinetic energy, dissipated energies, outflow, CFL rate, wet bounds) are
 reduced serially in row order.
+
+Order 2 (:func:`_heun_step`): the same passes twice, with minmod slopes (:func:`_slopes`)
+and MUSCL face states (:func:`_fluxes2`) and the update without bookkeeping, then the Heun
+average q = ½(q⁰ + q²) with the bookkeeping (:func:`_heun_book`); the active bounds are
+widened by two cells.
 
 Friction laws enter as the compiled scalar pieces of the friction-law registry
 (``docs/architecture.md``: ``prefactor``, ``mu_dmu``, ``mu_static``, ``solve_fast``,
