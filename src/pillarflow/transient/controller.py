@@ -288,7 +288,8 @@ class Controller:
         self._say(f"{sc.name}: t = {state.time_s:.3f} / {t_end:.3f} s, "
                   f"{grid.nx} x {grid.ny} cells")
         last_msg = time.perf_counter()
-        n_call = 256.0
+        # the first call: about CALL_S at 4 M cell-updates/s, then from the measured speed
+        n_call = float(max(16.0, min(1e6, self.CALL_S * 4e6 / grid.n_cells)))
         while True:
             left = self.stop.max_steps - book[adv.B_STEPS]
             if left <= 0:

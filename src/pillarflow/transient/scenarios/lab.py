@@ -219,6 +219,7 @@ class LabScenario(SolverScenario):
         super().__init__()
         self.cfg = cfg
         self._q_vol, self._h_in = _inflow(cfg, cfg.params.grains.rho_bulk_kg_m3)
+        self._attrs: dict[str, Any] | None = None
 
     def build_solver(self) -> Solver:
         return build_solver(self.cfg)
@@ -236,7 +237,9 @@ class LabScenario(SolverScenario):
         return {"center": mask_probe(_probe_mask(self.grid, self.cfg.probe_halfwidth_m))}
 
     def identity(self) -> dict[str, Any]:
-        return self.cfg.to_attrs()
+        if self._attrs is None:
+            self._attrs = self.cfg.to_attrs()
+        return self._attrs
 
     def t_end_s(self) -> float:
         """The configured end, or the reservoir's emptying time plus ``tail_s``."""
@@ -277,7 +280,8 @@ def run_lab(
     rec = ctl.run()
     grid = scenario.grid
     q_total_kg_s = scenario.supply().mass_flux_kg_s
-    ds = _dataset(cfg, grid, rec, q_total_kg_s, scenario.inflow_thickness_m)
+    ds = _dataset(cfg, grid, rec, q_total_kg_s, scenario.inflow_thickness_m,
+                  scenario.identity())
     summary = summarize(ds, cfg, wall_s=rec.wall_s, n_steps=rec.n_steps,
                         n_cells=grid.n_cells, stages=cfg.order)
     ds.attrs.update({f"summary_{k}": (int(v) if isinstance(v, bool) else v)
@@ -287,7 +291,7 @@ def run_lab(
 
 
 def _dataset(cfg: LabConfig, grid: Grid, rec: RunRecord, q_total_kg_s: float,
-             h_in: float) -> xr.Dataset:
+             h_in: float, attrs: dict[str, Any]) -> xr.Dataset:
     s = rec.series
     scale, reservoir, plane = s["outflow_kg"], s["supply_kg"], s["plane_kg"]
     budget = reservoir + plane + scale - cfg.reservoir_kg
@@ -318,7 +322,7 @@ def _dataset(cfg: LabConfig, grid: Grid, rec: RunRecord, q_total_kg_s: float,
         "dims": cfg.dims, "nx": grid.nx, "ny": grid.ny, "order": cfg.order,
         "reservoir_kg": cfg.reservoir_kg, "gate_flux_kg_s": q_total_kg_s,
         "inflow_thickness_m": h_in,
-        "config_json": json.dumps(cfg.to_attrs(), sort_keys=True, default=str),
+        "config_json": json.dumps(attrs, sort_keys=True, default=str),
     })
     return ds
 
