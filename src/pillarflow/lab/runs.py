@@ -21,8 +21,9 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import check_range, scalar
 from ..errors import DataFormatError, ParameterError
-from ..params import PAPER, ModelParams
+from ..params import PAPER, PER_CM2, RANGES, ModelParams
 from .derivative import FlowRateSeries, despike, flow_rate, median_step
 from .derived import derived_quantities, q_tilde_scale_kg_s
 from .plateau import PlateauOptions, SteadyWindow, detect_steady_window, fit_steady_flow_rate
@@ -117,17 +118,19 @@ def resolve_conditions(record: ScaleRecord, overrides: dict[str, float | None],
     """
     src = record.source
     meta = {k: _num(k, record.metadata.get(k), src) for k in CONDITION_KEYS}
+    given = {k for k, v in overrides.items() if v is not None}
     for key, value in overrides.items():
         if value is None:
             continue
+        value = float(check_range(key, scalar(key, value)))  # a finite real number
         old = meta.get(key, math.nan)
         if np.isfinite(old) and not math.isclose(old, value, rel_tol=1e-9, abs_tol=1e-12):
             warn(MetadataWarning, f"{src}: {key} = {value:g} given overrides the file's "
                  f"{key} = {old:g}", notes)
         meta[key] = float(value)
-        if key == "h_over_d" and "h_mm" not in overrides:
+        if key == "h_over_d" and "h_mm" not in given:
             meta["h_mm"] = math.nan
-        if key == "h_mm" and "h_over_d" not in overrides:
+        if key == "h_mm" and "h_over_d" not in given:
             meta["h_over_d"] = math.nan
     d_mm = params.grains.diameter_m * 1e3
     hd, hmm = meta["h_over_d"], meta["h_mm"]
@@ -140,8 +143,11 @@ def resolve_conditions(record: ScaleRecord, overrides: dict[str, float | None],
         meta["h_over_d"] = hmm / d_mm
     elif np.isfinite(hd):
         meta["h_mm"] = hd * d_mm
-    for key, low, high in (("theta_deg", 0.0, 90.0), ("chi_per_cm2", 0.0, math.inf),
-                           ("h_over_d", 0.0, math.inf), ("gate_mm", 0.0, math.inf)):
+    h_max_over_d = RANGES["h_m"][1] / params.grains.diameter_m  # a physical layer
+    chi_max = 1.0 / (params.drag.pillar_diameter_m**2 * PER_CM2)  # pillars do not overlap
+    for key, low, high in (("theta_deg", 0.0, 90.0), ("chi_per_cm2", 0.0, chi_max),
+                           ("h_over_d", 0.0, h_max_over_d), ("h_mm", 0.0, 1e3 * RANGES["h_m"][1]),
+                           ("gate_mm", 0.0, 1000.0)):
         v = meta[key]
         ok = low <= v < high if key == "chi_per_cm2" else low < v < high
         if np.isfinite(v) and not ok:
