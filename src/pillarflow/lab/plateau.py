@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validate import check_range, scalar
 from ..errors import ParameterError
 from .derivative import FlowRateSeries, robust_sigma
 
@@ -73,12 +74,8 @@ class PlateauOptions:
         for name, low in (("smooth_s", 0.0), ("rel_tol", 0.0), ("n_sigma", 0.0),
                           ("min_plateau_s", 0.0), ("max_drift", 0.0),
                           ("despike_threshold", 0.0)):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > low):
-                raise ParameterError(
-                    f"{name} = {value!r} is out of range; valid range: {low:g} < {name}"
-                )
-        if not 0.0 <= self.shrink < 0.5:
+            check_range(name, scalar(name, getattr(self, name)), low)  # real, finite, > low
+        if not 0.0 <= scalar("shrink", self.shrink) < 0.5:
             raise ParameterError(
                 f"shrink = {self.shrink!r} is out of range; valid range: 0 <= shrink < 0.5"
             )
