@@ -28,7 +28,7 @@ from scipy.optimize import brentq
 
 from ._validate import check_range, scalar
 from .errors import ParameterError, PillarflowWarning
-from .params import PAPER, PER_CM2, ModelParams
+from .params import PAPER, PER_CM2, RANGES, ModelParams
 from .physics import spacing_from_chi
 from .steady import flux_ratio, solve_steady
 
@@ -133,7 +133,7 @@ def critical_density(
     0.112
     """
     theta = float(check_range("theta_rad", scalar("theta_rad", theta_rad), 0.0, math.pi / 2))
-    h = float(check_range("h_m", scalar("h_m", h_m), 0.0))
+    h = float(check_range("h_m", scalar("h_m", h_m), 0.0, RANGES["h_m"][1], high_inclusive=True))
     r = float(check_range("target_ratio", scalar("target_ratio", target_ratio), 0.0, 1.0))
     fr = params.friction
     if not fr.mu1 < math.tan(theta) < fr.mu2:
@@ -193,4 +193,5 @@ def _inertial_critical_density(theta: float, h: float, r: float, params: ModelPa
 def flux_ratio_point(theta_rad: float, h_m: float, chi_m2: float, *,
                      params: ModelParams = PAPER) -> float:
     """Q(χ)/Q(0) at one point (convenience over :func:`pillarflow.steady.flux_ratio`)."""
-    return float(flux_ratio(theta_rad, h_m, chi_m2, params=params))
+    point = [scalar(n, v) for n, v in (("theta_rad", theta_rad), ("h_m", h_m), ("chi_m2", chi_m2))]
+    return float(flux_ratio(*point, params=params))
