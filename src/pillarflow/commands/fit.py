@@ -187,7 +187,8 @@ def run_scaling(args: argparse.Namespace) -> int:
         alpha=args.alpha)
     chis = [float(c) for c in data.densities]
     main = fit_scaling(data, params=params, densities=[0.0] if 0.0 in chis else None,
-                       residuals=args.residuals, n_boot=args.n_boot, seed=args.seed)
+                       residuals=args.residuals, n_boot=args.n_boot, seed=args.seed,
+                       stopping=stop)
     per, notes = [], []
     for c in chis:
         try:

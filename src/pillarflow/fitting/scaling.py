@@ -15,9 +15,17 @@ with a warning.
 
 Uncertainty follows :mod:`.core`: ``Q_tilde_std`` weights are refused (with a warning)
 when the weighted χ² is inconsistent with them; the covariance is scaled by the reduced χ²
-when unweighted; the 95 % interval is a residual bootstrap (closed form, vectorised). The
-h_stop law's own uncertainty is not propagated into b (neither into σ nor into the
-interval).
+when unweighted; the 95 % interval is a residual bootstrap (closed form, vectorised).
+
+The h_stop law is uncertain too (X ∝ 1/h_stop(θ) at the flow's slopes; the stopping data
+pin that combination of θ1, θ2, λ better than λ alone): on the ``reproduce --quick`` tables
+σ(b) = 0.0059 with it against 0.0034 from the flow scatter alone. With ``stopping`` (a stopping fit) the uncertainty of (θ1(0), θ2, λ)
+is propagated through both routes, as the flow fits do for θ1, θ2: the covariance adds
+g Σ gᵀ (g = ∂b/∂(θ1(0), θ2, λ) by central differences of the closed-form refit), and every
+bootstrap resample recomputes X with its own law (a row of the stopping fit's bootstrap,
+else a Gaussian draw) before refitting b. α (the θ1(χ) slope) is not propagated: exact
+for χ = 0 rows, a warning otherwise. Without ``stopping`` the law is held fixed, with a
+warning.
 """
 
 from __future__ import annotations
@@ -32,7 +40,10 @@ from ..physics import hstop, tan_theta1_of_chi
 from . import core
 from .flow import Residuals
 from .io import FlowData
-from .results import Estimate, FitResult
+from .results import Estimate, FitResult, StoppingFitResult, theta1_name
+
+#: the h_stop law's parameters propagated into b: (ModelParams.replace key, stopping-fit name)
+_LAW = (("theta1_deg", theta1_name(0.0)), ("theta2_deg", "theta2_deg"), ("lambda_", "lambda"))
 
 
 def pouliquen_abscissa(data: FlowData, params: ModelParams = PAPER) -> np.ndarray:
@@ -75,7 +86,8 @@ def _residuals(b: float, x: np.ndarray, q: np.ndarray, s: np.ndarray | None,
 def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
                 densities: Sequence[float] | None = None,
                 residuals: Residuals | str = Residuals.LOG, n_boot: int = 1000,
-                seed: int | None = 0) -> FitResult:
+                seed: int | None = 0,
+                stopping: StoppingFitResult | FitResult | None = None) -> FitResult:
     """Fit the slope ``b`` of Q̃ = b (h/d)^{3/2} h/h_stop on the rows of ``densities``.
 
     Parameters
@@ -89,7 +101,11 @@ def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
     residuals : Residuals or str
         ``log`` (default), ``relative`` or ``absolute``.
     n_boot, seed : int
-        Stratified case bootstrap (vectorised) for the 95 % interval (0: none).
+        Residual bootstrap (vectorised) for the 95 % interval (0: none).
+    stopping : StoppingFitResult or FitResult, optional
+        The stopping fit behind ``params`` (``fit_hstop`` or ``fit_hstop_per_density`` with a
+        χ = 0 density): the uncertainty of θ1(0), θ2, λ is propagated into σ and the
+        interval (module docstring). Its values replace those of ``params``.
 
     Returns
     -------
@@ -98,6 +114,9 @@ def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
     """
     n_boot = core.check_n_boot(n_boot)
     kind = Residuals.parse(residuals)
+    law = _law_of(stopping)
+    if law is not None:
+        params = params.replace(**dict(zip([k for k, _ in _LAW], law[0], strict=True)))
     rows = np.arange(len(data))
     if densities is not None:
         dens = np.asarray(densities, dtype=float)
@@ -105,11 +124,12 @@ def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
         rows = rows[np.any(near, axis=1)]
     x_all = pouliquen_abscissa(data, params)
     warns: list[str] = []
-    bad = rows[x_all[rows] <= 0]
+    usable = np.isfinite(x_all) & (x_all > 0)  # h_stop = 0 (theta at theta2) gives X = inf
+    bad = rows[~usable[rows]]
     if bad.size:
-        warns.append(f"excluded {bad.size} point(s) with h <= h_stop or theta <= theta1 "
-                     f"(rows {bad.tolist()})")
-    rows = rows[x_all[rows] > 0]
+        warns.append(f"excluded {bad.size} point(s) with h <= h_stop, theta <= theta1 or "
+                     f"theta >= theta2 (rows {bad.tolist()})")
+    rows = rows[usable[rows]]
     if rows.size < 2:
         raise DataFormatError(f"fit_scaling: {rows.size} usable flow point(s); need at least 2")
     x, q = x_all[rows], data.Q_tilde[rows]
@@ -125,14 +145,27 @@ def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
             warns.append(core.refused_weights_warning("fit_scaling", "Q_tilde_std", reason,
                                                       chi2 / (rows.size - 1)))
     cov, redchi2, _ = core.covariance(jac[:, None], chi2, rows.size, s is not None)
+    if law is not None:
+        grad = _law_gradient(data, rows, q, s, kind, params)
+        cov = cov + grad @ law[1] @ grad[:, None]
+        if np.any(data.chi_per_cm2[rows] > 0):
+            warns.append("the uncertainty of alpha (theta1's slope in chi) is not propagated "
+                         "into b for the chi > 0 rows")
+    else:
+        warns.append("the h_stop law (theta1, theta2, lambda) held fixed without an "
+                     "uncertainty: the errors of b leave it out (pass stopping=... / "
+                     "--stopping to propagate it)")
     ci = None
     samples = None
     if n_boot:
         rng = np.random.default_rng(seed)
         e = core.residual_draws(r, 1, n_boot, rng, s is not None)
         q_star = _resampled(b, x, q, s, kind, e)
-        samples = _estimate_rows(x, q_star, s, kind)[:, None]
-        lo, hi = np.percentile(samples[:, 0], [2.5, 97.5])
+        if law is None:
+            samples = _estimate_rows(x, q_star, s, kind)[:, None]
+        else:
+            samples = _law_bootstrap(data, rows, q_star, s, kind, params, law, rng)
+        lo, hi = core.percentile_ci(samples)[0]
         ci = (float(lo), float(hi))
     est = Estimate("b", b, float(np.sqrt(cov[0, 0])), ci)
     extra = {"densities": sorted({float(c) for c in data.chi_per_cm2[rows]}),
@@ -140,6 +173,72 @@ def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
     return FitResult("scaling", (est,), params, rows.size, chi2, redchi2, s is not None, r,
                      kind.value, tuple(int(i) for i in bad), tuple(warns),
                      np.ones((1, 1)), n_boot, seed, samples, extra, cov, weights)
+
+
+def _law_of(stopping: StoppingFitResult | FitResult | None
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
+    """(values, covariance, bootstrap rows) of (θ1(0), θ2, λ) of a stopping fit, or None."""
+    if stopping is None:
+        return None
+    per = stopping.per_density if isinstance(stopping, StoppingFitResult) else stopping
+    names = list(per.free_names)
+    if not all(n in names for _, n in _LAW):
+        raise DataFormatError("stopping: the stopping fit has no chi = 0 density (theta1 of "
+                              "the bare plane, theta2 and lambda are needed)")
+    idx = [names.index(n) for _, n in _LAW]
+    values = np.array([per.value(n) for _, n in _LAW])
+    cov = np.asarray(per.covariance, dtype=float)[np.ix_(idx, idx)]
+    cov = np.where(np.isfinite(cov), cov, 0.0)
+    rows = None if per.boot_samples is None else np.asarray(per.boot_samples)[:, idx]
+    if rows is not None:
+        rows = rows[np.all(np.isfinite(rows), axis=1)]
+        rows = rows if rows.shape[0] >= 2 else None
+    return values, cov, rows
+
+
+def _law_params(params: ModelParams, u: np.ndarray) -> ModelParams:
+    return params.replace(**{k: float(v) for (k, _), v in zip(_LAW, u, strict=True)})
+
+
+def _law_gradient(data: FlowData, rows: np.ndarray, q: np.ndarray, s: np.ndarray | None,
+                  kind: Residuals, params: ModelParams) -> np.ndarray:
+    """∂b/∂(θ1(0), θ2, λ) by central differences of the closed-form estimate."""
+    u0 = np.array([params.friction.theta1_deg, params.friction.theta2_deg,
+                   params.stopping.lambda_])
+    grad = np.zeros(3)
+    idx = np.arange(rows.size)
+    for j in range(3):
+        h = 1e-5 * max(abs(u0[j]), 1.0)
+        bs = []
+        for sign in (1.0, -1.0):
+            u = u0.copy()
+            u[j] += sign * h
+            x = pouliquen_abscissa(data, _law_params(params, u))[rows]
+            bs.append(float(_estimate(x, q, s, kind, idx)))
+        grad[j] = (bs[0] - bs[1]) / (2 * h)
+    return grad
+
+
+def _law_bootstrap(data: FlowData, rows: np.ndarray, q_star: np.ndarray,
+                   s: np.ndarray | None, kind: Residuals, params: ModelParams,
+                   law: tuple[np.ndarray, np.ndarray, np.ndarray | None],
+                   rng: np.random.Generator) -> np.ndarray:
+    """b of every resample, each with its own h_stop law (NaN where a row loses X > 0)."""
+    values, cov, boot = law
+    n_boot = q_star.shape[0]
+    if boot is not None:
+        u = boot[rng.integers(0, boot.shape[0], size=n_boot)]
+    else:
+        u = rng.multivariate_normal(values, cov, size=n_boot, method="eigh")
+    out = np.full((n_boot, 1), np.nan)
+    for i in range(n_boot):
+        try:
+            x = pouliquen_abscissa(data, _law_params(params, u[i]))[rows]
+        except ValueError:  # a draw outside the parameters' physical range
+            continue
+        if np.all(np.isfinite(x) & (x > 0)):
+            out[i, 0] = _estimate_rows(x, q_star[i:i + 1], s, kind)[0]
+    return out
 
 
 def _solve(x: np.ndarray, q: np.ndarray, s: np.ndarray | None, kind: Residuals

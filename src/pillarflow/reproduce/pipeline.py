@@ -206,7 +206,7 @@ def analyse_campaign(plan: Plan, record_paths: Sequence[Path],
     _say(progress, "fitted the flow rates (C_d = 0 and inertial); fitting Pouliquen's scaling "
          "...")
     scaling = fit_scaling(flow, params=stop_fit.params, densities=[0.0], n_boot=n_boot,
-                          seed=plan.seed)
+                          seed=plan.seed, stopping=stop_fit)
     return CampaignOutputs(plan, tuple(record_paths), tuple(runs), tuple(table_rows),
                            tuple(stop_rows), flow, stop, stop_fit, fits[False], fits[True],
                            scaling, spread, n_simulated)
