@@ -86,3 +86,25 @@ def test_second_call_resumes_from_cache(quick_run, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["resumed"] is True and doc["n_simulated"] == 0
     assert math.isfinite(doc["wall_s"])
+
+
+def test_report_fits_are_the_cli_fits_on_the_same_tables(quick_run, capsys):
+    """One treatment of uncertainty (issue 11): `fit flow|scaling|hstop` on the flow.csv and
+    stopping.csv that reproduce wrote, with its --n-boot and --seed, print the numbers of
+    its fits.json to the last digit (values, σ, intervals, covariance, weights state)."""
+    _, out = quick_run
+    fits = json.loads((out / "fits.json").read_text())
+    n_boot, seed = fits["flow_inertial"]["n_boot"], fits["flow_inertial"]["seed"]
+    flow, stop = str(out / "flow.csv"), str(out / "stopping.csv")
+    common = ["--n-boot", str(n_boot), "--seed", str(seed), "--json"]
+    for key, argv in (("flow_inertial", ["fit", "flow", flow, "--stopping", stop]),
+                      ("flow_noninertial", ["fit", "flow", flow, "--stopping", stop,
+                                            "--no-inertial"]),
+                      ("scaling", ["fit", "scaling", flow, "--stopping", stop]),
+                      ("hstop", ["fit", "hstop", stop])):
+        capsys.readouterr()
+        assert main(argv + common) == 0
+        cli = json.loads(capsys.readouterr().out)
+        ref = fits[key]
+        for k in ("param_names", "values", "std", "ci95", "covariance", "weights"):
+            assert cli[k] == ref[k], (key, k, cli[k], ref[k])
