@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .._cubic import ARRESTED, STEADY, positive_root
+from .._cubic import ACCELERATING, ARRESTED, STEADY, positive_root
 from ..errors import ParameterError
 from ..physics import tan_theta_stop
 from ..physics.friction_laws import pouliquen_forterre_mu
@@ -76,8 +76,39 @@ def _steady_froude(b, h, t1, t2, ld, beta_pf, k):
     if k > 0.0 and k * beta_pf * beta_pf >= excess:
         return math.sqrt(excess / k), STEADY  # on the branch Fr ≤ β_PF, μ = μ_stop(h)
     c = beta_pf * h / ld
-    y, state = positive_root(b - t1, t2 - t1, k * c * c)
-    return c * y, state
+    if t1 < t2:
+        # one positive root (Descartes), and it lies on Fr > β_PF
+        y, state = positive_root(b - t1, t2 - t1, k * c * c)
+        return c * y, state
+    # tan θ1(χ) ≥ tan θ2 (a forest shift α χ D d ≥ tan θ2 − tan θ1): μ falls with Fr, the
+    # bounds of positive_root do not hold, and for A = b − tan θ1 ≤ 0 the cubic has a second
+    # positive root below y0 = L/h (off its branch); the flow reaches the one above y0
+    y = _froude_above(b - t1, t2 - t1, k * c * c, ld / h)
+    return c * y, (STEADY if y < math.inf else ACCELERATING)
+
+
+@njit(**K.JIT_OPTIONS)
+def _froude_above(a_, dmu, kk, y0):
+    """Root above y0 of P(y) = K y³ + K y² + (Δμ − A) y − A, where P(y0) < 0 (see
+    steady_speed), K > 0 (else inf: accelerating). P is convex on y > 0, so Newton's
+    iteration from a point where P > 0 decreases monotonically to it."""
+    if not kk > 0.0:
+        return math.inf
+    b1 = dmu - a_
+    y = max(2.0 * y0, 1.0)
+    for _ in range(2100):
+        if ((kk * y + kk) * y + b1) * y - a_ > 0.0:
+            break
+        y *= 2.0
+    for _ in range(200):
+        f = ((kk * y + kk) * y + b1) * y - a_
+        df = (3.0 * kk * y + 2.0 * kk) * y + b1
+        step = f / df
+        y_new = y - step
+        if not y_new < y or y_new <= y0:
+            return y
+        y = y_new
+    return y
 
 
 @njit(**K.JIT_OPTIONS)
@@ -191,6 +222,13 @@ class PouliquenForterreFriction(FrictionLawBase):
           :mod:`pillarflow._cubic` (one positive root), solved by the same kernel. At
           k = 0 it is Pouliquen's flow rule Fr = β_PF h (B − tan θ1)/(L (tan θ2 − B)),
           i.e. Fr = β_PF h/h_stop(θ) at χ = 0, accelerating where B ≥ tan θ2.
+
+        With the forest shift (``alpha_theta1`` > 0) a dense forest can make
+        tan θ1(χ) ≥ tan θ2; μ then falls with Fr (F is no longer monotone) and the state
+        reported is the one reached from rest: arrested where B ≤ μ_stop(h) (the layer is
+        held), the slow branch as above, else the first root above Fr = β_PF, i.e. the root
+        above y0 = L/h of the same cubic (P(y0) < 0; P is convex there; Newton from above),
+        and accelerating when k = 0 (μ → tan θ2 < B).
         """
         th, h, chi = np.broadcast_arrays(*(np.asarray(x, dtype=float)
                                            for x in (theta_rad, h_m, chi_m2)))
