@@ -25,7 +25,7 @@ from pillarflow.errors import (
 )
 from pillarflow.params import RANGES, Grains, PillarDrag, Setup
 
-FUZZ = settings(max_examples=150, deadline=None, database=None)
+FUZZ = settings(max_examples=150, deadline=None, database=None, derandomize=True)
 
 scalars = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
@@ -126,3 +126,17 @@ def test_lab_config_any_object(field, value):
             theta_deg=value)
     except PillarflowError as exc:
         assert "np.float64" not in str(exc)
+
+
+@FUZZ
+@given(x=st.lists(st.floats(min_value=-1e6, max_value=1e6), min_size=1, max_size=200),
+       frac=st.floats(min_value=0.0, max_value=1.0))
+def test_lab_moving_mean_equals_numpy_convolve(x, frac):
+    # the O(N) moving mean that replaced an O(N n) convolve (1 MHz records took minutes)
+    from pillarflow.transient.scenarios.lab import _moving_mean_same
+
+    arr = np.array(x)
+    n = max(1, round(frac * arr.size))
+    want = np.convolve(arr, np.ones(n) / n, mode="same")
+    np.testing.assert_allclose(_moving_mean_same(arr, n), want, rtol=1e-9,
+                               atol=1e-9 * max(1.0, float(np.abs(arr).max())))

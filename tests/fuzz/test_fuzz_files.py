@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from pillarflow._fs import atomic_write, atomic_write_text
 from pillarflow.errors import OutputError
 
-FUZZ = settings(max_examples=40, deadline=None, database=None,
+FUZZ = settings(max_examples=40, deadline=None, database=None, derandomize=True,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
                                        HealthCheck.too_slow])
 USER = b"a user's file: keep me\n"

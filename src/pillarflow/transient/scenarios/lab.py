@@ -418,6 +418,14 @@ def _max_steady_flux(theta_rad: float, chi_m2: float, params: ModelParams,
                          h_over_d=h_max / params.grains.diameter_m)
 
 
+def _moving_mean_same(x: np.ndarray, n: int) -> np.ndarray:
+    """``np.convolve(x, ones(n) / n, mode="same")`` (n <= len(x)) by prefix sums: O(len(x))
+    instead of O(len(x) n), which took minutes for records sampled at 1 MHz."""
+    c = np.concatenate(([0.0], np.cumsum(x)))
+    k = np.arange(x.size) + (n - 1) // 2
+    return (c[np.minimum(k, x.size - 1) + 1] - c[np.maximum(k - n + 1, 0)]) / n
+
+
 def _settled_time(t: np.ndarray, m: np.ndarray, q_gate: float, t_close: float,
                   tol: float) -> float:
     """First time after which the foot flux (the noise-free scale's rate, averaged over
@@ -425,8 +433,8 @@ def _settled_time(t: np.ndarray, m: np.ndarray, q_gate: float, t_close: float,
     if t.size < 3 or q_gate <= 0:
         return math.inf
     dt = float(np.median(np.diff(t)))
-    n = max(1, min(round(0.5 / dt), t.size))  # mode="same" returns max(len) samples
-    rate = np.convolve(np.gradient(m, t), np.ones(n) / n, mode="same")
+    n = max(1, min(round(0.5 / dt), t.size))
+    rate = _moving_mean_same(np.gradient(m, t), n)
     inside = t <= t_close
     bad = np.flatnonzero(inside & (np.abs(rate / q_gate - 1.0) > tol))
     if bad.size == 0:
