@@ -128,11 +128,14 @@ def methods_html(out: CampaignOutputs) -> str:
         "carried into I0, β and C_d through both routes: the covariance adds the "
         "delta-method term, and each of the "
         f"{n_boot} residual-bootstrap resamples refits with its own (θ1, θ2) drawn from the "
-        "stopping fit's bootstrap. So σ and the 95 % interval carry the same errors; where the "
+        "stopping fit's bootstrap; Pouliquen's b carries the stopping law's uncertainty "
+        "(θ1(0), θ2, λ) the same way, each resample recomputing h_stop with its own law. "
+        "So σ and the 95 % interval carry the same errors; where the "
         "interval is not ≈ ±1.96 σ the estimate's distribution is skewed (a nonlinear "
         "model, a parameter near a bound). The same numbers come from "
         f"<code>pillarflow fit flow flow.csv --stopping stopping.csv --n-boot {n_boot} "
-        f"--seed {flow.seed}</code> and <code>pillarflow fit hstop stopping.csv --n-boot "
+        f"--seed {flow.seed}</code> (and <code>fit scaling</code> with the same flags) and "
+        f"<code>pillarflow fit hstop stopping.csv --n-boot "
         f"{n_boot} --seed {flow.seed}</code>. <code>fits.json</code> holds every fit's "
         "parameter names, values, standard errors and full covariance.</p>")
     dep = [r for r in out.stop_rows if "deposit_over_d" in r]
