@@ -268,16 +268,12 @@ class Solver:
         s = self.scheme
         self._rate_key = None
         if s.backend is Backend.NUMBA:
-            w = self._work
             fp = self._fpar
             fp[nb.F_DT] = dt
             fp[nb.F_QIN] = inflow_q_m2_s
             fp[nb.F_HIN] = inflow_h_m
-            args = (state.q, w["q1"], w["prim"], w["inert"], w["rows"], self._chid, fp,
-                    self._codes, s.order, int(s.limiter), g.dims == 2, *self.friction.KERNELS,
-                    self._lawp)
+            kernel, args = self._kernel_call(state.q)
             q = state.q
-            kernel = nb.step
             if q.dtype == np.float64 and q.flags.c_contiguous and q.flags.writeable:
                 # the kernel's compiled entry point: no per-call type dispatch
                 if self._entry is None:
