@@ -56,3 +56,19 @@ def test_cache_key_and_directory_rules(tmp_path):
     with pytest.raises(ParameterError, match="--force"):
         prepare_directory(out, full, force=False)
     assert prepare_directory(out, full, force=True) is False
+
+
+def test_conditions_without_a_thickness_leave_flow_csv_and_the_fits():
+    """Review of issue 11: a steady scale record whose run reported no thickness (h/d = nan;
+    the virtual lab does that for a run it judges not steady) made `reproduce` stop with
+    "column 'h_over_d' row 31 is nan". Such a condition cannot enter Q̃(h) fits: it leaves
+    flow.csv and the fits alike (and the CLI then reads the table the report used)."""
+    from pillarflow.reproduce.pipeline import fittable_rows, flow_data_from_rows
+    good = {"chi_per_cm2": 1.0, "theta_deg": 30.0, "h_over_d": 9.8, "Q_tilde": 4.0,
+            "Q_tilde_std": 0.01, "run_ids": "a"}
+    rows = [good, dict(good, h_over_d=float("nan"), run_ids="b"),
+            dict(good, theta_deg=31.0, Q_tilde=None, run_ids="c")]
+    kept, dropped = fittable_rows(rows)
+    assert [r["run_ids"] for r in kept] == ["a"]
+    assert [r["run_ids"] for r in dropped] == ["b", "c"]
+    assert len(flow_data_from_rows(kept)) == 1

@@ -156,6 +156,27 @@ def _table_rows(table: Any) -> list[dict[str, Any]]:
     return [dict(r) for r in table.rows()]
 
 
+_FIT_COLUMNS = ("chi_per_cm2", "theta_deg", "h_over_d", "Q_tilde")
+
+
+def fittable_rows(rows: Sequence[dict[str, Any]]
+                  ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """(kept, dropped): rows of the tidy table with finite χ, θ, h/d and Q̃ > 0, and the rest.
+
+    A condition whose scale records show a plateau but whose thickness was not measured
+    (the virtual lab reports no h when it judges the run not steady) cannot enter Q̃(h)
+    fits; it is left out of ``flow.csv`` and of the fits alike, so that ``pillarflow fit
+    flow flow.csv`` reads the table the report was fitted on.
+    """
+    kept, dropped = [], []
+    for r in rows:
+        vals = [r.get(k) for k in _FIT_COLUMNS]
+        ok = all(v is not None and np.isfinite(float(v)) for v in vals) and float(
+            r["Q_tilde"]) > 0
+        (kept if ok else dropped).append(r)
+    return kept, dropped
+
+
 def flow_data_from_rows(rows: Sequence[dict[str, Any]]) -> FlowData:
     """Flow data for the fits: the rows of ``flow.csv`` with a steady Q̃, as the CLI reads it.
 
@@ -189,6 +210,11 @@ def analyse_campaign(plan: Plan, record_paths: Sequence[Path],
     _say(progress, f"processing {len(record_paths)} scale records ...")
     runs, table_rows = process_records(record_paths, truth)
     _say(progress, f"processed {len(runs)} scale records into {len(table_rows)} conditions")
+    table_rows, dropped = fittable_rows(table_rows)
+    if dropped:
+        _say(progress, f"warning: {len(dropped)} condition(s) without a measured thickness or "
+             "flux left out of flow.csv and the fits: " + "; ".join(
+                 str(r.get("run_ids", "?")) for r in dropped))
     flow = flow_data_from_rows(table_rows)
     stop = stop_data_from_rows(stop_rows)
     _say(progress, f"fitting the stopping curves ({n_boot} bootstrap resamples) ...")
