@@ -198,8 +198,8 @@ class MuIFriction(FrictionLawBase):
         FrictionLawBase.__post_init__(self)
         if not self.mu1 < self.mu2:
             raise ParameterError(
-                f"theta1_deg = {_deg_atan(self.mu1)!r} must be smaller than theta2_deg = "
-                f"{_deg_atan(self.mu2)!r}; valid range: 0 < theta1_deg < theta2_deg < 90")
+                f"theta1_deg = {_deg_atan(self.mu1):.12g} must be smaller than theta2_deg = "
+                f"{_deg_atan(self.mu2):.12g}; valid range: 0 < theta1_deg < theta2_deg < 90")
 
     @classmethod
     def from_params(cls, params=None) -> MuIFriction:

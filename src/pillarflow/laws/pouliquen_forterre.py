@@ -162,8 +162,8 @@ class PouliquenForterreFriction(FrictionLawBase):
         FrictionLawBase.__post_init__(self)
         if not self.tan_theta1 < self.tan_theta2:
             raise ParameterError(
-                f"theta1_deg = {_deg_atan(self.tan_theta1)!r} must be smaller than "
-                f"theta2_deg = {_deg_atan(self.tan_theta2)!r}; valid range: "
+                f"theta1_deg = {_deg_atan(self.tan_theta1):.12g} must be smaller than "
+                f"theta2_deg = {_deg_atan(self.tan_theta2):.12g}; valid range: "
                 "0 < theta1_deg < theta2_deg < 90")
 
     @classmethod
