@@ -55,6 +55,12 @@ from pathlib import Path
 
 import numpy as np
 
+# one core for pillarflow, in this process too (numba reads this when it is first imported;
+# pillarflow is imported lazily, below): with two threads on a loaded machine the threads
+# spin at every barrier and both wall and CPU time mean little
+os.environ["NUMBA_NUM_THREADS"] = "1"
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 DRIVER = HERE / "_avaframe_driver.py"
@@ -333,6 +339,42 @@ def grid_study(log) -> dict:
     return out
 
 
+def time_hs_bare(work: Path, dem: Path, inputs: dict, log, repeats: int = 3) -> dict:
+    """The hockey stick, bare, timed in this process after the warm-ups: ``run_case`` (files
+    in, products out, no maps: the counterpart of AvaFrame's ``com1DFAMain``) and
+    ``run_terrain`` (the solver); the least wall and CPU time of ``repeats`` runs each."""
+    from pillarflow.terrain import TerrainCase, run_case, run_terrain
+    from pillarflow.transient.friction import VoellmyFriction
+
+    case = TerrainCase(dem=str(dem), release=str(inputs["release"]), friction="voellmy",
+                       friction_params={"mu": MU, "xi_m_s2": XI_M_S2},
+                       flow_density_kg_m3=RHO_KG_M3, t_end_s=T_END_S["HS"])
+    z, grid = read_grid(dem)
+    rel, _ = read_grid(inputs["release"])
+    rows: dict = {"run_case_wall_s": [], "run_case_cpu_s": [], "run_terrain_wall_s": [],
+                  "run_terrain_cpu_s": [], "solver_wall_s": []}
+    print("pillarflow timing: hockey stick, bare ...", file=log, flush=True)
+    for i in range(repeats):
+        out = work / f"timing_{i}"
+        if out.exists():
+            shutil.rmtree(out)
+        w0, c0 = time.perf_counter(), time.process_time()
+        run_case(case, out, progress=None, maps=False)
+        rows["run_case_wall_s"].append(time.perf_counter() - w0)
+        rows["run_case_cpu_s"].append(time.process_time() - c0)
+        w0, c0 = time.perf_counter(), time.process_time()
+        res = run_terrain(z, grid.cell_size_m, rel, friction=VoellmyFriction(
+            mu_coulomb=MU, xi_m_s2=XI_M_S2), density_kg_m3=RHO_KG_M3,
+            t_end_s=T_END_S["HS"], progress=False, snapshot_every_s=None)
+        rows["run_terrain_wall_s"].append(time.perf_counter() - w0)
+        rows["run_terrain_cpu_s"].append(time.process_time() - c0)
+        rows["solver_wall_s"].append(res.wall_s)
+    best = {k: min(v) for k, v in rows.items()}
+    best.update(repeats=repeats, cell_updates=res.cell_updates, n_steps=res.n_steps,
+                cell_updates_per_s=res.cell_updates_per_s, all=rows)
+    return best
+
+
 def warm_up_in_process() -> None:
     """Compile (or load from numba's cache) the terrain kernels in this process."""
     from pillarflow.terrain import ForestDrag, run_terrain
@@ -411,6 +453,8 @@ def store_avaframe(ava: dict, ava_rasters: dict, path: Path) -> None:
 
     path.mkdir(parents=True, exist_ok=True)
     for name, (ppr, pfv, grid) in ava_rasters.items():
+        if grid.cell_size_m != DX_M:
+            continue  # the refined run: metrics only
         for kind, arr in (("ppr_kPa", ppr), ("pfv_m_s", pfv)):
             p = path / f"{name}_{kind}.asc"
             write_raster(p, np.round(arr, 3), grid)
@@ -421,6 +465,8 @@ def load_stored(path: Path) -> tuple[dict, dict]:
     ava = json.loads((path / "avaframe_metrics.json").read_text())
     rasters = {}
     for name in ava:
+        if not (path / f"{name}_ppr_kPa.asc").exists():
+            continue
         ppr, grid = read_grid(path / f"{name}_ppr_kPa.asc")
         pfv, _ = read_grid(path / f"{name}_pfv_m_s.asc")
         rasters[name] = (ppr, pfv, grid)
@@ -428,6 +474,18 @@ def load_stored(path: Path) -> tuple[dict, dict]:
 
 
 # ---------------------------------------------------------------- main
+
+def pillarflow_source() -> dict:
+    """Where the pillarflow that ran comes from (the package folder, the checkout's commit)."""
+    import pillarflow
+
+    src = Path(pillarflow.__file__).resolve().parent
+    commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True,
+                            text=True).stdout.strip()
+    snapshot = src.parent.parent / "COMMIT"  # a `git archive` export run via PYTHONPATH
+    return {"package": str(src), "checkout_head": commit,
+            "snapshot_commit": snapshot.read_text().strip() if snapshot.exists() else None}
+
 
 def rel_diff(a: float, b: float) -> float:
     return (a - b) / b if b else float("nan")
@@ -468,8 +526,14 @@ def main(argv: list[str] | None = None) -> int:
     dem_for = {}
     if args.stored:
         ava, ava_rasters = load_stored(STORED)
-        for topo in TOPO:
-            dem_for[topo] = STORED / f"dem_{topo}.asc"
+        from pillarflow.terrain.rasters import Grid, write_raster
+
+        for topo, t in TOPO.items():  # generateTopo's DEM, rebuilt by its formula
+            grid = Grid(nrows=int(t["yEnd"] / DX_M) + 1, ncols=int(t["xEnd"] / DX_M) + 1,
+                        cell_size_m=DX_M, x_west_m=-0.5 * DX_M, y_north_m=t["yEnd"] + 0.5 * DX_M)
+            xx, _ = np.meshgrid(grid.x_centres_m(), grid.y_centres_m())
+            dem_for[topo] = write_raster(work / f"dem_{topo}.asc",
+                                         generated_elevation(topo, xx), grid)
     else:
         ava, ava_rasters = {}, {}
         for name, topo, forest, extra, dx_m in AVA_RUNS:
@@ -501,6 +565,7 @@ def main(argv: list[str] | None = None) -> int:
         xx, _ = np.meshgrid(g_file.x_centres_m(), g_file.y_centres_m())
         dem_check[topo] = float(np.abs(generated_elevation(topo, xx) - z_file).max())
     study = grid_study(log)
+    timing = time_hs_bare(work, dem_for["HS"], inputs["HS"], log)
     pf = {}
     for name, topo, forest in PF_RUNS:
         print(f"pillarflow simulate terrain: {name} ...", file=log, flush=True)
@@ -573,12 +638,11 @@ def main(argv: list[str] | None = None) -> int:
                        for k, v in pf.items()},
         "comparison": table, "forest_entry_drag": entry, "stored": args.stored,
         "pillarflow_grid_study": study,
+        "timing_hs_bare": timing, "pillarflow_source": pillarflow_source(),
         "dem_formula_max_abs_diff_m": dem_check,
     }
     if args.store and not args.stored:
         store_avaframe(ava, ava_rasters, STORED)
-        for topo, dem in dem_for.items():
-            shutil.copyfile(dem, STORED / f"dem_{topo}.asc")
     if args.store:
         IMG.mkdir(parents=True, exist_ok=True)
         g_ip, g_hs = pf["ip_bare"]["grid"], pf["hs_bare"]["grid"]
@@ -633,6 +697,16 @@ def print_table(doc: dict) -> None:
         mm = v["metrics"]
         print(f"  {k:28s} runout {mm['runout_m']:7.1f} m  area {mm['affected_area_m2']:9.0f} m2"
               f"  max speed {mm['max_speed_m_s']:5.1f} m/s  wall {v['wall_s']:.2f} s")
+    t, ava_hs = doc["timing_hs_bare"], doc["avaframe"].get("hs_bare", {})
+    print(f"timing, hockey stick bare (best of {t['repeats']}): pillarflow run_case "
+          f"{t['run_case_wall_s']:.2f} s wall / {t['run_case_cpu_s']:.2f} s CPU, run_terrain "
+          f"{t['run_terrain_wall_s']:.3f} s wall / {t['run_terrain_cpu_s']:.3f} s CPU; AvaFrame "
+          f"com1DFAMain {ava_hs.get('wall_s', float('nan')):.2f} s wall / "
+          f"{ava_hs.get('cpu_s', float('nan')):.2f} s CPU")
+    if ava_hs.get("cpu_s"):
+        print(f"  AvaFrame / pillarflow CPU: com1DFAMain / run_case "
+              f"{ava_hs['cpu_s'] / t['run_case_cpu_s']:.1f}x, com1DFAMain / run_terrain "
+              f"{ava_hs['cpu_s'] / t['run_terrain_cpu_s']:.1f}x")
     print("pillarflow grid study (bare, API):")
     for k, v in doc["pillarflow_grid_study"].items():
         print(f"  {k:12s} runout {v['runout_m']:7.2f} m  area {v['affected_area_m2']:9.1f} m2"
