@@ -21,7 +21,7 @@ RECORD = "# pillarflow scale record\n# run_id = r\ntime_s,mass_kg\n" + "".join(
     f"{0.02 * i!r},{0.001 * i!r}\n" for i in range(300))
 
 
-@settings(max_examples=60, deadline=None, database=None,
+@settings(max_examples=60, deadline=None, database=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(cut=st.integers(min_value=0, max_value=len(RECORD) - 1),
        flip=st.booleans())
