@@ -110,7 +110,9 @@ def test_simulate_bad_values_refused_before_running(flag, value):
 
 
 COMMANDS = [["predict"], ["design"], ["process"], ["fit", "hstop"], ["fit", "flow"],
-            ["fit", "scaling"], ["simulate", "lab"], ["reproduce"], ["dem", "calibrate"]]
+            ["fit", "scaling"], ["simulate", "lab"], ["reproduce"], ["dem", "calibrate"],
+            ["dem", "run"], ["simulate", "terrain"], ["ensemble"]]
+LONG_RUNS = ("reproduce", "simulate", "dem", "ensemble")  # parsed, never started here
 
 
 @FUZZ
@@ -122,7 +124,7 @@ COMMANDS = [["predict"], ["design"], ["process"], ["fit", "hstop"], ["fit", "flo
 def test_token_soup_never_crashes(cmd, tokens, tmp_path_factory, monkeypatch):
     monkeypatch.chdir(tmp_path_factory.mktemp("soup"))
     argv = [*cmd, *tokens]
-    if cmd[0] in ("reproduce", "simulate") and "--theta-deg" not in tokens[:0]:
+    if cmd[0] in LONG_RUNS:
         argv.append("--no-such-option-stops-real-runs")
     o = run_cli(argv, timeout_s=60)
     check_outcome(o)
