@@ -297,6 +297,8 @@ class Controller:
                     f"{sc.name}: max_steps = {self.stop.max_steps} reached at t = "
                     f"{book[adv.B_T]:.6g} s before t_end_s = {t_end}")
             ctl[adv.C_N_MAX] = min(n_call, left)
+            if cs.max_steps_per_call > 0:
+                ctl[adv.C_N_MAX] = min(ctl[adv.C_N_MAX], cs.max_steps_per_call)
             steps0 = book[adv.B_STEPS]
             t_call = time.perf_counter()
             code = self._call(loop, cs, slots, ctl, book, buf.series, area, probe_w, peaks,

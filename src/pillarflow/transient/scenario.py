@@ -60,6 +60,11 @@ class CompiledStep:
         Dry threshold [m].
     g_cos_m_s2 : float
         g cos θ [m/s²], for the wave speed c = √(g cosθ h) of the inflow.
+    initial_rate : float
+        CFL rate of the initial state [1/s].
+    max_steps_per_call : int
+        Most steps the controller lets one call of the loop take (0: no limit; a Python
+        step that must return to Python often, e.g. for checkpoints, sets 1).
     """
 
     kernel: Any
@@ -77,6 +82,7 @@ class CompiledStep:
     h_dry_m: float
     g_cos_m_s2: float
     initial_rate: float
+    max_steps_per_call: int = 0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

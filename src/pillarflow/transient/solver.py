@@ -138,6 +138,7 @@ class Solver:
     _rate_key: tuple | None = field(init=False, repr=False, default=None)
     _rate: float = field(init=False, repr=False, default=0.0)
     _entry: Callable | None = field(init=False, repr=False, default=None)
+    _last_raw: tuple = field(init=False, repr=False, default=(0.0, 0.0, 0.0))
 
     def __post_init__(self) -> None:
         check_range("theta_deg", math.degrees(scalar("theta_rad", self.theta_rad)), 0.0, 90.0,
@@ -229,7 +230,20 @@ class Solver:
             rate0 = self._rate
         else:
             rate0 = float(nb.max_rate(state.q, g.dx, g.dy, gc, s.h_dry_m, g.dims == 2))
-        if s.backend is Backend.NUMBA:
+        hint = 0
+        if type(self).step is not _SOLVER_STEP:
+            # step() is replaced (a subclass, or a test that wraps it to kill a run): the
+            # loop runs in Python through it, one step per call, with its raw fluxes
+            fp = np.zeros(nb.N_FPAR)
+            hint = 1
+
+            def kernel(q: np.ndarray, fp: np.ndarray) -> tuple[float, float, float]:
+                self.step(state, fp[nb.F_DT], inflow_q_m2_s=fp[nb.F_QIN],
+                          inflow_h_m=fp[nb.F_HIN])
+                return self._last_raw
+
+            args = (state.q, fp)
+        elif s.backend is Backend.NUMBA:
             kernel, args = self._kernel_call(state.q)
             fp = self._fpar
         else:
@@ -249,7 +263,8 @@ class Solver:
         return CompiledStep(kernel=kernel, args=args, q=state.q, fp=fp, slot_dt=nb.F_DT,
                             slot_q_in=nb.F_QIN, slot_h_in=nb.F_HIN, dx_m=g.dx, dy_m=g.dy,
                             two_d=g.dims == 2, cfl=s.cfl, dt_max_s=s.dt_max_s,
-                            h_dry_m=s.h_dry_m, g_cos_m_s2=gc, initial_rate=rate0)
+                            h_dry_m=s.h_dry_m, g_cos_m_s2=gc, initial_rate=rate0,
+                            max_steps_per_call=hint)
 
     def step(self, state: State, dt: float, *, inflow_q_m2_s: float = 0.0,
              inflow_h_m: float = 0.0) -> tuple[float, float]:
@@ -283,12 +298,15 @@ class Solver:
             state.time_s += dt
             self._rate = rate
             self._rate_key = self._key(state)
+            self._last_raw = (f_lo, f_hi, rate)
             return f_lo * g.dy * dt, f_hi * g.dy * dt
         f_lo, f_hi = npy.ssp_step(
             state.q, self._chi, self._dfield, dt, g.dx, g.dy, self.g, self.theta_rad,
             s.h_dry_m, s.order, int(s.limiter), g.dims == 2, self._codes, inflow_q_m2_s,
             inflow_h_m, self.friction, self.params.drag.beta, self.params.drag.cd)
         state.time_s += dt
+        self._last_raw = (f_lo, f_hi, float(nb.max_rate(
+            state.q, g.dx, g.dy, self.g * math.cos(self.theta_rad), s.h_dry_m, g.dims == 2)))
         return f_lo * g.dy * dt, f_hi * g.dy * dt
 
     def advance(self, state: State, t_end_s: float, *,
@@ -309,3 +327,6 @@ class Solver:
                 raise ConvergenceError(f"max_steps = {max_steps} reached at t = "
                                        f"{state.time_s} s before t_end_s = {t_end_s}")
         return n
+
+
+_SOLVER_STEP = Solver.step
