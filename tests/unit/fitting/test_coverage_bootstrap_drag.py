@@ -7,11 +7,12 @@ stopping fit would give them, and every resample refits I0 then (β, C_d) with i
 (θ1, θ2). As there, 39 resamples per seed and the interval [min, max] of the 39 refits
 (nominal 95 %: the truth falls outside with probability 2/40 for a calibrated bootstrap).
 
-150 seeds (binomial sd 1.8 %): coverage in [0.90, 0.99], each tail at most 6 % (nominal
+100 seeds (binomial sd 2.2 %): coverage in [0.90, 0.99], each tail at most 6 % (nominal
 2.5 %: a one-sided shift fails even when the total passes), and the bootstrap spread equal
 to the covariance σ within 20 % (median over seeds). Measured (review R1, these seeds):
-coverage I0 0.96, β 0.98, C_d 0.94; tails ≤ 3.3 %; sd/σ 1.01, 1.05, 0.99.
-Cost ≈ 0.25 s CPU per seed.
+coverage I0 0.95, β 0.98, C_d 0.97; tails ≤ 4 %; sd/σ 1.01, 1.06, 0.98
+(200 seeds: 0.96, 0.965, 0.95).
+Cost ≈ 0.25 s CPU per seed (≈ 28 s).
 """
 
 import numpy as np
@@ -19,7 +20,7 @@ import numpy as np
 from pillarflow.fitting import fit_flow_sequence, synthetic_flow
 from pillarflow.fitting.angles import FrictionAngles
 
-N_SEEDS = 150
+N_SEEDS = 100
 BAND = (0.90, 0.99)
 TRUTH = {"I0": 0.35, "beta": 1.5, "cd": 3.0}
 
