@@ -19,8 +19,9 @@ when unweighted; the 95 % interval is a residual bootstrap (closed form, vectori
 
 The h_stop law is uncertain too (X ∝ 1/h_stop(θ) at the flow's slopes; the stopping data
 pin that combination of θ1, θ2, λ better than λ alone): on the ``reproduce --quick`` tables
-σ(b) = 0.0059 with it against 0.0034 from the flow scatter alone. With ``stopping`` (a stopping fit) the uncertainty of (θ1(0), θ2, λ)
-is propagated through both routes, as the flow fits do for θ1, θ2: the covariance adds
+σ(b) = 0.0059 with it against 0.0034 from the flow scatter alone. With ``stopping`` (a
+stopping fit) the uncertainty of (θ1(0), θ2, λ) is propagated through both routes, as the
+flow fits do for θ1, θ2: the covariance adds
 g Σ gᵀ (g = ∂b/∂(θ1(0), θ2, λ) by central differences of the closed-form refit), and every
 bootstrap resample recomputes X with its own law (a row of the stopping fit's bootstrap,
 else a Gaussian draw) before refitting b. α (the θ1(χ) slope) is not propagated: exact
