@@ -1,7 +1,7 @@
 """Exact positive root of the steady balance with inertial drag (numba kernel).
 
 In the variable x = I_b/I0 the balance tan θ − μ_b − βχhD − C_d χ D U²/(g cos θ) = 0
-(arXiv:2303.01617 Eq. 8) reads, with A = tan θ − μ1 − βχhD, Δμ = μ2 − μ1,
+(arXiv:2303.01617 Eq. 6) reads, with A = tan θ − μ1 − βχhD, Δμ = μ2 − μ1,
 U = I0 x / a, a = 5d/(2√(φ g h³ cos θ)) and k = C_d χ D I0² / (g cos θ a²):
 
 .. math:: f(x) = k x^3 + k x^2 + (\\Delta\\mu - A) x - A = 0 .

@@ -95,7 +95,7 @@ class Grains:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MuI:
-    """The μ(I) basal friction law (Jop, Forterre & Pouliquen 2006; paper Eq. 4).
+    """The μ(I) basal friction law (Jop, Forterre & Pouliquen 2006; paper Eq. 3).
 
     .. math:: \\mu_b(I) = \\tan\\theta_1 + \\frac{\\tan\\theta_2-\\tan\\theta_1}{1 + I_0/I}
 

@@ -1,6 +1,6 @@
 """Steady, uniform, depth-averaged flow through a forest (arXiv:2303.01617, Sec. III).
 
-The balance per unit bed area, divided by ρ g h cos θ (paper Eq. 8):
+The balance per unit bed area, divided by ρ g h cos θ (paper Eq. 6):
 
 .. math::
     \\tan\\theta - \\mu_b(I_b) - \\beta\\chi h D - C_d\\frac{\\chi D U^2}{g\\cos\\theta} = 0,
@@ -81,7 +81,7 @@ class SteadySolution:
         return STATE_NAMES[self.state_code]
 
     def residual(self) -> np.ndarray:
-        """Balance residual of Eq. 8 at every steady point (NaN elsewhere)."""
+        """Balance residual of Eq. 6 at every steady point (NaN elsewhere)."""
         return balance_residual(self.U_m_s, self.h_m, theta_rad=self.theta_rad,
                                 chi_m2=self.chi_m2, params=self.params,
                                 where=self.state_code == _cubic.STEADY, law=self.law)
@@ -97,7 +97,7 @@ def balance_residual(
     where: ArrayLike | None = None,
     law: Any = None,
 ) -> np.ndarray:
-    """Left-hand side of the dimensionless balance (paper Eq. 8), zero at steady state.
+    """Left-hand side of the dimensionless balance (paper Eq. 6), zero at steady state.
 
     .. math:: r = \\tan\\theta - \\mu_b(I_b) - \\beta\\chi h D
               - C_d\\chi D U^2/(g\\cos\\theta)
@@ -220,7 +220,7 @@ def closed_form_q_tilde(
     theta_rad: ArrayLike, h_m: ArrayLike, chi_m2: ArrayLike = 0.0, *,
     params: ModelParams = PAPER,
 ) -> np.ndarray:
-    """The paper's closed form for C_d = 0 (Eq. 7; Eq. 5 at χ = 0), for reference.
+    """The paper's closed form for C_d = 0 (Eq. 7; Eq. 4 at χ = 0), for reference.
 
     .. math:: \\tilde Q = \\frac{2I_0}{5}\\,
         \\frac{\\tan\\theta-\\tan\\theta_1-\\beta\\chi hD}

@@ -4,7 +4,7 @@
     \\mu_b(I_b) = \\mu_1 + \\frac{\\mu_2 - \\mu_1}{1 + I_0/I_b},\\qquad
     I_b = \\frac{5 |u| d}{2\\sqrt{\\phi g h^3 \\cos\\theta}}
 
-(Jop, Forterre & Pouliquen 2006; arXiv:2303.01617 Eq. 4; μ1 = tan θ1, μ2 = tan θ2). At rest
+(Jop, Forterre & Pouliquen 2006; arXiv:2303.01617 Eq. 3; μ1 = tan θ1, μ2 = tan θ2). At rest
 μ_s = μ1: a layer is held while its driving is below μ1 g h cos θ.
 
 The implicit friction speed is the positive root of a cubic (:func:`solve`), tried first by
@@ -180,7 +180,7 @@ class MuIFriction(FrictionLawBase):
     phi: float
 
     name = "mu_i"
-    title = "μ(I) of the paper (Eq. 4), basal I_b of a Bagnold profile"
+    title = "μ(I) of the paper (Eq. 3), basal I_b of a Bagnold profile"
     PARAMS = (
         Param("theta1_deg", "deg", "friction angle θ1, μ1 = tan θ1", FROM_MODEL, 0.0, 90.0,
               field="mu1", to_field=_tan_deg, from_field=_deg_atan,
@@ -233,7 +233,7 @@ class MuIFriction(FrictionLawBase):
 
     def steady_speed(self, theta_rad, h_m, chi_m2, *, pillar_diameter_m, beta, cd, g_m_s2):
         """Steady uniform speed and state: the exact positive root of the cubic of
-        :mod:`pillarflow._cubic` (paper Eq. 8; Eq. 7 at C_d = 0)."""
+        :mod:`pillarflow._cubic` (paper Eq. 6; Eq. 7 at C_d = 0)."""
         th, h, chi = (np.ascontiguousarray(a, dtype=float).reshape(-1) for a in
                       np.broadcast_arrays(*(np.asarray(x, dtype=float)
                                             for x in (theta_rad, h_m, chi_m2))))

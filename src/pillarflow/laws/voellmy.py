@@ -101,7 +101,7 @@ class VoellmyFriction(FrictionLawBase):
     def steady_speed(self, theta_rad, h_m, chi_m2, *, pillar_diameter_m, beta, cd, g_m_s2):
         """Steady uniform speed and state (codes of :data:`pillarflow.steady.STATE_NAMES`).
 
-        The balance tan θ − μ_eff − βχhD − C_d χ D U²/(g cos θ) = 0 (paper Eq. 8 with μ_b
+        The balance tan θ − μ_eff − βχhD − C_d χ D U²/(g cos θ) = 0 (paper Eq. 6 with μ_b
         replaced by μ_eff) is linear in U²:
 
         .. math:: U^2 = \\frac{\\cos\\theta\\,(\\tan\\theta - \\mu - \\beta\\chi h D)}

@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 
 
 def mu_of_i(inertial_number: ArrayLike, *, mu1: float, mu2: float, i0: float) -> np.ndarray:
-    """Friction coefficient of the μ(I) law (paper Eq. 4).
+    """Friction coefficient of the μ(I) law (paper Eq. 3).
 
     .. math:: \\mu(I) = \\mu_1 + \\frac{\\mu_2-\\mu_1}{1+I_0/I}
               = \\mu_1 + (\\mu_2-\\mu_1)\\frac{I}{I+I_0}
