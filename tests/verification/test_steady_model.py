@@ -1,7 +1,7 @@
 """Verification of the exact steady model against independent routes.
 
 Each reference below is written here from the paper's equations
-(arXiv:2303.01617: Eq. 4 μ(I), I_b of Sec. III, Eq. 5/7 closed forms, Eq. 8 balance),
+(arXiv:2303.01617: Eq. 3 μ(I), I_b of Sec. III, Eq. 4/7 closed forms, Eq. 6 balance),
 not taken from pillarflow.
 """
 
@@ -33,7 +33,7 @@ def paper_eq7_q_tilde(theta_deg, h_over_d, chi_per_cm2, beta=1.5, i0=I0):
 
 
 def scalar_balance(u, theta_deg, h_over_d, chi_per_cm2, beta, cd, i0=I0):
-    """Residual of Eq. 8 from scratch (no pillarflow)."""
+    """Residual of Eq. 6 from scratch (no pillarflow)."""
     th = math.radians(theta_deg)
     h = h_over_d * D_GRAIN
     chi = chi_per_cm2 * 1e4
