@@ -526,6 +526,23 @@ def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd
                 hn = 0.0
             mx = MX[r, i] - k * ((FX[1, r, i + 1] - FX[1, r, i]) + (FY[1, r + 1, i] - FY[1, r, i]))
             my = MY[r, i] - k * ((FX[2, r, i + 1] - FX[2, r, i]) + (FY[2, r + 1, i] - FY[2, r, i]))
+            if ho <= h_dry:
+                # a cell dry before the step takes no momentum through a locked face: no
+                # mass crosses it, and its centred pressure ½(P_L + P_R) is there to balance
+                # the held neighbour, not to push an empty cell (that momentum, divided by
+                # the few µm wetted from an open face, gave 2.5e3 m/s on the Norwegian path)
+                if i > 0 and INERT[r, i - 1] == 1:
+                    mx -= k * FX[1, r, i]
+                    my -= k * FX[2, r, i]
+                if i < nx - 1 and INERT[r, i + 1] == 1:
+                    mx += k * FX[1, r, i + 1]
+                    my += k * FX[2, r, i + 1]
+                if r > 0 and INERT[r - 1, i] == 1:
+                    mx -= k * FY[1, r, i]
+                    my -= k * FY[2, r, i]
+                if r < ny - 1 and INERT[r + 1, i] == 1:
+                    mx += k * FY[1, r + 1, i]
+                    my += k * FY[2, r + 1, i]
             H[r, i] = hn
             if hn <= h_dry:
                 MX[r, i] = 0.0
