@@ -33,7 +33,13 @@ exactly (``ForestDrag(beta=0, cd=1, h_cap_m=H)`` and n_b D = cResH/H per cell: �
 Usage::
 
     nice -n 10 .venv/bin/python benchmarks/avaframe_compare.py [--avaframe-python PATH]
-        [--out DIR] [--store] [--stored] [--json]
+        [--out DIR] [--store] [--stored] [--order {1,2}] [--grid-dx-m DX ...] [--json]
+
+``--order 2`` runs pillarflow's terrain solver at second order (MUSCL + Heun,
+``run_terrain(order=2)``). ``pillarflow simulate terrain`` has no order flag and a case file
+does not record one, so at order 2 the CLI runs are replaced by ``run_case`` in this process
+with the same case and a solver that passes ``order=2`` to ``run_terrain`` (same products,
+same rasters read back).
 
 Without AvaFrame (no interpreter that imports ``avaframe``) it prints why and exits 0, unless
 ``--stored`` is given: then pillarflow runs and is compared with the AvaFrame results stored in
@@ -227,8 +233,58 @@ def write_inputs(work: Path, dem_path: Path) -> dict[str, Path]:
     return paths
 
 
+def solver_with_order(order: int):
+    """A ``run_case`` solver: :func:`pillarflow.terrain.pipeline.solve` with ``order`` passed
+    to ``run_terrain`` (the CLI and the case file have no order)."""
+    import functools
+
+    from pillarflow.terrain import pipeline
+    from pillarflow.terrain import solver as terrain_solver
+
+    def solve(case, inputs, **kwargs):
+        plain = terrain_solver.run_terrain
+        terrain_solver.run_terrain = functools.partial(plain, order=order)
+        try:
+            return pipeline.solve(case, inputs, **kwargs)
+        finally:
+            terrain_solver.run_terrain = plain
+
+    return solve
+
+
+def run_pillarflow_case(work: Path, name: str, dem: Path, inputs: dict, topo: str,
+                        forest: str | None, order: int) -> dict:
+    """The CLI run of :func:`run_pillarflow_cli` as ``run_case`` in this process, at
+    ``order``; the case's parameters are the CLI's."""
+    from pillarflow.terrain import TerrainCase, run_case
+
+    out = work / f"pf_{name}"
+    if out.exists():
+        shutil.rmtree(out)
+    kw = {}
+    if forest is not None:
+        kw = {"forest_mask": str(inputs["forest_mask"]), "stems_per_ha": FOREST_STEMS_PER_HA,
+              "tree_diameter_m": FOREST_D_M, "forest_drag": forest}
+    case = TerrainCase(dem=str(dem), release=str(inputs["release"]), friction="voellmy",
+                       friction_params={"mu": MU, "xi_m_s2": XI_M_S2},
+                       flow_density_kg_m3=RHO_KG_M3, t_end_s=T_END_S[topo],
+                       ke_stop_fraction=0.01, **kw)
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    run = run_case(case, out, progress=None, maps=False, solver=solver_with_order(order))
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    summary = run.summary
+    ppr, grid = read_grid(out / "peak_pressure_kPa.asc")
+    pfv, _ = read_grid(out / "peak_speed_m_s.asc")
+    pft, _ = read_grid(out / "peak_thickness_m.asc")
+    return {"command": f"run_case(TerrainCase(..., forest_drag={forest!r}), solver=order "
+                       f"{order})", "summary": summary, "process_wall_s": wall,
+            "process_cpu_s": cpu, "ppr": ppr, "pfv": pfv, "pft": pft, "grid": grid}
+
+
 def run_pillarflow_cli(work: Path, name: str, dem: Path, inputs: dict, topo: str,
-                       forest: str | None) -> dict:
+                       forest: str | None, order: int = 1) -> dict:
+    if order != 1:
+        return run_pillarflow_case(work, name, dem, inputs, topo, forest, order)
     out = work / f"pf_{name}"
     if out.exists():
         shutil.rmtree(out)
@@ -256,7 +312,7 @@ def run_pillarflow_cli(work: Path, name: str, dem: Path, inputs: dict, topo: str
             "grid": grid}
 
 
-def run_pillarflow_emulation(dem: Path, inputs: dict, topo: str) -> dict:
+def run_pillarflow_emulation(dem: Path, inputs: dict, topo: str, order: int = 1) -> dict:
     """AvaFrame's τ_res = ρ cResH |u|² in the forest, exactly for h ≥ EMULATION_H_CAP_M:
     ForestDrag(β = 0, C_d = 1, h_cap = H) with n_b D = n D cos θ = cResH / H per cell."""
     from pillarflow.terrain import ForestDrag, run_terrain
@@ -273,7 +329,7 @@ def run_pillarflow_emulation(dem: Path, inputs: dict, topo: str) -> dict:
     res = run_terrain(z, grid.cell_size_m, rel, friction=VoellmyFriction(mu_coulomb=MU,
                       xi_m_s2=XI_M_S2), forest_nd_per_m=nd_map, drag=drag,
                       density_kg_m3=RHO_KG_M3, t_end_s=T_END_S[topo], ke_stop_fraction=0.01,
-                      progress=False, snapshot_every_s=None)
+                      progress=False, snapshot_every_s=None, order=order)
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     summary = {"wall_s": res.wall_s, "t_stop_s": res.t_stop_s,
                "mass_balance_rel_error": res.mass_balance_rel_error,
@@ -304,7 +360,7 @@ def generated_elevation(topo: str, x_m: np.ndarray) -> np.ndarray:
     return np.where(arc, r - np.sqrt(np.abs(r**2 - (x1 + xc - x_m) ** 2)), z)
 
 
-def grid_study(log) -> dict:
+def grid_study(log, order: int = 1, dx_list=REFINED_DX_M) -> dict:
     """pillarflow on the bare cases at 5, 2.5 and 1.25 m (cells tiling the 5 m cells, the
     release exactly the same area), through the API in this process (after a warm-up):
     footprint metrics and the solver's wall and CPU time."""
@@ -315,7 +371,7 @@ def grid_study(log) -> dict:
     out: dict = {}
     friction = VoellmyFriction(mu_coulomb=MU, xi_m_s2=XI_M_S2)
     for topo in TOPO:
-        for dx in REFINED_DX_M:
+        for dx in dx_list:
             x_end, y_end = TOPO[topo]["xEnd"], TOPO[topo]["yEnd"]
             grid = Grid(nrows=int(round((y_end + DX_M) / dx)),
                         ncols=int(round((x_end + DX_M) / dx)), cell_size_m=dx,
@@ -327,10 +383,10 @@ def grid_study(log) -> dict:
             wall0, cpu0 = time.perf_counter(), time.process_time()
             res = run_terrain(z, dx, rel, friction=friction, density_kg_m3=RHO_KG_M3,
                               t_end_s=T_END_S[topo], ke_stop_fraction=0.01, progress=False,
-                              snapshot_every_s=None)
+                              snapshot_every_s=None, order=order)
             wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
             m = footprint(res.peak_pressure_kPa, res.peak_speed_m_s, grid)
-            m.update(solver_wall_s=res.wall_s, call_wall_s=wall, call_cpu_s=cpu,
+            m.update(order=order, solver_wall_s=res.wall_s, call_wall_s=wall, call_cpu_s=cpu,
                      t_stop_s=res.t_stop_s, n_steps=res.n_steps,
                      released_volume_m3=res.released_volume_m3,
                      mass_balance_rel_error=res.mass_balance_rel_error,
@@ -339,7 +395,8 @@ def grid_study(log) -> dict:
     return out
 
 
-def time_hs_bare(work: Path, dem: Path, inputs: dict, log, repeats: int = 3) -> dict:
+def time_hs_bare(work: Path, dem: Path, inputs: dict, log, repeats: int = 3,
+                 order: int = 1) -> dict:
     """The hockey stick, bare, timed in this process after the warm-ups: ``run_case`` (files
     in, products out, no maps: the counterpart of AvaFrame's ``com1DFAMain``) and
     ``run_terrain`` (the solver); the least wall and CPU time of ``repeats`` runs each."""
@@ -359,23 +416,24 @@ def time_hs_bare(work: Path, dem: Path, inputs: dict, log, repeats: int = 3) -> 
         if out.exists():
             shutil.rmtree(out)
         w0, c0 = time.perf_counter(), time.process_time()
-        run_case(case, out, progress=None, maps=False)
+        run_case(case, out, progress=None, maps=False,
+                 solver=None if order == 1 else solver_with_order(order))
         rows["run_case_wall_s"].append(time.perf_counter() - w0)
         rows["run_case_cpu_s"].append(time.process_time() - c0)
         w0, c0 = time.perf_counter(), time.process_time()
         res = run_terrain(z, grid.cell_size_m, rel, friction=VoellmyFriction(
             mu_coulomb=MU, xi_m_s2=XI_M_S2), density_kg_m3=RHO_KG_M3,
-            t_end_s=T_END_S["HS"], progress=False, snapshot_every_s=None)
+            t_end_s=T_END_S["HS"], progress=False, snapshot_every_s=None, order=order)
         rows["run_terrain_wall_s"].append(time.perf_counter() - w0)
         rows["run_terrain_cpu_s"].append(time.process_time() - c0)
         rows["solver_wall_s"].append(res.wall_s)
     best = {k: min(v) for k, v in rows.items()}
-    best.update(repeats=repeats, cell_updates=res.cell_updates, n_steps=res.n_steps,
+    best.update(order=order, repeats=repeats, cell_updates=res.cell_updates, n_steps=res.n_steps,
                 cell_updates_per_s=res.cell_updates_per_s, all=rows)
     return best
 
 
-def warm_up_in_process() -> None:
+def warm_up_in_process(order: int = 1) -> None:
     """Compile (or load from numba's cache) the terrain kernels in this process."""
     from pillarflow.terrain import ForestDrag, run_terrain
     from pillarflow.transient.friction import VoellmyFriction
@@ -386,7 +444,7 @@ def warm_up_in_process() -> None:
     for nd, drag in ((None, "paper"), (0.01, ForestDrag(beta=0.0, cd=1.0, h_cap_m=0.005))):
         run_terrain(z, DX_M, rel, friction=VoellmyFriction(mu_coulomb=MU, xi_m_s2=XI_M_S2),
                     forest_nd_per_m=nd, drag=drag, t_end_s=2.0, progress=False,
-                    snapshot_every_s=None)
+                    snapshot_every_s=None, order=order)
 
 
 # ---------------------------------------------------------------- drag-law mapping
@@ -503,8 +561,19 @@ def main(argv: list[str] | None = None) -> int:
                          "avaframe_compare and the maps into docs/img/terrain")
     ap.add_argument("--stored", action="store_true",
                     help="compare with the stored AvaFrame results instead of running it")
+    ap.add_argument("--order", type=int, choices=(1, 2), default=1,
+                    help="order of pillarflow's terrain scheme (2: MUSCL + Heun; default 1)")
+    ap.add_argument("--grid-dx-m", type=float, nargs="+", default=list(REFINED_DX_M),
+                    metavar="DX", help="cell sizes of pillarflow's grid study [m] (default "
+                                       "5 2.5 1.25; each must tile the 5 m cells)")
     ap.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     args = ap.parse_args(argv)
+    bad = [d for d in args.grid_dx_m if not (d > 0 and abs(DX_M / d - round(DX_M / d)) < 1e-9)]
+    if bad:
+        print(f"avaframe_compare: --grid-dx-m = {bad[0]!r}; valid: positive, 5 m / DX an "
+              f"integer (5, 2.5, 1.25, ...)", file=sys.stderr)
+        return 2
+    order = args.order
 
     reason = None if args.stored else avaframe_available(args.avaframe_python)
     if reason is not None:
@@ -557,23 +626,23 @@ def main(argv: list[str] | None = None) -> int:
         d.mkdir(exist_ok=True)
         inputs[topo] = write_inputs(d, dem_for[topo])
     print("pillarflow warm-up (compiles or loads the numba kernels) ...", file=log, flush=True)
-    run_pillarflow_cli(work, "warmup", dem_for["IP"], inputs["IP"], "IP", None)
-    warm_up_in_process()
+    run_pillarflow_cli(work, "warmup", dem_for["IP"], inputs["IP"], "IP", None, order)
+    warm_up_in_process(order)
     dem_check = {}
     for topo, dem in dem_for.items():
         z_file, g_file = read_grid(dem)
         xx, _ = np.meshgrid(g_file.x_centres_m(), g_file.y_centres_m())
         dem_check[topo] = float(np.abs(generated_elevation(topo, xx) - z_file).max())
-    study = grid_study(log)
-    timing = time_hs_bare(work, dem_for["HS"], inputs["HS"], log)
+    study = grid_study(log, order, tuple(args.grid_dx_m))
+    timing = time_hs_bare(work, dem_for["HS"], inputs["HS"], log, order=order)
     pf = {}
     for name, topo, forest in PF_RUNS:
         print(f"pillarflow simulate terrain: {name} ...", file=log, flush=True)
         if forest == "emulate":
-            pf[name] = run_pillarflow_emulation(dem_for[topo], inputs[topo], topo)
+            pf[name] = run_pillarflow_emulation(dem_for[topo], inputs[topo], topo, order)
         else:
             pf[name] = run_pillarflow_cli(work, name, dem_for[topo], inputs[topo], topo,
-                                          forest)
+                                          forest, order)
         pf[name]["metrics"] = footprint(pf[name]["ppr"], pf[name]["pfv"], pf[name]["grid"])
     load1 = os.getloadavg()
 
@@ -605,7 +674,7 @@ def main(argv: list[str] | None = None) -> int:
         row["speedup_process_wall"] = (ava[a_name]["process_wall_s"]
                                        / pf[p_name]["process_wall_s"])
         table.append(row)
-    if "hs_bare_2.5m" in ava:
+    if "hs_bare_2.5m" in ava and "HS_2.5m" in study:
         am, pm = ava["hs_bare_2.5m"]["metrics"], study["HS_2.5m"]
         table.append({"case": "hockey stick, bare, 2.5 m cells (AvaFrame's terrain 1.25 m "
                               "up-slope, see the docs)", "avaframe_run": "hs_bare_2.5m",
@@ -637,6 +706,7 @@ def main(argv: list[str] | None = None) -> int:
                            "process_cpu_s": v["process_cpu_s"], "command": v["command"]}
                        for k, v in pf.items()},
         "comparison": table, "forest_entry_drag": entry, "stored": args.stored,
+        "pillarflow_order": order,
         "pillarflow_grid_study": study,
         "timing_hs_bare": timing, "pillarflow_source": pillarflow_source(),
         "dem_formula_max_abs_diff_m": dem_check,
@@ -644,13 +714,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.store and not args.stored:
         store_avaframe(ava, ava_rasters, STORED)
     if args.store:
+        suffix = "" if order == 1 else f"_order{order}"  # order 1 keeps the original names
         IMG.mkdir(parents=True, exist_ok=True)
         g_ip, g_hs = pf["ip_bare"]["grid"], pf["hs_bare"]["grid"]
         draw_maps([("AvaFrame com1DFA, inclined plane, t = 20 s", ava_rasters["ip_bare"][0],
                     "pillarflow, inclined plane, t = 20 s", pf["ip_bare"]["ppr"], g_ip, False),
                    ("AvaFrame com1DFA, hockey stick, bare", ava_rasters["hs_bare"][0],
                     "pillarflow, hockey stick, bare", pf["hs_bare"]["ppr"], g_hs, False)],
-                  IMG / "avaframe_compare_bare.png")
+                  IMG / f"avaframe_compare_bare{suffix}.png")
         draw_maps([("AvaFrame, forest: cResH drag only", ava_rasters["hs_forest_dragonly"][0],
                     "pillarflow, forest: cResH drag emulated",
                     pf["hs_forest_emulate_cresh"]["ppr"], g_hs, True),
@@ -661,8 +732,9 @@ def main(argv: list[str] | None = None) -> int:
                    ("pillarflow, forest: avaframe preset", pf["hs_forest_avaframe_preset"]["ppr"],
                     "pillarflow, forest: mot-voellmy preset",
                     pf["hs_forest_mot_voellmy"]["ppr"], g_hs, True)],
-                  IMG / "avaframe_compare_forest.png")
-        (STORED / "comparison.json").write_text(json.dumps(doc, indent=1, default=float))
+                  IMG / f"avaframe_compare_forest{suffix}.png")
+        (STORED / f"comparison{suffix}.json").write_text(json.dumps(doc, indent=1,
+                                                                    default=float))
     if args.json:
         print(json.dumps(doc, default=float))
     else:
