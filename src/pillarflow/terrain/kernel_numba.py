@@ -28,7 +28,8 @@ count):
    pressure T ½(P_L + P_R)); every other face gets the HLL flux (Davis speeds
    u ∓ √(g c³ T_nn H), T_nn of each cell); the domain edge lets mass out, never in;
 3. update: a held cell whose four faces are locked keeps its state bitwise; every other
-   cell takes the explicit flux update, gravity −g c² H ∇z with the new H, then the
+   cell takes the explicit flux update, the bed reaction −c² H (g + u·∇∇z·u)₊ ∇z with the
+   new H (hydrostatic plus centripetal, :func:`_bed_curvature`), then the
    implicit friction and drag (backward Euler on the tangent speed: stops, never
    reverses), the front-speed cap of thin cells (:data:`H_THIN_M`), detrainment and
    breakage, and its peaks, arrival time, energies and CFL rate.
@@ -458,6 +459,27 @@ def _raster_voellmy_speed(h, m, dt, gc, g, mu_c, xi_c, chid, beta, cde):
 
 
 @njit(inline="always", **_JIT)
+def _bed_curvature(px, py, r, i, ny, nx, dx, a, b):
+    """(a, b)·(∇∇z)·(a, b) with the Hessian of z from differences of the slopes p = ∇z
+    (centred, one-sided on the domain edge). With (a, b) = u_H it is the vertical
+    acceleration u_H·(∇∇z)·u_H that the bed imposes on a flow following it: a point mass
+    on z(x, y) obeys du_H/dt = −c² (g + u_H·(∇∇z)·u_H) ∇z (normal reaction only), which
+    conserves ½|u|² + g z."""
+    il = max(i - 1, 0)
+    ih = min(i + 1, nx - 1)
+    rl = max(r - 1, 0)
+    rh = min(r + 1, ny - 1)
+    zxx = (px[r, ih] - px[r, il]) / ((ih - il) * dx) if ih > il else 0.0
+    zyy = (py[rh, i] - py[rl, i]) / ((rh - rl) * dx) if rh > rl else 0.0
+    zxy = 0.0
+    if ih > il:
+        zxy += 0.5 * (py[r, ih] - py[r, il]) / ((ih - il) * dx)
+    if rh > rl:
+        zxy += 0.5 * (px[rh, i] - px[rl, i]) / ((rh - rl) * dx)
+    return a * a * zxx + 2.0 * a * b * zxy + b * b * zyy
+
+
+@njit(inline="always", **_JIT)
 def _front_speed_cap(U, V, CX, CY, r, i, ny, nx, gdt):
     """Largest horizontal speed a thin cell may take (the old state's U, V, CX, CY): its own
     speed plus one step of gravity, or the Ritter front speed |u| + 2c of a neighbour."""
@@ -550,7 +572,11 @@ def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd
                 if book and c * hn > hmax[r, i]:
                     hmax[r, i] = c * hn
                 continue
-            gc2h = g * c * c * hn
+            # bed reaction: hydrostatic g plus the centripetal u_H·(∇∇z)·u_H that keeps the
+            # flow on a curved bed (without it a frictionless flow lost ~23 % of its energy
+            # through a 30°→0° bend); never a pull (a flow leaving a crest keeps 0)
+            lam = g + _bed_curvature(px, py, r, i, ny, nx, dx, mx, my) / (hn * hn)
+            gc2h = c * c * hn * lam if lam > 0.0 else 0.0
             mx -= dt * gc2h * px[r, i]
             my -= dt * gc2h * py[r, i]
             q2 = mx * mx + my * my

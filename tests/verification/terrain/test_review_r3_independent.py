@@ -129,3 +129,33 @@ def test_no_speed_above_free_fall_without_the_thin_front_cap(monkeypatch):
     bound = math.sqrt(2 * G * (z[rel > 0].max() - z.min()))
     assert 10.0 < res.max_speed_m_s < 0.5 * bound
     assert res.mass_balance_rel_error < 1e-12
+
+
+def bend_profile(x, x1=200.0, radius=100.0, theta_deg=30.0):
+    """A slope, a circular (concave) arc of ``radius`` [m] tangent to it at x1, then flat."""
+    theta = math.radians(theta_deg)
+    x2 = x1 + radius * math.sin(theta)
+    arc = radius - np.sqrt(np.maximum(radius**2 - (x - x2) ** 2, 0.0))
+    z1 = radius - math.sqrt(radius**2 - (x1 - x2) ** 2)
+    return np.where(x < x1, (x1 - x) * math.tan(theta) + z1, np.where(x < x2, arc, 0.0)), x2
+
+
+def test_frictionless_flow_keeps_its_energy_through_a_concave_bend():
+    # energy conservation of a frictionless layer, ½|u|² + g z + ½ g h (per unit bed mass):
+    # through a 30° -> 0° arc of radius 100 m the bed reaction must include the centripetal
+    # u·(∇∇z)·u; with the hydrostatic reaction alone 23 % of the energy was lost (E1/E0 =
+    # 0.770, 0.768, 0.767 at dx = 2, 1, 0.5 m: a missing term, not grid error; the point
+    # mass loses sin²30° = 25 %). Measured after the fix: 1.0058, 1.0027, 1.0013.
+    dx = 2.0
+    x = (np.arange(300) + 0.5) * dx
+    z1, x2 = bend_profile(x)
+    z = np.tile(z1, (3, 1))
+    h0 = np.where((x > 20.0) & (x < 60.0), 0.5, 0.0)
+    res = run_terrain(z, dx, np.tile(h0, (3, 1)), friction=make_law("coulomb", delta_deg=0.0),
+                      t_end_s=12.0, ke_stop_fraction=0.0, snapshot_every_s=None)
+    c = res.cos_theta[1]
+    h, s = res.final_thickness_m[1], res.final_speed_m_s[1]
+    assert np.all(h[x < x2] < 1e-3)  # the layer is past the bend
+    e0 = np.sum(h0 / c * G * z1 + 0.5 * G * h0 * h0)
+    e1 = np.sum(h / c * (0.5 * s * s + G * z1) + 0.5 * G * h * h)
+    assert abs(e1 / e0 - 1.0) < 0.01, e1 / e0
