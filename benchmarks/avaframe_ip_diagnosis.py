@@ -14,14 +14,16 @@ comes from"), on the cases of ``benchmarks/avaframe_compare.py`` (same DEM, rele
 3. The Voellmy case of the comparison (t = 20 s): AvaFrame at dt = 0.1 s and 0.01 s,
    pillarflow at order 1 and 2 (5 and 1.25 m); runout, area, peak speed; the same with a
    peak-thickness floor added to the 1 kPa criterion; the mass distribution along x at
-   t = 20 s (centre, standard deviation, quantiles).
+   t = 20 s (centre, standard deviation, quantiles); AvaFrame with five times the particles.
+4. AvaFrame's start-up in the Coulomb limit with ``viscOption = 0`` and ``sphOption = 2``,
+   and the hockey stick at dt = 0.01 s.
 
 Usage::
 
     nice -n 10 .venv/bin/python benchmarks/avaframe_ip_diagnosis.py [--avaframe-python PATH]
         [--out FILE.json]
 
-About 1–2 min of CPU (six short AvaFrame runs, eight pillarflow runs). Without AvaFrame it
+About 1–2 min of CPU (nine short AvaFrame runs, eight pillarflow runs). Without AvaFrame it
 says so on stderr and exits 0.
 """
 
@@ -77,19 +79,29 @@ def footprints(ppr, pfv, pft, grid) -> dict:
 
 
 def avaframe_case(python: Path, work: Path, name: str, xi: float, t_end: float,
-                  dt: float) -> dict:
+                  dt: float, extra: dict | None = None, times_s: tuple = ()) -> dict:
+    """One AvaFrame IP run; its footprint, its mass distribution at t_end and, at
+    ``times_s``, the mass centre and the mass-weighted mean speed (FT, FV fields)."""
     xi0, t0 = ac.XI_M_S2, ac.T_END_S["IP"]
     ac.XI_M_S2, ac.T_END_S["IP"] = xi, t_end
+    steps_s = sorted({0.0, *times_s, t_end})
     try:
         meta = ac.run_avaframe(python, work, name, "IP", False,
-                               {"dt": dt, "resType": "ppr|pft|pfv|FT",
-                                "tSteps": f"0|{t_end:g}"}, ac.DX_M)
+                               {"dt": dt, "resType": "ppr|pft|pfv|FT|FV",
+                                "tSteps": "|".join(f"{t:g}" for t in steps_s),
+                                **(extra or {})}, ac.DX_M)
     finally:
         ac.XI_M_S2, ac.T_END_S["IP"] = xi0, t0
     peak = Path(meta["peak_files"]["ppr"]).parent
     steps = peak / "timeSteps"
     h0, grid = ac.read_grid(sorted(steps.glob("*_FT_t0.00.asc"))[0])
     h1, _ = ac.read_grid(sorted(steps.glob(f"*_FT_t{t_end:.2f}.asc"))[0])
+    series = []
+    for t in times_s:
+        h, _ = ac.read_grid(sorted(steps.glob(f"*_FT_t{t:.2f}.asc"))[0])
+        u, _ = ac.read_grid(sorted(steps.glob(f"*_FV_t{t:.2f}.asc"))[0])
+        series.append({"t_s": t, "x_centre_m": distribution(h, grid)["x_centre_m"],
+                       "mean_speed_m_s": float((h * u).sum() / h.sum())})
     ppr, _ = ac.read_grid(Path(meta["peak_files"]["ppr"]))
     pfv, _ = ac.read_grid(Path(meta["peak_files"]["pfv"]))
     pft, _ = ac.read_grid(Path(meta["peak_files"]["pft"]))
@@ -97,6 +109,7 @@ def avaframe_case(python: Path, work: Path, name: str, xi: float, t_end: float,
             "particles": meta.get("particles"), "cpu_s": meta.get("cpu_s"),
             "released_mass_kg_t0_field": distribution(h0, grid)["mass_kg"],
             "released_mass_kg_log": meta.get("released_mass_kg"),
+            "settings": extra or {}, "series": series,
             "at_t": distribution(h1, grid), "footprint": footprints(ppr, pfv, pft, grid)}
 
 
@@ -143,16 +156,37 @@ def main(argv: list[str] | None = None) -> int:
         for key, xi, t_end in (("coulomb_limit_t10s", 1e7, 10.0), ("voellmy_t20s", ac.XI_M_S2,
                                                                    20.0)):
             runs = doc[key]["runs"]
+            series = (1.0, 2.0, 5.0) if xi > 1e6 else ()
             for dt in (0.1, 0.01):
                 name = f"{key}_dt{dt:g}"
                 print(f"AvaFrame {name} ...", file=sys.stderr, flush=True)
                 runs[f"avaframe_dt{dt:g}s"] = avaframe_case(args.avaframe_python, work, name,
-                                                            xi, t_end, dt)
+                                                            xi, t_end, dt, times_s=series)
             for order in (1, 2):
                 for dx in (5.0, 1.25):
                     print(f"pillarflow {key} order {order} {dx} m ...", file=sys.stderr,
                           flush=True)
                     runs[f"pillarflow_o{order}_{dx:g}m"] = pillarflow_case(xi, t_end, order, dx)
+        # AvaFrame variants: the start-up lag without artificial viscosity and with the
+        # other SPH gradient (Coulomb limit, to t = 2 s); five times the particles (Voellmy)
+        lag = doc["coulomb_limit_t10s"]["variants_t2s"] = {}
+        for tag, extra in (("viscOption0", {"viscOption": 0}), ("sphOption2", {"sphOption": 2})):
+            print(f"AvaFrame coulomb {tag} ...", file=sys.stderr, flush=True)
+            lag[tag] = avaframe_case(args.avaframe_python, work, f"lag_{tag}", 1e7, 2.0, 0.1,
+                                     extra, times_s=(1.0,))["series"]
+        print("AvaFrame voellmy deltaTh 0.05 ...", file=sys.stderr, flush=True)
+        doc["voellmy_t20s"]["runs"]["avaframe_dt0.1s_deltaTh0.05"] = avaframe_case(
+            args.avaframe_python, work, "voellmy_dth", ac.XI_M_S2, 20.0, 0.1,
+            {"deltaTh": 0.05})
+        # the hockey stick (it stops) at dt = 0.01 s: how much the time step moves it
+        print("AvaFrame HS bare dt 0.01 ...", file=sys.stderr, flush=True)
+        meta = ac.run_avaframe(args.avaframe_python, work, "hs_bare_dt001", "HS", False,
+                               {"dt": 0.01}, ac.DX_M)
+        ppr, grid = ac.read_grid(Path(meta["peak_files"]["ppr"]))
+        pfv, _ = ac.read_grid(Path(meta["peak_files"]["pfv"]))
+        doc["hs_bare_avaframe_dt0.01s"] = {**ac.footprint(ppr, pfv, grid),
+                                           "t_stop_s": meta.get("t_stop_s"),
+                                           "cpu_s": meta.get("cpu_s")}
     text = json.dumps(doc, indent=1, default=float)
     if args.out is not None:
         args.out.write_text(text)
