@@ -296,3 +296,25 @@ def test_forest_inputs_and_a_polygon_release(tmp_path, capsys, forest):
     # three by three cells of 10 m, 1.5 m thick, on a 31° slope (A_bed = dx²/cos θ)
     cos = 1.0 / math.sqrt(1.0 + 0.6**2)
     assert doc["released_volume_m3"] == pytest.approx(9 * 100.0 * 1.5 / cos, rel=1e-9)
+
+
+def test_order_two_from_the_command_line_and_the_case_file(demo_run, tmp_path, capsys):
+    """--order 2 reaches the solver (another result than order 1, mass still to round-off),
+    is recorded in case.toml and re-runs from it; a third order is refused."""
+    code, stdout, _, out = demo_run
+    assert code == 0 and "order = 1" in (out / "case.toml").read_text()
+    two = tmp_path / "two"
+    assert main([*DEMO, "--order", "2", "--out", str(two), "--no-maps", "--json"]) == 0
+    doc2 = json.loads(capsys.readouterr().out)
+    doc1 = json.loads(stdout)
+    assert doc2["max_speed_m_s"] != doc1["max_speed_m_s"]
+    assert abs(doc2["mass_balance_rel_error"]) < 1e-12
+    assert "order = 2" in (two / "case.toml").read_text()
+    again = tmp_path / "again"
+    assert main(["simulate", "terrain", "--case", str(two / "case.toml"), "--out", str(again),
+                 "--no-maps", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["max_speed_m_s"] == doc2["max_speed_m_s"]
+    with pytest.raises(SystemExit) as exc:  # an argparse refusal: one line, exit 2
+        main([*DEMO, "--order", "3", "--out", str(tmp_path / "three")])
+    assert exc.value.code == 2 and not (tmp_path / "three").exists()
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1

@@ -41,7 +41,7 @@ _CASE_FLAGS = ("dem", "dem_nodata", "dem_nodata_outside", "release", "release_th
                "mu_raster", "xi_raster", "flow_density_kg_m3", "t_end_s", "ke_stop_fraction",
                "breakage_modulus_of_rupture_pa", "detrainment_k_pa", "resample", "path_line",
                "path_half_width_m",
-               "pressure_threshold_kPa", "snapshot_every_s")
+               "pressure_threshold_kPa", "snapshot_every_s", "order")
 
 
 def friction_laws() -> dict[str, tuple[tuple[str, str], ...]]:
@@ -154,6 +154,10 @@ def add_terrain_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentPars
                    help="flow density ρ [kg/m³] (default 200)")
     r.add_argument("--t-end-s", type=float, default=None,
                    help="longest simulated time [s] (default 400)")
+    r.add_argument("--order", type=int, choices=(1, 2), default=None,
+                   help="order of the finite-volume scheme: 1 (HLL, forward Euler; the "
+                   "default) or 2 (MUSCL minmod + Heun, about 3x the cost, less numerical "
+                   "diffusion: docs/terrain_avaframe.md)")
     r.add_argument("--ke-stop-fraction", type=float, default=None,
                    help="stop when the kinetic energy falls below this fraction of its peak "
                    "(default 0.01)")

@@ -103,6 +103,7 @@ class TerrainCase:
     pressure_threshold_kPa: float = 1.0
     snapshot_every_s: float = 10.0
     cfl: float | None = None
+    order: int | None = None
     h_dry_m: float | None = None
     arrival_thickness_m: float | None = None
     g_m_s2: float | None = None
@@ -131,6 +132,10 @@ class TerrainCase:
             v = getattr(self, name)
             if v is not None:
                 _positive(name, v)
+        if self.order is not None and (isinstance(self.order, bool)
+                                       or self.order not in (1, 2)):
+            raise ParameterError(f"order = {self.order!r} is not valid; valid choices: 1 "
+                                 "(first order), 2 (MUSCL + Heun)")
         self._check_forest_combination()
         return self
 

@@ -111,7 +111,7 @@ def make_friction_law(name: str, params: dict[str, float]) -> Any:
     return make_friction(name, PAPER, **{mapping[k]: v for k, v in params.items()})
 
 
-SOLVER_KEYS = ("cfl", "h_dry_m", "arrival_thickness_m", "g_m_s2")
+SOLVER_KEYS = ("cfl", "order", "h_dry_m", "arrival_thickness_m", "g_m_s2")
 """Numerical parameters of :func:`run_terrain` a case records (None: the solver's default)."""
 
 
@@ -122,7 +122,11 @@ def with_solver_defaults(case: TerrainCase) -> TerrainCase:
     from .solver import run_terrain
 
     sig = inspect.signature(run_terrain).parameters
-    return replace(case, **{k: float(sig[k].default) for k in SOLVER_KEYS
+    def default(k: str) -> float | int:
+        v = sig[k].default
+        return int(v) if k == "order" else float(v)
+
+    return replace(case, **{k: default(k) for k in SOLVER_KEYS
                             if getattr(case, k) is None and k in sig})
 
 
