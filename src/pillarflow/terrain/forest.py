@@ -66,10 +66,17 @@ AVAFRAME_CW = 0.5
 AVAFRAME_H_RES_M = 10.0
 AVAFRAME_DRAG = ForestDrag(beta=0.0, cd=0.5 * AVAFRAME_CW, h_cap_m=AVAFRAME_H_RES_M,
                            name="avaframe")
-"""AvaFrame com1DFA's resistance areas as we read its documentation: a lumped drag
+"""The resistance-area drag of AvaFrame com1DFA's documentation before version 2.1: a lumped
 τ_res/ρ = cRes·min(h, hRes)·|u|² with cRes = ½ c_w n D (c_w = 0.5, hRes = 10 m), i.e. no
-h² term: β = 0, C_d = ½ c_w, h_cap = hRes. Give n D from the mask (AvaFrame's own values
-for the mask's stems are user inputs of the comparison)."""
+h² term: β = 0, C_d = ½ c_w, h_cap = hRes; n D from the forest map.
+
+AvaFrame 2.1 (``com1DFACfg.ini``, ``ResistanceModel = default``) applies instead
+τ_res = ρ cResH |u|² with cResH = 0.01, independent of h, n and D, only where
+6 < |u| < 40 m/s and 0.6 < h < 10 m, with detrainment (K = 5) below those thresholds. That
+form is emulated exactly for the side-by-side comparison with
+``ForestDrag(beta=0, cd=1, h_cap_m=h_c)`` and n D = cResH/(h_c cos θ) over the resistance
+area (``benchmarks/avaframe_compare.py``, ``docs/terrain_avaframe.md``); for the forest of
+that comparison this preset's drag is about 0.14 × AvaFrame 2.1's."""
 
 DRAG_PRESETS = {d.name: d for d in (PAPER_DRAG, MOT_VOELLMY_DRAG, AVAFRAME_DRAG)}
 
