@@ -71,7 +71,10 @@ H_THIN_M = 0.01
 the first-order update can give a cell that is just being wetted a momentum out of all
 proportion to its mass (a speed of 10⁴ m/s once on the Norwegian path with μ(I), whose
 friction does not grow with the speed at small h); a front cannot outrun the Ritter speed
-|u| + 2c of the flow that feeds it."""
+|u| + 2c of the flow that feeds it. The cause of those speeds was a dry cell taking the
+centred pressure of a locked face as momentum (fixed in :func:`_update`); since then the cap
+hardly acts (the largest speeds on the Norwegian paths are the same without it) and stays
+as a guard."""
 
 # rows of the per-row reduction array
 R_RATE, R_KE, R_EBED, R_EFOR, R_OUT, R_WLO, R_WHI, R_DET, R_SB, R_SF, R_SD = range(11)
