@@ -159,3 +159,24 @@ def test_frictionless_flow_keeps_its_energy_through_a_concave_bend():
     e0 = np.sum(h0 / c * G * z1 + 0.5 * G * h0 * h0)
     e1 = np.sum(h / c * (0.5 * s * s + G * z1) + 0.5 * G * h * h)
     assert abs(e1 / e0 - 1.0) < 0.01, e1 / e0
+
+
+def test_frictionless_flow_keeps_its_energy_over_a_convex_bend():
+    # a 10° slope that steepens to 35° over a convex arc of radius 200 m (sin of the slope
+    # angle linear in x): without the centripetal reaction the energy grew by 2.0 % at dx =
+    # 2 and 1 m (relative to the lowest point); with it 1.0000
+    dx = 2.0
+    x = (np.arange(350) + 0.5) * dx
+    s_lo, s_hi = math.sin(math.radians(10.0)), math.sin(math.radians(35.0))
+    sa = np.clip(s_lo + (x - 150.0) / 200.0, s_lo, s_hi)
+    z1 = -np.cumsum(np.tan(np.arcsin(sa))) * dx
+    z1 -= z1.min()
+    h0 = np.where((x > 20.0) & (x < 60.0), 0.5, 0.0)
+    res = run_terrain(np.tile(z1, (3, 1)), dx, np.tile(h0, (3, 1)),
+                      friction=make_law("coulomb", delta_deg=0.0), t_end_s=14.0,
+                      ke_stop_fraction=0.0, snapshot_every_s=None)
+    c = res.cos_theta[1]
+    h, s = res.final_thickness_m[1], res.final_speed_m_s[1]
+    e0 = np.sum(h0 / c * G * z1 + 0.5 * G * h0 * h0)
+    e1 = np.sum(h / c * (0.5 * s * s + G * z1) + 0.5 * G * h * h)
+    assert abs(e1 / e0 - 1.0) < 0.002, e1 / e0
