@@ -60,7 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="step limit of each campaign run (default 3000000)")
     c.add_argument("--speed", type=float, default=None,
                    help="atom-steps/s assumed by --plan (default: the throughput measured in "
-                        "the stored campaign, 1.45-2.93e6 with rolling resistance 0.1, "
+                        "the stored campaign, 0.84-4.2e6 with rolling resistance 0.1, "
                         "6.5-7.8e6 without, one rank on 2 shared cores; or that of --runs)")
     c.add_argument("--figure-dir", type=Path, default=None,
                    help="write drag.png (F/(ρgh²D cosθ) vs Fr²) and profiles.png (velocity "
