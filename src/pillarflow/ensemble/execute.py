@@ -44,6 +44,11 @@ TASK_TARGET_S = 0.2
 """Aimed-for duration of one task when members are small [s]."""
 
 
+#: thread-pool sizes capped at 1 in each worker process (one core per worker)
+WORKER_THREAD_CAPS = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                      "MKL_NUM_THREADS")
+
+
 def available_cores() -> int:
     """Cores this process may run on (the default number of local workers)."""
     try:
@@ -211,10 +216,22 @@ def open_backend(*, workers: int | None = None, scheduler: str | None = None,
     n = int(workers) if workers is not None else available_cores()
     extra: dict[str, Any] = {}
     if processes:  # one core per worker: no numba/BLAS thread pools fighting over cores
-        extra["env"] = {k: "1" for k in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS",
-                                         "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
-                           dashboard_address=None, silence_logs=logging.ERROR, **extra)
+        extra["env"] = {k: "1" for k in WORKER_THREAD_CAPS}
+    # dask's nanny writes its "pre-spawn" variables (OMP_NUM_THREADS=1, ...) into THIS
+    # process's os.environ for good; numba then launches this process's thread pool with one
+    # thread and refuses every later parallel kernel ("Cannot set NUMBA_NUM_THREADS to a
+    # different value once the threads have been launched"). The caps go to the workers
+    # only (``env`` above), and the caller's environment is left as it was.
+    saved = dict(os.environ)
+    try:
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": {}}):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
+                                   dashboard_address=None, silence_logs=logging.ERROR,
+                                   **extra)
+    finally:
+        if dict(os.environ) != saved:
+            os.environ.clear()
+            os.environ.update(saved)
     cl = Client(cluster, set_as_default=False)
     return Backend(cl, cluster, n, owns=True)
 

@@ -224,3 +224,23 @@ def test_report_has_inputs_convergence_maps_and_failures(tmp_path):
                  "Failed members", "MC s.e. of mean", "uniform"):
         assert part in html
     assert html.count("data:image/png;base64,") == 4
+
+
+def test_a_process_cluster_leaves_the_callers_environment_alone():
+    """dask's nanny writes OMP_NUM_THREADS=1 (and more) into the parent's os.environ; numba
+    then launched this process's pool with one thread and every later parallel kernel failed
+    ("Cannot set NUMBA_NUM_THREADS ... once the threads have been launched"). The thread caps
+    must reach the workers only."""
+    import os
+
+    from pillarflow.ensemble.execute import WORKER_THREAD_CAPS, open_backend
+
+    before = dict(os.environ)
+    backend = open_backend(workers=1, processes=True)
+    try:
+        assert dict(os.environ) == before
+        env = backend.client.run(lambda: {k: os.environ.get(k) for k in WORKER_THREAD_CAPS})
+        assert all(v == "1" for caps in env.values() for v in caps.values())
+    finally:
+        backend.close()
+    assert dict(os.environ) == before
