@@ -61,11 +61,16 @@ from pathlib import Path
 
 import numpy as np
 
-# one core for pillarflow, in this process too (numba reads this when it is first imported;
-# pillarflow is imported lazily, below): with two threads on a loaded machine the threads
-# spin at every barrier and both wall and CPU time mean little
-os.environ["NUMBA_NUM_THREADS"] = "1"
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+def use_one_core() -> None:
+    """One core for pillarflow in this process too (numba reads NUMBA_NUM_THREADS when it is
+    first imported; pillarflow is imported lazily, after this is called by ``main``): with two
+    threads on a loaded machine the threads spin at every barrier and both wall and CPU time
+    mean little. Only the scripts' ``main`` calls it: importing this module (the tests do)
+    must leave the importer's environment alone, or numba refuses every later parallel
+    kernel of that process."""
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -550,6 +555,7 @@ def rel_diff(a: float, b: float) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
+    use_one_core()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--avaframe-python", type=Path,
                     default=Path(os.environ.get("AVAFRAME_PYTHON", DEFAULT_AVAFRAME_PYTHON)),

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import avaframe_compare as ac  # noqa: E402  (same folder; sets NUMBA_NUM_THREADS=1)
+import avaframe_compare as ac  # noqa: E402  (same folder)
 
 THETA = np.radians(30.0)
 X_C0_M = 0.5 * (ac.RELEASE_BOX_M[0] + ac.RELEASE_BOX_M[1])
@@ -136,6 +136,7 @@ def pillarflow_case(xi: float, t_end: float, order: int, dx: float) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    ac.use_one_core()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--avaframe-python", type=Path, default=ac.DEFAULT_AVAFRAME_PYTHON)
     ap.add_argument("--out", type=Path, default=None, help="write the results (JSON) here")

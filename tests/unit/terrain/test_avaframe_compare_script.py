@@ -64,3 +64,17 @@ def test_skips_cleanly_without_avaframe(tmp_path):
     assert res.returncode == 0
     assert res.stdout == ""
     assert "skipped" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_importing_the_script_leaves_the_environment_alone():
+    """The script once set NUMBA_NUM_THREADS=1 at import: in the test process numba then
+    refused every later parallel kernel (28 failures of the suite when run without that
+    variable set). Only its main() may set it."""
+    import os
+
+    before = dict(os.environ)
+    spec = importlib.util.spec_from_file_location("avaframe_compare_fresh", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert dict(os.environ) == before
+    assert callable(mod.use_one_core)
