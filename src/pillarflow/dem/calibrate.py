@@ -320,7 +320,7 @@ def fit_mu_of_i(results: Iterable[Mapping[str, Any]], params: ModelParams = PAPE
 #: grains' rolling resistance μ_r; rolling resistance halves the speed.
 #: ``tests/dem/test_calibrate.py`` recomputes these from the stored results.
 MEASURED_ATOM_STEPS_PER_S: dict[float, tuple[float, float, float]] = {
-    0.1: (0.842e6, 2.03e6, 4.21e6),
+    0.1: (0.842e6, 2.06e6, 4.21e6),
     0.0: (6.54e6, 7.15e6, 7.75e6),
 }
 #: LAMMPS steps (settling included) a run of that campaign needed to settle, reach a steady
