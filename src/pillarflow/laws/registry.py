@@ -167,7 +167,9 @@ class FrictionLawBase:
         return {p.name: float(p.from_field(getattr(self, p.attr))) for p in self.PARAMS}
 
     def kernel_params(self) -> np.ndarray:  # pragma: no cover - every law defines it
-        raise NotImplementedError
+        """The law's parameter vector for the compiled pieces: each law module defines it."""
+        raise TypeError(f"friction law {type(self).__name__} does not define kernel_params(); "
+                        "every registered law must (see docs/architecture.md, Adding a law)")
 
 
 _REGISTRY: dict[str, type] = {}

@@ -174,7 +174,9 @@ class SolverScenario:
         self._solver: Solver | None = None
 
     def build_solver(self) -> Solver:
-        raise NotImplementedError
+        """The scenario's transient :class:`Solver`: a subclass defines it."""
+        raise TypeError(f"scenario {type(self).__name__} does not define build_solver(); a "
+                        "SolverScenario subclass must (see docs/architecture.md)")
 
     @property
     def solver(self) -> Solver:
