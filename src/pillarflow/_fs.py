@@ -279,6 +279,7 @@ def read_text(path: str | os.PathLike, what: str = "table", *,
     try:
         if path.is_dir():
             raise DataFormatError(f"{src}: is a directory, not a {what}")
+        check_regular_input(path, what)
         size = path.stat().st_size
         if size > max_bytes:
             raise DataFormatError(f"{src}: {size / 2**20:.0f} MiB is larger than a {what} can "
@@ -306,6 +307,33 @@ def read_text(path: str | os.PathLike, what: str = "table", *,
         line = data[: exc.start].count(b"\n") + 1
         raise DataFormatError(f"{src}:{line}: byte 0x{data[exc.start]:02x} is not UTF-8 text; "
                               f"save the {what} as UTF-8") from None
+
+
+def check_regular_input(path: str | os.PathLike, what: str = "input") -> Path:
+    """Refuse an input that exists but is not a regular file (a FIFO would block the read
+    forever, a device would be read without end), naming what it is.
+
+    A missing path is left to the reader (its own "no such file" message); a directory
+    is named as a directory.
+
+    Raises
+    ------
+    DataFormatError
+        The path is a directory, a FIFO, a socket or a device.
+    """
+    import stat
+
+    path = Path(path)
+    try:
+        mode = path.stat().st_mode
+    except (OSError, ValueError):
+        return path
+    if stat.S_ISREG(mode):
+        return path
+    kind = ("a directory" if stat.S_ISDIR(mode) else "a FIFO (named pipe)"
+            if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode) else "a device"
+            if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file")
+    raise DataFormatError(f"{str(path)!r} is {kind}, not a {what} file; give a regular file")
 
 
 def save_figure(fig: Any, path: str | os.PathLike, *, what: str = "--plot",

@@ -99,6 +99,18 @@ def _run_with_posterior(args: argparse.Namespace, theta: float, h_m: float, use)
         raise ParameterError("--posterior needs --target-ratio (the density reaching a "
                              "target with a confidence)")
     post = load_posterior(args.posterior, args.posterior_fit)
+    given = param_overrides(args)
+    clash = [k for k in (*post.names, *post.fixed) if k in given]
+    if clash:
+        k = clash[0]
+        held = (f"held fixed at {post.fixed[k]:g}" if k in post.fixed else "fitted")
+        raise ParameterError(f"--{k.replace('_', '-')} = {given[k]!r} conflicts with "
+                             f"--posterior: the fit {post.source} has {k} {held}; drop the "
+                             "flag (the fit's own parameters are used)")
+    if not args.inertial and "cd" in post.names:
+        raise ParameterError(f"--no-inertial conflicts with --posterior: the fit {post.source} "
+                             "fitted cd; drop --no-inertial or choose a non-inertial fit with "
+                             "--posterior-fit")
     res = design_with_confidence(theta, h_m, args.target_ratio, post,
                                  confidence=args.confidence, params=use,
                                  inertial=args.inertial, n_draws=args.draws, seed=args.seed)

@@ -28,10 +28,13 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from .._validate import check_range, scalar
+from .._validate import check_range, check_work, scalar
 from ..errors import ParameterError, PillarflowError
 from ..params import PAPER, PER_CM2, ModelParams, apply_overrides
 from .distributions import Posterior, check_seed
+
+MAX_DRAWS = 1e6
+"""Most posterior draws of one design (about 1 ms each: a quarter of an hour)."""
 
 
 @dataclass(frozen=True)
@@ -82,7 +85,8 @@ def critical_density_samples(theta_rad: float, h_m: float, target_ratio: float,
     invalid = 0
     for row in draws:
         try:
-            p = apply_overrides(params, dict(zip(posterior.names, map(float, row), strict=True)))
+            p = apply_overrides(params, {**posterior.fixed, **dict(
+                zip(posterior.names, map(float, row), strict=True))})
         except PillarflowError:
             invalid += 1
             continue
@@ -121,8 +125,12 @@ def design_with_confidence(theta_rad: float, h_m: float, target_ratio: float,
     seed = check_seed(seed)
     if int(n_draws) != n_draws or n_draws < 10:
         raise ParameterError(f"draws = {n_draws!r} is out of range; valid range: draws >= 10")
-    base = apply_overrides(params, dict(zip(posterior.names, map(float, posterior.mean),
-                                            strict=True)))
+    check_work("design --draws", float(n_draws), MAX_DRAWS, "posterior draws",
+               hint="each draw solves the steady model; 1e5 draws give the 95 % quantile "
+               "to well under 1 %")
+    # the fit's own parameters: its free ones drawn, the ones it held fixed at their values
+    base = apply_overrides(params, {**posterior.fixed, **dict(
+        zip(posterior.names, map(float, posterior.mean), strict=True))})
     point = critical_density(theta_rad, h_m, target_ratio, params=base, inertial=inertial)
     chi, invalid = critical_density_samples(theta_rad, h_m, target_ratio, posterior,
                                             params=params, inertial=inertial,

@@ -136,12 +136,17 @@ class Posterior:
         Covariance of the estimates (symmetric positive definite).
     source : str
         Where it came from (file and fit), for reports.
+    fixed : dict of str to float
+        Parameters the fit held fixed, with the values it was fitted with (``cd = 0`` of a
+        non-inertial flow fit): every draw carries them, so a draw is never combined with
+        another value (a default) of a parameter the fit did not free.
     """
 
     names: tuple[str, ...]
     mean: np.ndarray
     cov: np.ndarray
     source: str = ""
+    fixed: dict[str, float] = field(default_factory=dict)
     chol: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -156,6 +161,26 @@ class Posterior:
             raise DataFormatError(f"posterior {self.source}: non-finite value or covariance "
                                   f"(parameters {', '.join(names)}); the fit did not determine "
                                   "every direction")
+        if np.any(np.abs(cov) > 1e150) or np.any(np.abs(mean) > 1e150):
+            raise DataFormatError(f"posterior {self.source}: a value or covariance entry of "
+                                  f"{', '.join(names)} is beyond 1e150 in magnitude; valid: "
+                                  "finite values a fit can give")
+        if any(not isinstance(n, str) or not n.strip() for n in names):
+            raise DataFormatError(f"posterior {self.source}: parameter names must be "
+                                  f"non-empty text; got {list(names)!r:.80}")
+        if len(set(names)) != len(names):
+            dup = next(n for n in names if names.count(n) > 1)
+            raise DataFormatError(f"posterior {self.source}: parameter {dup!r} is named twice")
+        fixed = {}
+        for n, v in dict(self.fixed).items():
+            if not isinstance(n, str) or n in names:
+                raise DataFormatError(f"posterior {self.source}: fixed parameter {n!r} is "
+                                      "also free, or not a name")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise DataFormatError(f"posterior {self.source}: fixed parameter {n} = "
+                                      f"{v!r:.40} is not a finite number")
+            fixed[n] = float(v)
+        object.__setattr__(self, "fixed", fixed)
         cov = 0.5 * (cov + cov.T)
         try:
             chol = np.linalg.cholesky(cov)
@@ -183,7 +208,18 @@ class Posterior:
     def transform(self, u: np.ndarray) -> dict[str, np.ndarray]:
         z = stats.norm.ppf(np.clip(u, _EPS, 1 - _EPS))
         x = self.mean[None, :] + z @ self.chol.T
-        return {n: x[:, j] for j, n in enumerate(self.names)}
+        out = {n: np.full(x.shape[0], v) for n, v in self.fixed.items()}
+        out.update({n: x[:, j] for j, n in enumerate(self.names)})
+        return out
+
+    def keep_fixed(self, accepted: Sequence[str]) -> Posterior:
+        """The posterior with only the fixed parameters in ``accepted`` (a scenario's
+        inputs): a scenario that has no such input (the friction angles of a terrain run)
+        cannot take them."""
+        fixed = {k: v for k, v in self.fixed.items() if k in accepted}
+        if fixed == self.fixed:
+            return self
+        return Posterior(self.names, self.mean, self.cov, source=self.source, fixed=fixed)
 
     def draw(self, n: int, seed: int) -> np.ndarray:
         """``n`` plain Monte-Carlo draws, shape (n, k) (convenience for design)."""
@@ -201,12 +237,15 @@ class Posterior:
                                  f"a parameter of the posterior; valid: {', '.join(self.names)}")
         idx = [self.names.index(n) for n in names]
         return Posterior(names, self.mean[idx], self.cov[np.ix_(idx, idx)],
-                         source=f"{self.source}[{','.join(names)}]")
+                         source=f"{self.source}[{','.join(names)}]", fixed=self.fixed)
 
     def describe(self) -> dict[str, Any]:
-        return {"kind": "posterior", "source": self.source, "names": list(self.names),
-                "mean": self.mean.tolist(), "std": self.std.tolist(),
-                "covariance": self.cov.tolist()}
+        doc = {"kind": "posterior", "source": self.source, "names": list(self.names),
+               "mean": self.mean.tolist(), "std": self.std.tolist(),
+               "covariance": self.cov.tolist()}
+        if self.fixed:
+            doc["fixed"] = dict(self.fixed)
+        return doc
 
 
 Component = Uniform | Choice | Posterior
@@ -244,7 +283,7 @@ class InputSpace:
         comps = tuple(self.components)
         seen: set[str] = set()
         for c in comps:
-            for n in c.names:
+            for n in (*c.names, *getattr(c, "fixed", {})):
                 if n in seen:
                     raise ParameterError(f"parameter {n!r} is given twice (by --vary and/or "
                                          "the posterior); give it once")

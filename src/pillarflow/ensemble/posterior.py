@@ -49,17 +49,77 @@ def _candidates(doc: Any, prefix: str = "") -> dict[str, dict]:
     return out
 
 
+def _numbers(obj: Any, what: str, src: str) -> np.ndarray:
+    """A (nested) list of real numbers as a float array; text, booleans, null refused."""
+    def walk(x: Any, depth: int) -> None:
+        if depth > 3:
+            raise DataFormatError(f"--posterior = {src!r}: {what} is nested too deeply")
+        if isinstance(x, list):
+            for y in x:
+                walk(y, depth + 1)
+        elif isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise DataFormatError(f"--posterior = {src!r}: {what} holds {x!r:.40}, not a "
+                                  "number")
+
+    walk(obj, 0)
+    try:
+        with np.errstate(over="raise"):
+            return np.asarray(obj, dtype=float)
+    except (ValueError, OverflowError, FloatingPointError):
+        raise DataFormatError(f"--posterior = {src!r}: {what} is not a regular array of "
+                              "finite numbers") from None
+
+
+def _names(obj: Any, what: str, src: str) -> list[str]:
+    if not isinstance(obj, list) or not all(isinstance(n, str) and n.strip() for n in obj):
+        raise DataFormatError(f"--posterior = {src!r}: {what} must be a list of non-empty "
+                              f"names; got {obj!r:.60}")
+    if len(set(obj)) != len(obj):
+        raise DataFormatError(f"--posterior = {src!r}: {what} names a parameter twice "
+                              f"({obj!r:.60})")
+    return list(obj)
+
+
 def _matrix(obj: Any, names: list[str], what: str, src: str) -> np.ndarray:
     if isinstance(obj, dict):
-        order = list(obj.get("names") or obj.get("param_names") or names)
-        mat = np.asarray(obj.get("matrix"), dtype=float)
+        order = _names(obj.get("names") or obj.get("param_names") or names, f"{what} names",
+                       src)
+        missing = [n for n in names if n not in order]
+        if missing:
+            raise DataFormatError(f"--posterior = {src!r}: {what} has no row for "
+                                  f"{missing[0]!r}")
+        mat = _numbers(obj.get("matrix"), what, src)
+        if mat.shape != (len(order), len(order)):
+            raise DataFormatError(f"--posterior = {src!r}: {what} has shape {mat.shape}, "
+                                  f"expected ({len(order)}, {len(order)})")
         idx = [order.index(n) for n in names]
         return mat[np.ix_(idx, idx)]
-    mat = np.asarray(obj, dtype=float)
+    mat = _numbers(obj, what, src)
     if mat.shape != (len(names), len(names)):
         raise DataFormatError(f"--posterior = {src!r}: {what} has shape {mat.shape}, expected "
                               f"({len(names)}, {len(names)}) for {', '.join(names)}")
     return mat
+
+
+def _fixed(fit: dict[str, Any], free: list[str], source: str) -> dict[str, float]:
+    """The parameters the fit held fixed, with their values (``fixed`` and the flat keys)."""
+    names = fit.get("fixed") or []
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise DataFormatError(f"--posterior = {source!r}: 'fixed' must be a list of names; "
+                              f"got {names!r:.60}")
+    out: dict[str, float] = {}
+    for n in names:
+        if n in free:
+            continue
+        v = fit.get(n)
+        if v is None:
+            raise DataFormatError(f"--posterior = {source!r}: the fit held {n!r} fixed but "
+                                  "gives no value for it")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+            raise DataFormatError(f"--posterior = {source!r}: fixed {n} = {v!r:.40} is not a "
+                                  "finite number")
+        out[NAME_MAP.get(n, n)] = float(v)
+    return out
 
 
 def _value(fit: dict[str, Any], name: str) -> float:
@@ -75,16 +135,19 @@ def _joint(fit: dict[str, Any], source: str) -> Posterior | None:
     joint = fit.get("joint")
     if not (isinstance(joint, dict) and joint.get("param_names") and joint.get("covariance")):
         return None
-    names = list(joint["param_names"])
-    given = [float(v) for v in (joint.get("values") or [])][:len(names)]
+    names = _names(joint["param_names"], "joint param_names", source)
+    given = list(_numbers(joint.get("values") or [], "joint values", source).ravel())
+    given = given[:len(names)]
     try:
         mean = np.array(given + [_value(fit, n) for n in names[len(given):]])
         cov = _matrix(joint["covariance"], names, "joint covariance", source)
     except (KeyError, TypeError, ValueError) as exc:
         raise DataFormatError(f"--posterior = {source!r}: the joint posterior lacks an "
                               f"entry ({exc})") from None
-    return Posterior(tuple(NAME_MAP.get(n, n) for n in names), mean, cov,
-                     source=f"{source} (joint with the friction angles)")
+    mapped = tuple(NAME_MAP.get(n, n) for n in names)
+    fixed = {k: v for k, v in _fixed(fit, names, source).items() if k not in mapped}
+    return Posterior(mapped, mean, cov,
+                     source=f"{source} (joint with the friction angles)", fixed=fixed)
 
 
 def posterior_from_fit(fit: dict[str, Any], source: str = "fit", *,
@@ -99,28 +162,34 @@ def posterior_from_fit(fit: dict[str, Any], source: str = "fit", *,
         post = _joint(fit, source)
         if post is not None:
             return post
-    names = list(fit.get("param_names") or fit.get("free") or [])
+    names = fit.get("param_names") or fit.get("free") or []
     if not names:
         raise DataFormatError(f"--posterior = {source!r}: the fit has no free parameter")
+    names = _names(names, "param_names", source)
     values = fit.get("values")
     try:
         if isinstance(values, dict):
-            mean = np.array([float(values[n]) for n in names])
+            mean = _numbers([values[n] for n in names], "values", source)
         elif isinstance(values, list) and len(values) == len(names):
-            mean = np.asarray(values, dtype=float)
+            mean = _numbers(values, "values", source)
         else:
-            mean = np.array([float(fit[n]) for n in names])
+            mean = _numbers([fit[n] for n in names], "values", source)
         if fit.get("covariance") is not None:
             cov = _matrix(fit["covariance"], names, "covariance", source)
         else:
-            std = np.array([float(fit[f"{n}_std"]) for n in names])
+            if fit.get("correlation") is None:
+                raise KeyError("correlation")
+            std = _numbers([fit[f"{n}_std"] for n in names], "standard errors", source)
             corr = _matrix(fit["correlation"], names, "correlation", source)
             cov = corr * np.outer(std, std)
     except (KeyError, TypeError, ValueError) as exc:
         raise DataFormatError(f"--posterior = {source!r}: the fit lacks a value, standard "
                               f"error or covariance entry ({exc})") from None
     mapped = tuple(NAME_MAP.get(n, n) for n in names)
-    return Posterior(mapped, mean, cov, source=source)
+    if len(set(mapped)) != len(mapped):
+        raise DataFormatError(f"--posterior = {source!r}: param_names name a parameter twice "
+                              f"({', '.join(names)})")
+    return Posterior(mapped, mean, cov, source=source, fixed=_fixed(fit, names, source))
 
 
 def load_posterior(path: str | Path, fit: str | None = None) -> Posterior:
@@ -142,6 +211,12 @@ def load_posterior(path: str | Path, fit: str | None = None) -> Posterior:
         raise DataFormatError(f"--posterior = {src!r} is not JSON ({exc.msg}, line "
                               f"{exc.lineno}); expected the JSON of `pillarflow fit flow "
                               "--json` or reproduce's fits.json") from None
+    except RecursionError:
+        raise DataFormatError(f"--posterior = {src!r} is nested too deeply to be a fit "
+                              "result") from None
+    if _depth(doc) > MAX_DEPTH:
+        raise DataFormatError(f"--posterior = {src!r} is nested deeper than {MAX_DEPTH} "
+                              "levels; a fit result is not")
     cands = _candidates(doc)
     if not cands:
         raise DataFormatError(f"--posterior = {src!r} is not a fit result (no fit with free "
@@ -153,8 +228,40 @@ def load_posterior(path: str | Path, fit: str | None = None) -> Posterior:
                                   f"{', '.join(cands)}")
         key = fit
     else:
+        named = [k for k in PREFERRED if isinstance(doc, dict) and k in doc]
+        if named and named[0] not in cands:
+            raise DataFormatError(f"--posterior = {src!r}: its {named[0]!r} fit has no free "
+                                  "parameter (it failed); choose another fit explicitly with "
+                                  f"--posterior-fit ({', '.join(cands)})")
         key = next((k for k in PREFERRED if k in cands), next(iter(cands)))
+        if len(cands) > 1 and key != PREFERRED[0]:
+            import warnings
+
+            from ..errors import PillarflowWarning
+
+            warnings.warn(f"--posterior = {src!r} holds {len(cands)} fits and no "
+                          f"{PREFERRED[0]!r}; using {key!r} (name one with --posterior-fit)",
+                          PillarflowWarning, stacklevel=2)
     return posterior_from_fit(cands[key], source=f"{src}:{key}")
+
+
+MAX_DEPTH = 12
+"""Deepest nesting of a posterior file (reproduce's fits.json is 4 levels deep)."""
+
+
+def _depth(doc: Any) -> int:
+    """Nesting depth of a JSON document, without recursion."""
+    deepest, stack = 0, [(doc, 1)]
+    while stack:
+        x, d = stack.pop()
+        deepest = max(deepest, d)
+        if deepest > MAX_DEPTH:
+            return deepest
+        if isinstance(x, dict):
+            stack.extend((v, d + 1) for v in x.values())
+        elif isinstance(x, list):
+            stack.extend((v, d + 1) for v in x)
+    return deepest
 
 
 __all__ = ["NAME_MAP", "load_posterior", "posterior_from_fit"]

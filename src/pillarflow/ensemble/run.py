@@ -141,6 +141,8 @@ def run_ensemble(
     """
     t0 = time.perf_counter()
     scen = make_scenario(scenario, case) if isinstance(scenario, str) else scenario
+    if posterior is not None:  # the fit's fixed values go with it, where the scenario has them
+        posterior = posterior.keep_fixed(scen.parameters)
     space = build_space(vary, posterior)
     check_names(scen, space.names)
     method = Sampling.parse(sampling)

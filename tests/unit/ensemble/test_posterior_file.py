@@ -82,3 +82,25 @@ def test_posterior_of_a_real_flow_fit_with_uncertain_angles(tmp_path):
     order = [fit.free_names.index(j[n]) for n in names[2:]]
     assert np.allclose(lo, np.asarray(fit.covariance)[np.ix_(order, order)], rtol=1e-9)
     assert post.cov[0, 1] == pytest.approx(0.5 * 0.1 * 0.8)
+
+
+def test_fixed_parameters_of_the_fit_go_with_every_draw(tmp_path):
+    from pillarflow.ensemble.distributions import build_space
+    from pillarflow.errors import ParameterError
+
+    fit = {"kind": "flow", "I0": 0.4, "beta": 2.0, "cd": 0.0, "theta1_deg": 21.0,
+           "free": ["I0", "beta"], "fixed": ["theta1_deg", "cd"], "param_names": ["I0", "beta"],
+           "values": [0.4, 2.0], "covariance": [[1e-4, 0.0], [0.0, 4e-4]]}
+    p = tmp_path / "fits.json"
+    p.write_text(json.dumps({"flow_noninertial": fit}))
+    post = load_posterior(p, "flow_noninertial")
+    assert post.names == ("i0", "beta") and post.fixed == {"theta1_deg": 21.0, "cd": 0.0}
+    sample = build_space((), post).sample(64, 3)
+    assert np.all(sample.values["cd"] == 0.0) and np.all(sample.values["theta1_deg"] == 21.0)
+    assert sample.values["beta"].std() > 0           # the free ones are drawn
+    # the marginal keeps them; a scenario without the friction angles drops only those
+    assert post.marginal(["beta"]).fixed == post.fixed
+    assert post.keep_fixed(("beta", "cd", "i0")).fixed == {"cd": 0.0}
+    # varying a parameter the fit held fixed is refused, not silently overridden
+    with pytest.raises(ParameterError, match="'cd' is given twice"):
+        build_space(["cd=0:3"], post)
