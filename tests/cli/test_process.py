@@ -102,3 +102,30 @@ def test_warnings_one_channel_one_format(tmp_path):
         assert line.startswith("pillarflow process: warning: "), line
         assert ".py:" not in line, line
     assert len(lines) == len(set(lines))
+
+
+def test_a_flat_record_is_not_a_data_point(capsys, tmp_path):
+    """Issue 21: a dead scale channel (constant mass) came out as a steady zero flux with
+    zero error and was written into the tidy table."""
+    import numpy as np
+
+    from pillarflow.fitting import read_flow_csv
+
+    t = np.arange(0.0, 30.0, 0.02)
+    meta = {"theta_deg": 25.0, "chi_per_cm2": 0.51, "gate_mm": 5.5, "h_over_d": 10.0}
+    flat = write_scale_record(tmp_path / "flat.csv", t, np.full(t.size, 0.35), meta)
+    out = tmp_path / "flat_tidy.csv"
+    doc = _json(capsys, ["process", str(flat), "--out", str(out), "--json"])
+    assert doc["steady"] is False and doc["reason"].startswith("no flow")
+    assert doc["Q_kg_s"] is None and doc["Q_std_kg_s"] is None  # not a measured zero
+    assert doc["groups"][0]["n_repeats"] == 0
+    # the tidy table holds its header and no row: no data point for the fits
+    assert out.read_text().strip().splitlines()[0].startswith("chi_per_cm2,theta_deg")
+    assert len(out.read_text().strip().splitlines()) == 1
+    # a real record next to it is the only row the fits read
+    rec, _ = synthetic_record(seed=0, q_kg_s=0.2, plateau_s=15, tail_s=4)
+    good = write_scale_record(tmp_path / "good.csv", rec.time_s, rec.mass_kg,
+                              {**meta, "theta_deg": 29.5})
+    both = tmp_path / "both_tidy.csv"
+    _json(capsys, ["process", str(flat), str(good), "--out", str(both), "--json"])
+    assert len(read_flow_csv(both)) == 1

@@ -11,7 +11,7 @@ from .campaign import (
     GroupResult,
     read_campaign_table,
 )
-from .derivative import FlowRateSeries, despike, flow_rate
+from .derivative import FlowRateSeries, despike, flow_rate, mass_resolution_kg
 from .derived import mean_velocity, normalised_flow_rate, q_tilde_scale_kg_s
 from .plateau import (
     PlateauOptions,
@@ -20,6 +20,7 @@ from .plateau import (
     detect_steady_window,
     fit_steady_flow_rate,
     long_run_variance,
+    require_resolved_flux,
 )
 from .records import ScaleRecord, read_scale_record, write_scale_record
 from .runs import RunResult, RunSeries, analyse_run, process_record
@@ -51,11 +52,13 @@ __all__ = [
     "fit_steady_flow_rate",
     "flow_rate",
     "long_run_variance",
+    "mass_resolution_kg",
     "mean_velocity",
     "normalised_flow_rate",
     "process_record",
     "q_tilde_scale_kg_s",
     "read_scale_record",
+    "require_resolved_flux",
     "synthetic_record",
     "write_scale_record",
 ]

@@ -13,12 +13,33 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import median_filter
-from scipy.signal import savgol_filter
+from scipy.signal import savgol_coeffs, savgol_filter
 
 from ..errors import ParameterError
 
 #: robust standard deviation of a Gaussian sample from its median absolute deviation
 MAD_TO_SIGMA = 1.482602218505602
+
+#: finest mass difference a record is trusted to resolve, relative to max(max |M|, 1 kg)
+#: (see :func:`mass_resolution_kg`)
+MASS_RESOLUTION_REL = 1e-12
+
+
+def mass_resolution_kg(mass_kg: np.ndarray) -> float:
+    """The smallest mass difference of a record that is not round-off [kg].
+
+    δM = 10⁻¹² × max(max |M|, 1 kg). Float64 arithmetic carries a relative error of
+    about 1.1 × 10⁻¹⁶ per operation; a Savitzky–Golay window or a least-squares line
+    through a few thousand samples accumulates at most ~10⁻¹³ of the largest mass, so
+    differences below δM may be pure round-off (a constant record gives Q ≈ ±10⁻¹⁸ kg/s,
+    not 0). δM is eight orders of magnitude below the resolution of a laboratory scale
+    (≈ 0.1 g on a few kilograms), so it never hides a real signal. It is the floor of
+    every noise level in :mod:`pillarflow.lab`: no decision compares a noise with zero.
+    """
+    m = np.asarray(mass_kg, dtype=float)
+    finite = m[np.isfinite(m)]
+    peak = float(np.max(np.abs(finite))) if finite.size else 0.0
+    return MASS_RESOLUTION_REL * max(peak, 1.0)
 
 
 def robust_sigma(x: np.ndarray) -> float:
@@ -71,7 +92,7 @@ def despike(time_s: np.ndarray, mass_kg: np.ndarray, *, width_s: float = 0.3,
     keep : ndarray of bool
         False for the spikes.
     sigma_kg : float
-        The scale noise σ_M of :func:`noise_sigma`.
+        The scale noise σ_M of :func:`noise_sigma`, at least :func:`mass_resolution_kg`.
     """
     m = np.asarray(mass_kg, dtype=float)
     k = _odd(width_s / median_step(time_s), 7)
@@ -80,9 +101,9 @@ def despike(time_s: np.ndarray, mass_kg: np.ndarray, *, width_s: float = 0.3,
         return np.ones(m.size, dtype=bool), float("nan")
     resid = m - median_filter(m, size=k, mode="nearest")
     sigma = noise_sigma(time_s, m)
-    if not np.isfinite(sigma) or sigma == 0:
-        scale = float(np.max(np.abs(m))) if m.size else 0.0
-        sigma = max(sigma if np.isfinite(sigma) else 0.0, 1e-12 * max(scale, 1.0))
+    # never below the round-off resolution: a constant record has sigma = 0 or a few
+    # 1e-17 kg, and a threshold at that level would flag round-off as spikes
+    sigma = max(sigma if np.isfinite(sigma) else 0.0, mass_resolution_kg(m))
     cand = np.flatnonzero(np.abs(resid - np.median(resid)) > threshold * sigma)
     keep = np.ones(m.size, dtype=bool)
     if cand.size == 0:
@@ -121,6 +142,8 @@ class FlowRateSeries:
         Grid step [s].
     window : int
         Savitzky–Golay window in samples.
+    polyorder : int
+        Savitzky–Golay polynomial order.
     """
 
     time_s: np.ndarray
@@ -128,6 +151,17 @@ class FlowRateSeries:
     q_kg_s: np.ndarray
     dt_s: float
     window: int
+    polyorder: int = 2
+
+    def resolution_kg_s(self) -> float:
+        """The smallest Q that is not round-off [kg/s].
+
+        The mass resolution δM of :func:`mass_resolution_kg` through the derivative filter
+        at its worst: δM Σ_k |h_k|, h the Savitzky–Golay derivative coefficients (for a
+        linear filter of N samples of step Δt, Σ|h_k| ≈ 3/(N Δt)).
+        """
+        h = savgol_coeffs(self.window, self.polyorder, deriv=1, delta=self.dt_s)
+        return mass_resolution_kg(self.mass_kg) * float(np.sum(np.abs(h)))
 
 
 def flow_rate(time_s: np.ndarray, mass_kg: np.ndarray, *, smooth_s: float = 1.0,
@@ -172,4 +206,5 @@ def flow_rate(time_s: np.ndarray, mass_kg: np.ndarray, *, smooth_s: float = 1.0,
         )
     q = savgol_filter(m_u, window, polyorder, deriv=1, delta=step, mode="interp")
     m_s = savgol_filter(m_u, window, polyorder, deriv=0, mode="interp")
-    return FlowRateSeries(time_s=grid, mass_kg=m_s, q_kg_s=q, dt_s=step, window=window)
+    return FlowRateSeries(time_s=grid, mass_kg=m_s, q_kg_s=q, dt_s=step, window=window,
+                          polyorder=int(polyorder))

@@ -24,6 +24,20 @@ of the residuals grows by more than half between the lags T/40 and T/10, its gro
 gives the random-walk intensity and its exact contribution is added. A systematic term is
 added when shrinking the window by 10 % at each end moves ⟨Q⟩ by more than twice what the
 statistics allow (a transient leaking into the window).
+
+**The flux rule.** A plateau needs a flux distinguishable from zero at its own noise: a run
+is steady only when both
+
+* the plateau level of the smoothed Q(t) exceeds ``flux_sigma`` (5) times the noise σ_Q of
+  Q(t), and
+* the fitted ⟨Q⟩ exceeds ``flux_sigma`` times its own standard error
+  (:func:`require_resolved_flux`).
+
+Every noise level has a floor, the round-off resolution of the record
+(:func:`~pillarflow.lab.derivative.mass_resolution_kg`, 10⁻¹² of the largest mass, at least
+10⁻¹² kg, carried through the derivative filter or the line fit), so no decision compares a
+noise with zero: a constant (dead) scale record, whose Q(t) is ±10⁻¹⁸ kg/s of round-off,
+is "no flow", never a steady zero flux.
 """
 
 from __future__ import annotations
@@ -34,7 +48,7 @@ import numpy as np
 
 from .._validate import check_range, scalar
 from ..errors import ParameterError
-from .derivative import FlowRateSeries, robust_sigma
+from .derivative import FlowRateSeries, mass_resolution_kg, robust_sigma
 
 
 @dataclass(frozen=True)
@@ -59,6 +73,9 @@ class PlateauOptions:
         Fraction of the window removed at each end for the window-sensitivity test (0.1).
     despike_threshold : float
         Spike threshold in robust standard deviations of M about its running median (8).
+    flux_sigma : float
+        The flux rule (module docstring): a steady flux exceeds this many noise levels of
+        Q(t) and this many standard errors of ⟨Q⟩ (default 5).
     """
 
     smooth_s: float = 1.0
@@ -69,11 +86,12 @@ class PlateauOptions:
     max_drift: float = 0.05
     shrink: float = 0.1
     despike_threshold: float = 8.0
+    flux_sigma: float = 5.0
 
     def __post_init__(self) -> None:
         for name, low in (("smooth_s", 0.0), ("rel_tol", 0.0), ("n_sigma", 0.0),
                           ("min_plateau_s", 0.0), ("max_drift", 0.0),
-                          ("despike_threshold", 0.0)):
+                          ("despike_threshold", 0.0), ("flux_sigma", 0.0)):
             check_range(name, scalar(name, getattr(self, name)), low)  # real, finite, > low
         if not 0.0 <= scalar("shrink", self.shrink) < 0.5:
             raise ParameterError(
@@ -165,16 +183,21 @@ def detect_steady_window(series: FlowRateSeries,
         With ``steady = False`` and a ``reason`` when there is no plateau.
     """
     opt = options or PlateauOptions()
+    z = opt.flux_sigma
     t, q = series.time_s, series.q_kg_s
     nan = float("nan")
     q_hi = float(np.percentile(q, 95))
-    noise = q_noise_sigma(q, series.window)
+    # the noise of Q(t), never below the round-off resolution of Q (module docstring)
+    q_res = series.resolution_kg_s()
+    noise = max(q_noise_sigma(q, series.window), q_res)
     moved = float(series.mass_kg[-1] - series.mass_kg[0])
     q_peak = float(np.max(q))
     # a flow shows in Q(t) above its noise, or (a short pulse) in the mass it moved
-    if not (q_hi > 5 * noise or moved > 5 * noise * series.window * series.dt_s):
-        if not (q_hi > 0 or moved > 0):
-            return SteadyWindow(nan, nan, nan, nan, nan, False, "no flow: M(t) never rises")
+    if not (q_hi > z * noise or moved > z * noise * series.window * series.dt_s):
+        if not (q_hi > q_res or moved > mass_resolution_kg(series.mass_kg)):
+            return SteadyWindow(nan, nan, nan, noise, nan, False,
+                                "no flow: M(t) never rises (constant within the round-off "
+                                f"resolution; Q(t) within {q_res:.3g} kg/s of zero)")
         return SteadyWindow(nan, nan, nan, noise, nan, False,
                             f"no flow: Q(t) stays within noise (95th percentile {q_hi:.3g} "
                             f"kg/s, sigma_Q = {noise:.3g} kg/s, {moved:.3g} kg moved)")
@@ -210,12 +233,13 @@ def detect_steady_window(series: FlowRateSeries,
     ref = float(np.median(part))
     sigma = robust_sigma(part)
     slope = np.polyfit(t[i0:i1 + 1] - t0, part, 1)[0] if i1 - i0 >= 2 else 0.0
-    drift = float(slope * (t1 - t0) / ref) if ref != 0 else nan
+    # the drift is relative to a level above noise only (no division by a round-off ref)
+    drift = float(slope * (t1 - t0) / ref) if ref > z * noise else nan
     reason = ""
-    if not ref > 5 * noise:
+    if not ref > z * noise:
         reason = (f"no plateau: the flow (peak {q_peak:.3g} kg/s, {moved:.3g} kg moved) never "
                   f"holds a level above noise (steadiest stretch at {ref:.3g} kg/s, "
-                  f"sigma_Q = {noise:.3g} kg/s)")
+                  f"sigma_Q = {noise:.3g} kg/s; a plateau needs {z:g} sigma_Q)")
     elif t1 - t0 < opt.min_plateau_s:
         reason = (f"no plateau: the steadiest stretch lasts {t1 - t0:.3g} s, less than "
                   f"min_plateau_s = {opt.min_plateau_s:g} s (peak {q_peak:.3g} kg/s, "
@@ -355,8 +379,13 @@ class SlopeFit:
 
 
 def _huber_line(t: np.ndarray, m: np.ndarray, iterations: int = 20,
-                k: float = 1.345) -> tuple[float, float, np.ndarray, float]:
-    """Huber M-estimate of a line by iteratively re-weighted least squares."""
+                k: float = 1.345, floor: float = 0.0) -> tuple[float, float, np.ndarray, float]:
+    """Huber M-estimate of a line by iteratively re-weighted least squares.
+
+    The residual scale is never taken below ``floor`` (the round-off resolution): on an
+    exact line the residuals are round-off, and a clipping constant at that level would
+    down-weight every sample at random.
+    """
     w = np.ones_like(t)
     slope = icpt = 0.0
     c = np.inf
@@ -366,7 +395,7 @@ def _huber_line(t: np.ndarray, m: np.ndarray, iterations: int = 20,
         slope_new = float(np.sum(w * x * m) / np.sum(w * x * x))
         icpt = float(np.sum(w * m) / np.sum(w) - slope_new * tw)
         r = m - icpt - slope_new * t
-        s = robust_sigma(r)
+        s = max(robust_sigma(r), floor)
         c = k * s if s > 0 else np.inf
         w = np.minimum(1.0, c / np.maximum(np.abs(r), 1e-300))
         if abs(slope_new - slope) <= 1e-12 * max(abs(slope_new), 1e-300):
@@ -404,7 +433,10 @@ def fit_steady_flow_rate(time_s: np.ndarray, mass_kg: np.ndarray, t_start_s: flo
 
     with Ω the long-run variance of the clipped residuals ψ(r_i) (:func:`long_run_variance`),
     plus ΔQ² − Var ΔQ when ΔQ² > 4 Var ΔQ, where ΔQ is the change of the slope when the
-    window is shrunk (for nested least-squares fits Var ΔQ = Var Q_shrunk − Var Q).
+    window is shrunk (for nested least-squares fits Var ΔQ = Var Q_shrunk − Var Q), plus
+    the square of the round-off resolution of the slope, δM Σ|x_i| / Σx_i² (δM of
+    :func:`~pillarflow.lab.derivative.mass_resolution_kg`; ~10⁻¹³ kg/s for a window of
+    30 s), so that the standard error is never zero.
     """
     t = np.asarray(time_s, dtype=float)
     m = np.asarray(mass_kg, dtype=float)
@@ -417,12 +449,16 @@ def fit_steady_flow_rate(time_s: np.ndarray, mass_kg: np.ndarray, t_start_s: flo
         )
     tw, mw = t[sel], m[sel]
     t_mid = 0.5 * (tw[0] + tw[-1])
-    slope, icpt, _, c = _huber_line(tw - t_mid, mw)
+    res_m = mass_resolution_kg(mw)
+    slope, icpt, _, c = _huber_line(tw - t_mid, mw, floor=res_m)
     resid = mw - icpt - slope * (tw - t_mid)
     psi = np.clip(resid, -c, c)
     inside = np.abs(resid) < c if np.isfinite(c) else np.ones(resid.size, dtype=bool)
     lrv = long_run_variance(psi)
-    var = _slope_variance(tw, psi, inside, lrv)
+    xw = tw - tw.mean()
+    # the worst-case slope change from round-off of the masses (never a zero error)
+    q_res = res_m * float(np.sum(np.abs(xw)) / np.sum(xw * xw))
+    var = _slope_variance(tw, psi, inside, lrv) + q_res**2
     sigma2_rw = random_walk_intensity(tw, resid)
     if sigma2_rw > 0:
         x = tw - tw.mean()
@@ -434,7 +470,7 @@ def fit_steady_flow_rate(time_s: np.ndarray, mass_kg: np.ndarray, t_start_s: flo
         sub = (tw >= tw[0] + shrink * span) & (tw <= tw[-1] - shrink * span)
         if sub.sum() >= 4:
             ts, ms = tw[sub], mw[sub]
-            q_shrunk = _huber_line(ts - t_mid, ms)[0]
+            q_shrunk = _huber_line(ts - t_mid, ms, floor=res_m)[0]
             var_s = _slope_variance(ts, psi[sub], inside[sub], lrv)
             diff2, var_diff = (q_shrunk - slope) ** 2, max(var_s - var, 0.0)
             if diff2 > 4 * var_diff:  # significant at 2 sigma: a transient leaks in
@@ -449,3 +485,32 @@ def fit_steady_flow_rate(time_s: np.ndarray, mass_kg: np.ndarray, t_start_s: flo
         n_samples=int(sel.sum()),
         residual_sigma_kg=robust_sigma(resid),
     )
+
+
+def require_resolved_flux(window: SteadyWindow, fit: SlopeFit,
+                          options: PlateauOptions | None = None) -> SteadyWindow:
+    """The second half of the flux rule: ⟨Q⟩ must exceed ``flux_sigma`` standard errors.
+
+    Parameters
+    ----------
+    window : SteadyWindow
+        The detected window (:func:`detect_steady_window`).
+    fit : SlopeFit
+        The fit over it (:func:`fit_steady_flow_rate`); its standard error is never zero.
+    options : PlateauOptions, optional
+        ``flux_sigma`` (default 5).
+
+    Returns
+    -------
+    SteadyWindow
+        ``window`` itself, or a copy with ``steady = False`` and the reason when
+        ⟨Q⟩ ≤ ``flux_sigma`` × ``q_std_kg_s`` (a flux not distinguishable from zero).
+    """
+    opt = options or PlateauOptions()
+    if not window.steady or fit.q_kg_s > opt.flux_sigma * fit.q_std_kg_s:
+        return window
+    reason = (f"no plateau: <Q> = {fit.q_kg_s:.3g} kg/s is not distinguishable from zero "
+              f"(standard error {fit.q_std_kg_s:.3g} kg/s; a steady flux exceeds "
+              f"flux_sigma = {opt.flux_sigma:g} standard errors)")
+    return SteadyWindow(window.t_start_s, window.t_end_s, window.q_ref_kg_s,
+                        window.sigma_q_kg_s, window.drift, False, reason)

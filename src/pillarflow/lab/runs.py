@@ -7,7 +7,10 @@
 2. Q(t) by a Savitzky–Golay derivative (:func:`~pillarflow.lab.derivative.flow_rate`);
 3. the steady window (:func:`~pillarflow.lab.plateau.detect_steady_window`);
 4. ⟨Q⟩ and its standard error by a robust line through the raw samples of the window
-   (:func:`~pillarflow.lab.plateau.fit_steady_flow_rate`);
+   (:func:`~pillarflow.lab.plateau.fit_steady_flow_rate`); a run is steady only when ⟨Q⟩
+   exceeds ``flux_sigma`` (5) standard errors and the plateau level exceeds 5 noise levels
+   of Q(t), every noise floored at the round-off resolution (the flux rule of
+   :mod:`~pillarflow.lab.plateau`): a flat or dead record is never steady;
 5. Q̃, U, Fr, I_b with the run's θ, χ, h and the model parameters (:mod:`.derived`).
 """
 
@@ -26,7 +29,13 @@ from ..errors import DataFormatError, ParameterError
 from ..params import PAPER, PER_CM2, RANGES, ModelParams
 from .derivative import FlowRateSeries, despike, flow_rate, median_step
 from .derived import derived_quantities, q_tilde_scale_kg_s
-from .plateau import PlateauOptions, SteadyWindow, detect_steady_window, fit_steady_flow_rate
+from .plateau import (
+    PlateauOptions,
+    SteadyWindow,
+    detect_steady_window,
+    fit_steady_flow_rate,
+    require_resolved_flux,
+)
 from .records import ScaleRecord, check_plausible_flow, read_scale_record
 from .warnings import DataRepairWarning, MetadataWarning, NoPlateauWarning, warn
 
@@ -250,8 +259,11 @@ def analyse_run(record: ScaleRecord | str | Path, *, theta_deg: float | None = N
             fit = fit_steady_flow_rate(tc - t0, mc, window.t_start_s, window.t_end_s,
                                        shrink=opt.shrink)
             q, q_std = fit.q_kg_s, fit.q_std_kg_s
+            window = require_resolved_flux(window, fit, opt)  # the flux rule, second half
         except ParameterError:
-            pass
+            window = dataclasses.replace(
+                window, steady=False,
+                reason=window.reason or "no plateau: the window holds fewer than 4 samples")
     flow = dataclasses.replace(flow, time_s=flow.time_s + t0)
     window = dataclasses.replace(window, t_start_s=window.t_start_s + t0,
                                  t_end_s=window.t_end_s + t0)
