@@ -176,7 +176,14 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
     solver : callable, optional
         Replaces :func:`solve` (same signature); for tests and other back-ends.
     """
-    from .products import front_table, read_path_line, summary, thalweg, write_products
+    from .products import (
+        front_options,
+        front_table,
+        read_path_line,
+        summary,
+        thalweg,
+        write_products,
+    )
 
     out = Path(out)
     case = replace(case.with_absolute_paths(),
@@ -232,7 +239,8 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
             figs = write_maps(out, result, inputs.grid,
                               forest_mask=None if forest is None else forest.mask,
                               path_xy=(track.x_m, track.y_m), summary_doc=doc,
-                              front=front_table(result, inputs.grid, track), path=track)
+                              front=front_table(result, inputs.grid, track,
+                                                **front_options(doc)), path=track)
             files.extend(figs.values())
             files.append(write_report(out / "report.html", summary_doc=doc,
                                       case_toml=case_toml, figures=figs,

@@ -18,7 +18,10 @@ the lowest terrain elevation among the cells above the threshold. A corridor hal
 limits the cells to those that near the path (AIMEC's domain width); by default all count.
 
 **Front against time.** With the travel-time raster T (first arrival), the front at time
-t is the largest s over the cells with T ≤ t (every cell, pressure or not).
+t is the largest s over the cells with T ≤ t *that count for the runout*: peak pressure
+above the same threshold and inside the same corridor. The front therefore never passes
+the runout and ends on it. (Counting every reached cell let a thin film, that arrives
+with a pressure below the threshold, make the front jump past the runout.)
 
 **Areas and volumes.** ``affected_area_m2`` is the map (horizontal) area of the cells
 above the pressure threshold; volumes are Σ h A_bed with A_bed = dx²/cos θ (bed-normal
@@ -231,9 +234,16 @@ def elevation_at(elevation_m: np.ndarray, grid: Grid, x: float, y: float) -> flo
 
 
 def front_position(travel_time_s: np.ndarray, grid: Grid, path: Path2D,
-                   times_s: np.ndarray) -> np.ndarray:
-    """Front position along the path s_front(t) [m] from the travel-time raster (module)."""
+                   times_s: np.ndarray, counted: np.ndarray | None = None) -> np.ndarray:
+    """Front position along the path s_front(t) [m] from the travel-time raster (module).
+
+    ``counted`` (bool raster) limits the cells to those that define the runout (peak
+    pressure above the threshold, inside the corridor); None: every reached cell.
+    NaN before the first counted cell arrives.
+    """
     reached = np.isfinite(travel_time_s)
+    if counted is not None:
+        reached &= np.asarray(counted, bool)
     out = np.full(len(times_s), np.nan)
     if not np.any(reached):
         return out
@@ -246,6 +256,21 @@ def front_position(travel_time_s: np.ndarray, grid: Grid, path: Path2D,
     ok = idx >= 0
     out[ok] = running[idx[ok]]
     return out
+
+
+def runout_cells(peak_pressure_kPa: np.ndarray, grid: Grid, path: Path2D,
+                 threshold_kPa: float = 1.0, half_width_m: float | None = None) -> np.ndarray:
+    """The cells :func:`runout` counts: peak pressure above the threshold, in the corridor."""
+    hit = np.asarray(peak_pressure_kPa) > threshold_kPa
+    if half_width_m is not None and np.any(hit):
+        x, y = _cell_xy(grid)
+        _, dist = path.project(x[hit], y[hit])
+        rows, cols = np.nonzero(hit)
+        keep = np.zeros_like(hit)
+        inside = dist <= half_width_m
+        keep[rows[inside], cols[inside]] = True
+        hit = keep
+    return hit
 
 
 def forest_braking(result: Any, forest: Any, grid: Grid) -> dict[str, float | None]:
@@ -302,10 +327,32 @@ def summary(result: Any, grid: Grid, path: Path2D, forest: Any = None, *,
     return doc
 
 
-def front_table(result: Any, grid: Grid, path: Path2D, n: int = 200) -> dict[str, np.ndarray]:
-    """Front position along the path on n times from 0 to t_stop (for the CSV and plots)."""
+def front_table(result: Any, grid: Grid, path: Path2D, n: int = 200, *,
+                threshold_kPa: float = 1.0, half_width_m: float | None = None,
+                ) -> dict[str, np.ndarray]:
+    """Front position along the path on n times from 0 to t_stop (for the CSV and plots),
+    counting the cells the runout counts (``threshold_kPa``, ``half_width_m``)."""
     t = np.linspace(0.0, float(result.t_stop_s), n)
-    return {"time_s": t, "front_s_m": front_position(result.travel_time_s, grid, path, t)}
+    counted = runout_cells(result.peak_pressure_kPa, grid, path, threshold_kPa, half_width_m)
+    return {"time_s": t,
+            "front_s_m": front_position(result.travel_time_s, grid, path, t, counted)}
+
+
+def front_options(summary_doc: dict[str, Any]) -> dict[str, Any]:
+    """The threshold and corridor of a summary, as keyword arguments of :func:`front_table`."""
+    return {"threshold_kPa": float(summary_doc.get("pressure_threshold_kPa", 1.0)),
+            "half_width_m": summary_doc.get("path_half_width_m")}
+
+
+RASTER_META = {
+    "peak_thickness_m": ("peak flow thickness, normal to the bed", "m"),
+    "peak_speed_m_s": ("peak flow speed |u|", "m s-1"),
+    "peak_pressure_kPa": ("peak pressure rho |u|^2", "kPa"),
+    "travel_time_s": ("travel time: first arrival of the flow", "s"),
+    "final_thickness_m": ("thickness at the end of the run, normal to the bed", "m"),
+    "broken_stems": ("cells whose stems broke (1) or not (0)", "1"),
+}
+"""Band description and unit (UDUNITS) of each raster product."""
 
 
 # ------------------------------------------------------------------ files
@@ -323,13 +370,15 @@ def write_products(out: Path, result: Any, grid: Grid, path: Path2D,
         values = np.asarray(getattr(result, name), float)
         if nodata_mask is not None:
             values = np.where(nodata_mask, np.nan, values)
+        desc, units = RASTER_META[name]
         for ext in (".asc", ".tif"):
-            written.append(write_raster(out / f"{name}{ext}", values, grid))
+            written.append(write_raster(out / f"{name}{ext}", values, grid,
+                                        description=desc, units=units))
     broken = np.asarray(result.broken_stems_mask, float)
     if broken.any():
         written.append(write_raster(out / "broken_stems.asc", broken, grid))
     written.append(write_netcdf(out / "terrain_run.nc", result, grid, path, summary_doc))
-    ft = front_table(result, grid, path)
+    ft = front_table(result, grid, path, **front_options(summary_doc))
     csv = out / "front_position.csv"
     with csv.open("w") as fh:
         fh.write("time_s,front_s_m\n")
@@ -380,9 +429,10 @@ def write_netcdf(path: Path, result: Any, grid: Grid, track: Path2D,
                           {"units": "m3", "long_name": "cumulative volume out of the grid"}),
         "volume_detrained_m3": (("time_s",), result.volume_detrained_m3, {"units": "m3"}),
     }
-    ft = front_table(result, grid, track)
+    ft = front_table(result, grid, track, **front_options(summary_doc))
     data["front_s_m"] = (("front_time_s",), ft["front_s_m"],
-                         {"units": "m", "long_name": "front position along the path"})
+                         {"units": "m", "long_name": "front position along the path (cells "
+                          "above the runout's pressure threshold)"})
     from .._jsonio import to_jsonable
 
     attrs = {"title": "pillarflow terrain run", "crs_wkt": grid.crs_wkt or "",

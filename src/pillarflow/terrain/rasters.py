@@ -415,11 +415,15 @@ def _shapefile_polygons(path: Path, what: str) -> list[dict]:
 # ------------------------------------------------------------------ writing
 
 def write_raster(path: str | Path, values: np.ndarray, grid: Grid, *,
-                 nodata: float = NODATA_OUT) -> Path:
+                 nodata: float = NODATA_OUT, description: str | None = None,
+                 units: str | None = None) -> Path:
     """Write ``values`` (NaN = NODATA) on ``grid`` as ESRI ASCII (``.asc``) or GeoTIFF.
 
     The ASCII grid gets a ``.prj`` beside it when the grid has a CRS; the GeoTIFF (float32,
-    deflate) carries the CRS and transform itself.
+    deflate) carries the CRS and transform itself, and ``description`` (the band's
+    description, GDAL ``GetDescription``) and ``units`` (the band's ``units`` tag and GDAL
+    unit type, UDUNITS spelling: ``m``, ``m s-1``, ``kPa``) when given. ESRI ASCII grids
+    have no place for either.
     """
     path = Path(path)
     values = np.asarray(values, dtype=np.float64)
@@ -429,7 +433,7 @@ def write_raster(path: str | Path, values: np.ndarray, grid: Grid, *,
     if path.suffix.lower() in ASCII_SUFFIXES:
         _write_ascii(path, values, grid, nodata)
     else:
-        _write_geotiff(path, values, grid, nodata)
+        _write_geotiff(path, values, grid, nodata, description=description, units=units)
     return path
 
 
@@ -445,7 +449,8 @@ def _write_ascii(path: Path, values: np.ndarray, grid: Grid, nodata: float) -> N
         path.with_suffix(".prj").write_text(grid.crs_wkt + "\n")
 
 
-def _write_geotiff(path: Path, values: np.ndarray, grid: Grid, nodata: float) -> None:
+def _write_geotiff(path: Path, values: np.ndarray, grid: Grid, nodata: float, *,
+                   description: str | None = None, units: str | None = None) -> None:
     import rasterio
     from rasterio.crs import CRS
 
@@ -460,3 +465,8 @@ def _write_geotiff(path: Path, values: np.ndarray, grid: Grid, nodata: float) ->
                        count=1, dtype="float32", crs=crs, transform=grid.transform,
                        nodata=nodata, compress="deflate") as dst:
         dst.write(out, 1)
+        if description:
+            dst.set_band_description(1, description)
+        if units:
+            dst.set_band_unit(1, units)
+            dst.update_tags(1, units=units)

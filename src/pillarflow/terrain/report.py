@@ -73,14 +73,24 @@ def write_report(path: Path, *, summary_doc: dict[str, Any], case_toml: str,
                  figures: dict[str, Path], files: list[Path], notes: list[str],
                  title: str = "pillarflow terrain run") -> Path:
     """Write ``report.html``; ``figures`` maps a name (see :mod:`.maps`) to its PNG."""
+    thr = _fmt(summary_doc.get("pressure_threshold_kPa", 1.0))
+    common = (f"Over the hillshade (contours every 10–100 m); the black line encloses the "
+              f"cells whose peak pressure exceeds {thr} kPa (the runout's threshold), the "
+              "dashed line the release, the hatched green outline the forest; the path is "
+              "dashed red, the runout point a red cross; scale bar, north arrow and the "
+              "CRS on the map.")
     captions = {
-        "peak_pressure_kPa": "Peak pressure ρ|u|² over the hillshade; the forest is shaded "
-                             "green, the path dashed red, the runout point a cross; cells "
-                             "whose stems broke are hatched.",
-        "peak_thickness_m": "Peak thickness, normal to the bed.",
-        "peak_speed_m_s": "Peak speed.",
-        "travel_time_s": "Travel time: first arrival of the flow.",
-        "front_position": "Front position along the path against time.",
+        "peak_pressure_kPa": f"Peak pressure ρ|u|² in classes 1–3–10–30–100 kPa; cells at or "
+                             f"below {thr} kPa are left clear. {common} Cells whose stems "
+                             "broke are cross-hatched brown.",
+        "peak_thickness_m": "Peak thickness, normal to the bed (cells below 1 cm left clear). "
+                            + common,
+        "peak_speed_m_s": "Peak speed. " + common,
+        "travel_time_s": "Travel time: first arrival of the flow (thickness above the arrival "
+                         "thickness), 0 s in the release. " + common,
+        "front_position": f"Front position along the path against time: the farthest cell "
+                          f"reached by t among those above {thr} kPa (the cells that define "
+                          "the runout), so the front ends at the runout.",
         "path_profile": "Long profile along the path: terrain, and the largest peak pressure "
                         "and thickness across the path at each distance (dotted: threshold).",
         "mass_budget": "Mass budget: volume on and off the grid; kinetic energy (dotted).",
