@@ -163,7 +163,7 @@ def test_plan_prints_measured_costs_and_refuses_a_zero_speed(capsys):
     assert main(["dem", "calibrate", "--plan", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     groups = {r["group"] for r in doc["runs"]}
-    assert groups == {"contacts", "drag", "arrangement"}
+    assert groups == {"contacts", "validate", "drag", "arrangement"}
     assert "measured" in doc["basis"]
     assert all(r["estimated_wall_s_range"][0] <= r["estimated_wall_s"]
                <= r["estimated_wall_s_range"][1] for r in doc["runs"])

@@ -71,6 +71,74 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "drag law is local in time, the layer's slow acceleration is not)")
     add_json_flag(c)
     c.set_defaults(func=run_calibrate)
+    _register_campaign(dsub)
+
+
+def _register_campaign(dsub: argparse._SubParsersAction) -> None:
+    k = dsub.add_parser(
+        "campaign", help="the stored, resumable DEM campaign (run | status | resume)",
+        description="The campaign of issue 26 (docs/dem.md): 'run' stores its plan in --dir "
+        "and works through it, one MPI rank per run; 'resume' goes on with a stored plan "
+        "(finished runs skipped, interrupted ones resumed from their last restart, new ones "
+        "continued from the steady state of the nearest-slope finished run of the same "
+        "cell); 'status' prints done / running / partial / pending with cost estimates. "
+        "Each finished run is copied to --results-dir as it ends. Run it niced: "
+        "nohup nice -n 19 pillarflow dem campaign run &")
+    ksub = k.add_subparsers(dest="campaign_command", metavar="CAMPAIGN_COMMAND")
+    ksub.required = True
+    for name, helptext in (("run", "store the plan in --dir and start the campaign"),
+                           ("resume", "go on with the stored plan of --dir"),
+                           ("status", "print the state of every planned run and the cost")):
+        s = ksub.add_parser(name, help=helptext, description=helptext)
+        s.add_argument("--dir", type=Path, default=Path("dem_campaign"),
+                       help="campaign directory: plan.json, run directories, restarts "
+                            "(default dem_campaign)")
+        if name != "status":
+            s.add_argument("--results-dir", type=Path, default=None,
+                           help="where finished runs are stored as <name>.json (default: "
+                                "the plan's, docs/data/dem_campaign/issue26)")
+            s.add_argument("--max-runs", type=int, default=None,
+                           help="stop after working on this many runs")
+        if name == "run":
+            s.add_argument("--plan-file", type=Path, default=None,
+                           help="a plan document (JSON, as plan.json) instead of the default "
+                                "campaign")
+            s.add_argument("--max-time", type=float, default=None,
+                           help="step limit of each run in sqrt(d/g) (default 250)")
+        if name == "status":
+            s.add_argument("--speed", type=float, default=None,
+                           help="atom-steps/s assumed for the estimates (default: measured)")
+            add_json_flag(s)
+        s.set_defaults(func=run_campaign_command)
+
+
+def run_campaign_command(args: argparse.Namespace) -> int:
+    from ..dem import campaign
+
+    if args.campaign_command == "status":
+        st = campaign.campaign_status(args.dir, atom_steps_per_s=args.speed)
+        if args.json:
+            print_json(st)
+        else:
+            print("\n".join(campaign.status_lines(st)))
+        return 0
+    if args.max_runs is not None and args.max_runs < 1:
+        raise ParameterError(f"--max-runs = {args.max_runs} must be >= 1")
+    if args.campaign_command == "run":
+        if args.plan_file is not None:
+            plan = campaign.read_plan_file(args.plan_file)
+        else:
+            kw = {} if args.max_time is None else {"max_time": args.max_time}
+            plan = campaign.make_plan(results_dir=args.results_dir
+                                      or Path("docs/data/dem_campaign/issue26"), **kw)
+        campaign.write_plan(args.dir, plan)
+    try:
+        done = campaign.run_campaign(args.dir, results_dir=args.results_dir,
+                                     max_runs=args.max_runs)
+    except KeyboardInterrupt:
+        return 130
+    print(f"finished {len(done)} run(s): {', '.join(done) or '-'}")
+    return 0
 
 
 def _add_cell_flags(r: argparse.ArgumentParser) -> None:
@@ -101,6 +169,10 @@ def _add_cell_flags(r: argparse.ArgumentParser) -> None:
                         "incline, docs/dem.md; 0 gives Silbert-type grains)")
     r.add_argument("--restitution", type=float, default=GLASS_BEADS.restitution,
                    help="restitution coefficient e (default %(default)s)")
+    r.add_argument("--normal-stiffness", type=float, default=GLASS_BEADS.kn,
+                   help="Hookean normal stiffness k_n [m g/d] (default %(default)g); the time "
+                        "step is scaled to its contact time, dt = 1e-4 sqrt(2e5/k_n) "
+                        "sqrt(d/g), and the chunks keep 0.1 sqrt(d/g)")
 
 
 def _campaign_args(planned, args: argparse.Namespace) -> argparse.Namespace:

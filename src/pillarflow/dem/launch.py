@@ -11,6 +11,7 @@ interrupted run.
 from __future__ import annotations
 
 import json
+import math
 import os
 import shlex
 import shutil
@@ -26,37 +27,72 @@ from ..errors import ParameterError, PillarflowError
 CELL_KEYS = ("theta_deg", "h_over_d", "chi_per_cm2", "cells", "orientation_deg",
              "arrangement", "random_pillars", "grain_diameter_m", "pillar_diameter_m",
              "bare_cell_d", "seed", "friction", "rolling_friction", "restitution",
-             "max_steps")
+             "max_steps", "normal_stiffness")
+
+#: the stiff reference contacts: k_n = 2·10⁵ m g/d with dt = 10⁻⁴ √(d/g), chunks of 1000 steps
+REFERENCE_KN, REFERENCE_DT, REFERENCE_CHUNK = 2.0e5, 1.0e-4, 1000
+
+
+def scaled_time_step(kn: float) -> float:
+    """dt [√(d/g)] for a Hookean normal stiffness ``kn`` [m g/d], a fixed fraction of the
+    contact time.
+
+    The binary contact time of a linear spring, t_c = π √(m_eff/k_n) (damping lengthens
+    it slightly), scales as k_n^(-1/2); the reference dt = 10⁻⁴ at k_n = 2·10⁵ is t_c/50
+    for two grains of mass 1 (m_eff = 1/2), and dt = 10⁻⁴ √(2·10⁵/k_n) keeps that ratio.
+    """
+    from .._validate import check_range, scalar
+
+    kn = float(check_range("normal_stiffness", scalar("normal_stiffness", kn), 0.0))
+    return REFERENCE_DT * math.sqrt(REFERENCE_KN / kn)
+
+
+def scaled_chunk_steps(dt: float) -> int:
+    """Steps per chunk that keep a chunk 0.1 √(d/g) long (a multiple of 10): the
+    steadiness rule (window of 200 chunks, sample of 100) then spans the same times."""
+    return max(10, int(round(REFERENCE_CHUNK * REFERENCE_DT / dt / 10.0)) * 10)
 
 
 def cell_point(*, theta_deg: float, h_over_d: float, chi_per_cm2: float, cells: int,
                orientation_deg: float, arrangement: str, random_pillars: int,
                grain_diameter_m: float, pillar_diameter_m: float, bare_cell_d: float,
                seed: int, friction: float, rolling_friction: float, restitution: float,
-               max_steps: int) -> tuple[Any, Any, Any]:
+               max_steps: int, normal_stiffness: float = REFERENCE_KN
+               ) -> tuple[Any, Any, Any]:
     """The LAMMPS cell configuration, run control and unit system of one DEM run.
 
     Parameters are those of ``pillarflow dem run`` (slope [deg], target h/d, density
     [cm⁻²], lattice cells per side, lattice orientation [deg], ``lattice`` or ``random``,
     pillars of a random arrangement, grain and pillar diameters [m], bare-cell side [d],
-    seed, contact friction, rolling resistance, restitution, step limit). The settling
-    stage is at most half the step limit.
+    seed, contact friction, rolling resistance, restitution, step limit, normal stiffness
+    k_n [m g/d]). The settling stage is at most half the step limit.
+
+    A softer k_n than the reference 2·10⁵ gets a time step scaled to its contact time
+    (:func:`scaled_time_step`) and chunks, settling and checkpoints of the same duration in
+    √(d/g) (:func:`scaled_chunk_steps`), so that the steadiness rule of ``docs/dem.md``
+    judges the same time windows; ``max_steps`` stays a number of steps.
     """
     from .inputs import ContactModel
     from .runner import RunControl
     from .setup import cell_config
 
     contact = ContactModel(friction=friction, rolling_friction=rolling_friction,
-                           restitution=restitution)
+                           restitution=restitution, kn=normal_stiffness)
+    dt = scaled_time_step(normal_stiffness)
+    chunk = scaled_chunk_steps(dt)
+    ref = RunControl()
+    scale = chunk / ref.chunk_steps
     cfg, units = cell_config(
         theta_deg=theta_deg, h_over_d=h_over_d, chi_per_cm2=chi_per_cm2, cells=cells,
         orientation_deg=orientation_deg, arrangement=arrangement,
         n_random_pillars=random_pillars, grain_diameter_m=grain_diameter_m,
         pillar_diameter_m=pillar_diameter_m, bare_cell_d=bare_cell_d, seed=seed,
-        contact=contact)
-    control = RunControl(max_steps=max_steps,
-                         settle_steps=min(RunControl().settle_steps,
-                                          max_steps // 2 // 1000 * 1000))
+        contact=contact, dt=dt)
+    settle = int(round(ref.settle_steps * scale / chunk)) * chunk
+    control = RunControl(max_steps=max_steps, chunk_steps=chunk,
+                         settle_steps=min(settle, max_steps // 2 // chunk * chunk),
+                         checkpoint_every=int(round(ref.checkpoint_every * scale / chunk))
+                         * chunk)
     return cfg, control, units
 
 

@@ -39,6 +39,8 @@ from .inputs import (
     build_system,
     data_text,
     deck_text,
+    dynamics_commands,
+    system_commands,
     tilt_commands,
 )
 from .units import RHO_GRAIN_REDUCED, ReducedUnits
@@ -221,6 +223,8 @@ class DemRun:
             raise ParameterError(
                 f"--resume: the run in {str(self.out_dir)!r} has a different configuration; "
                 "use the same flags as the original run, or another --out")
+        if stored.get("continued_from"):
+            self.labels.setdefault("continued_from", stored["continued_from"])
         state = json.loads(state_path(restart).read_text())
         self.history = History.from_dict(state)
         deck = deck_text(self.config, self.system, str(self.out_dir / "cell.data"),
@@ -230,6 +234,42 @@ class DemRun:
         self._commands(deck)
         self._after_setup()
         self._say(f"resumed from {restart.name} at step {self.steps}")
+
+    def continue_from(self, restart: Path, *, donor: str = "") -> None:
+        """Start this run from another run's checkpoint (continuation), not from rest.
+
+        ``restart`` is a restart file of a run of the same cell — same layout, grains,
+        contacts and seed (:meth:`DemConfig.to_dict` equal but for ``theta_deg``), so that
+        the atoms and pillar groups match — typically the final, steady state of a run at
+        a nearby slope. The grains keep their positions, velocities and contact history;
+        gravity is set to this run's slope, the step counter restarts at 0 and the chunk
+        record is empty, so the steadiness rule judges this run as it would one from rest
+        (``min_chunks``, the window, the sample); no settling stage. ``donor`` is recorded
+        in the result (``continued_from``).
+        """
+        restart = Path(restart)
+        if not restart.exists():
+            raise PillarflowError(f"continuation: no restart file {str(restart)!r}")
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        data = str(self.out_dir / "cell.data")
+        body = (system_commands(self.config, self.system, data, restart_file=str(restart))
+                + ["reset_timestep 0"]
+                + dynamics_commands(self.config, self.system,
+                                    chunk_steps=self.control.chunk_steps, tilted=True))
+        deck = "\n".join([f"# continuation of {donor or restart} at theta = "
+                          f"{self.config.theta_deg:g} deg", *body]) + "\n"
+        self._open()
+        if self.rank == 0:
+            atomic_write_text(self.out_dir / "in.lmp", deck, what="deck")
+            atomic_write_text(self.out_dir / "config.json", json.dumps(
+                {"config": self.config.to_dict(), "control": self.control.to_dict(),
+                 "continued_from": str(donor or restart)}, indent=1), what="config")
+        self._commands(deck)
+        self._after_setup()
+        self.history = History(tilted=True, step_start=self.steps,
+                               p_start=self._thermo("c_mvx"))
+        self.labels.setdefault("continued_from", str(donor or restart))
+        self._say(f"continuing from {restart} at {self.config.theta_deg:g} deg")
 
     def _after_setup(self) -> None:
         self.lmp.command("run 0 post no")  # set-up; fills the chunk count
