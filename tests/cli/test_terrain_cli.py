@@ -223,7 +223,7 @@ def test_resume_after_an_interruption_gives_the_same_result(tmp_path, capsys, mo
 
     def interrupted(*a, **kw):
         def progress(t_s, t_end_s, ke):
-            if t_s > 25.0:
+            if t_s > 25.3:      # between snapshots (every 10 s): the schedule matters
                 raise KeyboardInterrupt
         return real(*a, **{**kw, "progress": progress})
 
@@ -241,6 +241,17 @@ def test_resume_after_an_interruption_gives_the_same_result(tmp_path, capsys, mo
     np.testing.assert_array_equal(read_raster(part / "peak_pressure_kPa.asc").values,
                                   read_raster(full / "peak_pressure_kPa.asc").values)
     assert not (part / "checkpoint.npz").exists()
+    # the NetCDF too: the snapshot schedule is the killed run's, restored from the
+    # checkpoint (it was recomputed from the last snapshot's time: 23 of 81 times differed)
+    import xarray as xr
+
+    with xr.open_dataset(part / "terrain_run.nc") as a, \
+            xr.open_dataset(full / "terrain_run.nc") as b:
+        assert a.sizes == b.sizes
+        for name in a.data_vars:
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+        for name in a.coords:
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
 
 
 def test_resume_of_a_finished_run_needs_force(demo_run, capsys):

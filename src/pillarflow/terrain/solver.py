@@ -47,6 +47,15 @@ def _progress_fn(progress) -> Callable[[float, float, float], None] | None:
     return to_stderr
 
 
+def _next_time(interval: float, t_s: float) -> float:
+    """The first time of the schedule 1, 2, 3, ... × ``interval`` after ``t_s``, summed the
+    way the time loop sums it (so a fresh and a resumed schedule agree bitwise)."""
+    nxt = interval
+    while nxt <= t_s:
+        nxt += interval
+    return nxt
+
+
 def run_terrain(
     elevation_m: np.ndarray,
     cell_size_m: float,
@@ -170,6 +179,7 @@ def run_terrain(
     ck_path = None if checkpoint_path is None else Path(checkpoint_path)
     if resume and ck_path is None:
         raise ParameterError("resume = True needs checkpoint_path")
+    schedule: dict[str, float] = {}
     if resume and ck_path.exists():
         extra = sc.load(ck_path, fprint)
         rec_parts = [extra["records"]]
@@ -178,6 +188,10 @@ def run_terrain(
         snaps_t = list(extra["snap_t"])
         snaps_h = list(extra["snap_h"])
         snaps_s = list(extra["snap_s"])
+        # the next snapshot and checkpoint times as the killed run had them: a chunk ends
+        # past its target, so recomputing them from the last snapshot's time shifts every
+        # later snapshot (issue 22)
+        schedule = {k: float(extra[k]) for k in ("next_snap", "next_ck") if k in extra}
 
     def take_snapshot() -> None:
         snaps_t.append(sc.time_s)
@@ -186,8 +200,10 @@ def run_terrain(
 
     if snap_dt is not None and not snaps_t:
         take_snapshot()
-    next_snap = (snaps_t[-1] + snap_dt) if snap_dt is not None else math.inf
-    next_ck = (math.floor(sc.time_s / ck_dt) + 1) * ck_dt if ck_path is not None else math.inf
+    next_snap = _next_time(snap_dt, sc.time_s) if snap_dt is not None else math.inf
+    next_ck = _next_time(ck_dt, sc.time_s) if ck_path is not None else math.inf
+    next_snap = schedule.get("next_snap", next_snap)
+    next_ck = schedule.get("next_ck", next_ck)
 
     # load (or compile) the kernel for these argument types before the clock starts
     c0 = time.perf_counter()
@@ -205,14 +221,15 @@ def run_terrain(
             while next_snap <= t:
                 next_snap += snap_dt
         if ck_path is not None and (t >= next_ck or code != 0):
+            while next_ck <= t:
+                next_ck += ck_dt
             recs = np.concatenate(rec_parts, axis=1)
             sc.save(ck_path, {
                 "fingerprint": fprint, "records": recs, "n_steps": np.array(n_steps),
                 "code": np.array(code), "snap_t": np.array(snaps_t),
                 "snap_h": np.array(snaps_h, dtype=np.float32).reshape(-1, *sc.H.shape),
-                "snap_s": np.array(snaps_s, dtype=np.float32).reshape(-1, *sc.H.shape)})
-            while next_ck <= t:
-                next_ck += ck_dt
+                "snap_s": np.array(snaps_s, dtype=np.float32).reshape(-1, *sc.H.shape),
+                "next_snap": np.array(next_snap), "next_ck": np.array(next_ck)})
         if report is not None:
             peak = sc.acc[2]
             report(t, t_end, float(rec[1, -1] / peak) if (peak > 0 and n) else 0.0)
