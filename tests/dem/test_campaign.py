@@ -158,6 +158,7 @@ def test_tiny_campaign_runs_stores_and_resumes(tmp_path, capsys, needs_lammps):
     doc = json.loads((res / f"{names[1]}.json").read_text())
     assert doc["steps"] == 5000 and doc["campaign_run"] == names[1]
     assert doc["contact"]["kn"] == campaign.SOFT_KN
+    assert {"U_reduced_stderr", "forest_share", "h_over_d_stderr"} <= set(doc)
     # neither tiny run is steady (far too short): the second started from rest
     assert "continued_from" not in doc
     st = campaign.campaign_status(cdir)

@@ -94,3 +94,19 @@ def test_a_completed_sample_is_steady(tmp_path):
     run = _loop_run(tmp_path / "full", max_steps=200_000)
     assert run.stop_reason == "steady"
     assert steady_label(run.stop_reason) is True
+
+
+def test_block_stderr_exact_case_and_white_noise():
+    import math
+
+    import numpy as np
+
+    from pillarflow.dem.analysis import block_stderr
+
+    # two blocks with means 0 and 1: std (ddof 1) = 1/sqrt(2), over sqrt(2) blocks = 0.5
+    assert block_stderr([0.0] * 5 + [1.0] * 5, n_blocks=2) == 0.5
+    assert block_stderr(np.ones(100)) == 0.0
+    assert math.isnan(block_stderr(np.ones(15), n_blocks=10))  # < 2 points per block
+    # independent noise: the block estimate is sigma/sqrt(N) to its own ~25 % scatter
+    y = np.random.default_rng(4).normal(0.0, 2.0, 40_000)
+    assert 0.6 < block_stderr(y) / (2.0 / math.sqrt(y.size)) < 1.5

@@ -117,3 +117,30 @@ def momentum_budget(*, mass: float, theta_rad: float, gravity: float, area: floa
             "momentum_rate_per_area": rate,
             "rel_error": (drive - tau_b - tau_f) / scale,
             "rel_error_with_inertia": (drive - tau_b - tau_f - rate) / scale}
+
+
+def block_stderr(y: ArrayLike, n_blocks: int = 10) -> float:
+    """Standard error of the mean of a time series from the scatter of block means.
+
+    The series (chunk averages, in time order) is cut into ``n_blocks`` contiguous blocks of
+    equal length (the remainder at the start dropped); the standard error is
+    std(block means, ddof = 1)/√n_blocks (Flyvbjerg & Petersen, J. Chem. Phys. 91, 461,
+    1989: blocks longer than the correlation time make the block means independent). NaN
+    with fewer than 2 points per block or fewer than 2 blocks.
+    """
+    y = np.asarray(y, dtype=float)
+    n_blocks = int(n_blocks)
+    if n_blocks < 2 or y.size < 2 * n_blocks:
+        return math.nan
+    m = y.size // n_blocks
+    means = y[y.size - m * n_blocks:].reshape(n_blocks, m).mean(axis=1)
+    return float(means.std(ddof=1) / math.sqrt(n_blocks))
+
+
+def block_means(y: ArrayLike, n_blocks: int = 10) -> np.ndarray:
+    """The ``n_blocks`` block means of :func:`block_stderr` along the first axis."""
+    y = np.asarray(y, dtype=float)
+    m = y.shape[0] // n_blocks
+    if m < 1:
+        return np.zeros((0,) + y.shape[1:])
+    return y[y.shape[0] - m * n_blocks:].reshape((n_blocks, m) + y.shape[1:]).mean(axis=1)

@@ -30,7 +30,14 @@ from .._fs import atomic_write_text
 from .._jsonio import to_plain
 from ..errors import ParameterError, PillarflowError
 from ._lammps_loader import new_lammps
-from .analysis import bagnold_fit, momentum_budget, thickness_from_profile, windowed_slope_test
+from .analysis import (
+    bagnold_fit,
+    block_means,
+    block_stderr,
+    momentum_budget,
+    thickness_from_profile,
+    windowed_slope_test,
+)
 from .inputs import (
     BIN_WIDTH,
     DemConfig,
@@ -481,6 +488,9 @@ def _duration(seconds: float) -> str:
     return f"{s:.0f} s"
 
 
+#: blocks of the sample whose scatter gives the standard errors of a result's means
+STDERR_BLOCKS = 10
+
 #: checkpoints kept in a run directory (the newest ones)
 KEEP_RESTARTS = 2
 
@@ -559,6 +569,21 @@ def measure(run: DemRun, *, wall_s: float, lammps_s: float, units: ReducedUnits)
     d_p_si = lay.diameter * units.length_m
     f_norm = (pillar_sum / n_p / (phi_bulk * RHO_GRAIN_REDUCED * g * thick**2 * lay.diameter
                                   * math.cos(theta)) if n_p else math.nan)
+    # statistical errors of the sample means: scatter of STDERR_BLOCKS block means
+    # (analysis.block_stderr); blocks of 1 sqrt(d/g) for a sample of 100 chunks
+    u_err = block_stderr(avg[:, 0] / mass, STDERR_BLOCKS)
+    pillar_cols = [run.names.index(f"p{k}_fx") for k in range(n_p)]
+    f_series = avg[:, pillar_cols].sum(axis=1) if n_p else np.zeros(avg.shape[0])
+    f_err = block_stderr(f_series / n_p, STDERR_BLOCKS) if n_p else math.nan
+    drive = budget["driving_stress"]
+    share_series = f_series / area / drive if drive else np.full(avg.shape[0], math.nan)
+    share_err = block_stderr(share_series, STDERR_BLOCKS)
+    h_blocks = [thickness_from_profile(z, rb / RHO_GRAIN_REDUCED * area / lay.free_area,
+                                       volume_per_area=sysd.free_volume / lay.free_area,
+                                       z_bed=z_bed)[0]
+                for rb in block_means(np.asarray(h.rho[win]), STDERR_BLOCKS)] if nb else []
+    h_err = (float(np.std(h_blocks, ddof=1) / math.sqrt(len(h_blocks)))
+             if len(h_blocks) >= 2 else math.nan)
     n_atoms_free = sysd.n_free
     steps_run = h.step[-1] if h.step else 0  # settling included, as in lammps_s
     values = {
@@ -588,6 +613,13 @@ def measure(run: DemRun, *, wall_s: float, lammps_s: float, units: ReducedUnits)
         "bagnold_u_surface_over_U_expected": 5.0 / 3.0, "bagnold_rms_rel": bag_rms,
         "profile_z_over_d": (z - z_bed).tolist(), "profile_phi": phi_z.tolist(),
         "profile_vx_over_sqrt_gd": vx.tolist(),
+        "stderr_blocks": STDERR_BLOCKS, "U_reduced_stderr": u_err,
+        "U_m_s_stderr": u_err * units.velocity_m_s, "h_over_d_stderr": h_err,
+        "F_pillar_N_stderr": f_err * units.force_n if n_p else math.nan,
+        "F_pillar_normalised_stderr": (f_norm * f_err / (pillar_sum / n_p)
+                                       if n_p and pillar_sum else math.nan),
+        "forest_share": (pillar_sum / area / drive) if drive else math.nan,
+        "forest_share_stderr": share_err,
         "lammps_s": lammps_s, "driver_share": (1 - lammps_s / wall_s) if wall_s > 0 else None,
         "atom_steps_per_s": (n_atoms_free * steps_run / h.lammps_s if h.lammps_s else None),
         "nprocs": run.nprocs,
