@@ -71,11 +71,19 @@ def _say(progress: TextIO | None, text: str) -> None:
 
 class Ticker:
     """Progress of a stage on stderr: a line before it starts, then after the first item,
-    every ~10 % and at the end, with the elapsed time and an estimate of what is left."""
+    every ~10 % and at the end, with the elapsed time and an estimate of what is left.
 
-    def __init__(self, progress: TextIO | None, what: str, total: int) -> None:
+    The estimate leaves the first item out: it carries numba's compilation of the solver
+    when the cache is cold (up to a minute, against seconds for a run), so the line after
+    it gives no estimate, and later ones extrapolate the rate of items 2..n only.
+    """
+
+    def __init__(self, progress: TextIO | None, what: str, total: int,
+                 clock: Callable[[], float] = time.perf_counter) -> None:
         self.progress, self.what, self.total, self.done = progress, what, total, 0
-        self.t0 = time.perf_counter()
+        self.clock = clock
+        self.t0 = clock()
+        self.t_first: float | None = None
 
     def start(self, note: str = "") -> Ticker:
         if self.total:
@@ -85,9 +93,17 @@ class Ticker:
     def tick(self) -> None:
         self.done += 1
         n, total = self.done, self.total
+        el = self.clock() - self.t0
+        if n == 1:
+            self.t_first = el
         if n in (1, total) or n % max(1, total // 10) == 0:
-            el = time.perf_counter() - self.t0
-            eta = "" if n == total else f", ~{el / n * (total - n):.0f} s left"
+            if n == total:
+                eta = ""
+            elif n == 1:
+                eta = ", the first includes compiling; estimate after the next"
+            else:
+                rate = (el - (self.t_first or 0.0)) / (n - 1)
+                eta = f", ~{rate * (total - n):.0f} s left"
             _say(self.progress, f"{self.what}: {n}/{total} ({el:.0f} s{eta})")
 
 
@@ -133,7 +149,8 @@ def measure_stopping(plan: Plan, settings: VirtualLabSettings | None = None,
                      progress: TextIO | None = sys.stderr) -> list[dict[str, Any]]:
     """Stopping thickness of every stopping run (fast: no caching needed)."""
     settings = settings or VirtualLabSettings()
-    ticker = Ticker(progress, "virtual lab: stopping measurements", len(plan.stop_runs)).start()
+    ticker = Ticker(progress, "virtual lab: stopping measurements", len(plan.stop_runs)).start(
+        " (the first compiles the stopping solver when numba's cache is cold)")
     rows = []
     for s in plan.stop_runs:
         rows.append(run_stop(s, plan.truth, settings))
