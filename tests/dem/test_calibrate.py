@@ -168,3 +168,33 @@ def test_plan_prints_measured_costs_and_refuses_a_zero_speed(capsys):
     assert all(r["estimated_wall_s_range"][0] <= r["estimated_wall_s"]
                <= r["estimated_wall_s_range"][1] for r in doc["runs"])
     assert main(["dem", "calibrate", "--plan", "--speed", "0"]) == 2
+
+
+def test_arrangement_table_intervals_over_seeds_and_within_a_run():
+    from pillarflow.dem.calibrate import arrangement_table
+
+    base = {"n_pillars": 2, "steady": True, "chi_per_cm2": 1.0, "theta_deg": 33.0,
+            "h_over_d": 8.0, "Fr": 0.4, "F_pillar_normalised": 2.0, "U_reduced": 1.0,
+            "driving_stress_Pa": 10.0}
+    lattice = dict(base, arrangement="lattice", orientation_deg=0.0, F_pillar_N=2e-3,
+                   F_pillar_N_stderr=1e-4, forest_stress_Pa=3.0)  # older run: no share key
+    randoms = [dict(base, arrangement="random", seed=s, F_pillar_N=v * 1e-3,
+                    forest_share=0.1 * v) for s, v in [(1, 1.0), (2, 2.0), (3, 3.0)]]
+    other_slope = dict(lattice, theta_deg=36.0)
+    rows = arrangement_table([lattice, *randoms, other_slope], cd=3.0)
+    assert [(r["arrangement"], r["theta_deg"]) for r in rows] == [
+        ("lattice 0°", 33.0), ("random", 33.0), ("lattice 0°", 36.0)]
+    lat, rnd = rows[0], rows[1]
+    # one run: 1.96 × its block standard error; the share from the stored stresses
+    assert lat["F_pillar_N_ci95"] == pytest.approx([2e-3 - 1.96e-4, 2e-3 + 1.96e-4])
+    assert lat["forest_share_mean"] == pytest.approx(0.3)
+    assert lat["interval"] == "within-run blocks"
+    # three seeds 1, 2, 3 mN: mean 2, s = 1, Student t(0.975, 2 dof) = 4.3027 (tables)
+    half = 4.302653 / math.sqrt(3) * 1e-3
+    assert rnd["F_pillar_N_ci95"] == pytest.approx([2e-3 - half, 2e-3 + half], rel=1e-6)
+    assert rnd["forest_share_ci95"][1] == pytest.approx(0.2 + 100 * half, rel=1e-6)
+    assert rnd["seeds"] == [1, 2, 3] and rnd["interval"] == "runs (t, 2 dof)"
+    rel, lo, hi = rnd["F_vs_lattice0"]
+    assert rel == pytest.approx(0.0)
+    assert hi == pytest.approx(math.hypot(half / 2e-3, 1.96e-4 / 2e-3), rel=1e-6)
+    assert lo == pytest.approx(-hi)

@@ -185,15 +185,54 @@ def arrangement_label(result: Mapping[str, Any]) -> str:
     return f"lattice {float(result.get('orientation_deg', 0.0)):g}°"
 
 
+#: quantities of the arrangement table: (result key, its within-run standard error key)
+ARRANGEMENT_QUANTITIES = (("U_reduced", "U_reduced_stderr"), ("h_over_d", "h_over_d_stderr"),
+                          ("F_pillar_N", "F_pillar_N_stderr"),
+                          ("F_pillar_normalised", "F_pillar_normalised_stderr"),
+                          ("forest_share", "forest_share_stderr"), ("Fr", None))
+
+
+def _forest_share(r: Mapping[str, Any]) -> float | None:
+    """The pillars' share of the down-slope weight, τ_f/(ρ g h sin θ), of a result (older
+    results: from their stored stresses)."""
+    if r.get("forest_share") is not None:
+        return float(r["forest_share"])
+    if r.get("forest_stress_Pa") is not None and r.get("driving_stress_Pa"):
+        return float(r["forest_stress_Pa"]) / float(r["driving_stress_Pa"])
+    return None
+
+
+def _mean_ci95(values: np.ndarray, stderrs: np.ndarray) -> tuple[float, float, str]:
+    """Mean and 95 % half-width: over runs (Student t, n − 1 dof) when there are ≥ 2,
+    else 1.96 × the run's within-run block standard error (NaN if it has none)."""
+    from scipy.stats import t as student_t
+
+    n = values.size
+    mean = float(values.mean())
+    if n >= 2:
+        return mean, float(student_t.ppf(0.975, n - 1) * values.std(ddof=1) / math.sqrt(n)), \
+            f"runs (t, {n - 1} dof)"
+    se = float(stderrs[0]) if stderrs.size and stderrs[0] is not None else math.nan
+    return mean, 1.96 * se, "within-run blocks"
+
+
 def arrangement_table(results: Iterable[Mapping[str, Any]], *, steady_only: bool = True,
                       cd: float | None = None) -> list[dict[str, Any]]:
-    """Per arrangement (at each χ): the normalised pillar force and the quasi-static
-    coefficient it implies, β_eff = F/(ρ g h² D cos θ) − C_d Fr², with C_d from the pooled
-    fit of all runs given (or ``cd``). Random arrangements of different seeds are pooled
-    into one row ``random`` whose spread is the seed-to-seed scatter.
+    """Per arrangement at each (χ, θ): U, h, force per pillar, the forest's share of the
+    weight, with 95 % intervals, and the quasi-static coefficient it implies,
+    β_eff = F/(ρ g h² D cos θ) − C_d Fr², with C_d from the pooled fit of all runs given
+    (or ``cd``).
+
+    Random arrangements of different seeds are pooled into one row ``random``: its
+    interval is the seed-to-seed one (Student t over the seeds), which holds both the
+    placement's and the flow's fluctuations; a single run's interval is 1.96 × its
+    within-run block standard error (:func:`~pillarflow.dem.analysis.block_stderr`;
+    ``interval`` says which). ``F_vs_lattice0`` is the relative difference of the force
+    per pillar from the aligned lattice at the same χ and θ, with the half-widths
+    combined in quadrature (NaN without a lattice-0° row).
 
     The question it answers (the paper's discussion): does the arrangement change the
-    drag at matched χ and h, by more than the run-to-run scatter?
+    drag at matched χ, h and slope, by more than these intervals?
     """
     runs = [r for r in results if r.get("n_pillars") and r.get("F_pillar_normalised")
             is not None and (r.get("steady") or not steady_only)]
@@ -202,26 +241,50 @@ def arrangement_table(results: Iterable[Mapping[str, Any]], *, steady_only: bool
             cd = fit_drag(runs, steady_only=steady_only, n_boot=0).cd
         except ParameterError:
             cd = PAPER_CD[0]
-    groups: dict[tuple[str, float], list[Mapping[str, Any]]] = {}
+    groups: dict[tuple[float, float, str], list[Mapping[str, Any]]] = {}
     for r in runs:
         label = arrangement_label(r)
-        key = ("random" if label.startswith("random") else label,
-               round(float(r["chi_per_cm2"]), 2))
+        key = (round(float(r["chi_per_cm2"]), 2), round(float(r["theta_deg"]), 2),
+               "random" if label.startswith("random") else label)
         groups.setdefault(key, []).append(r)
     rows = []
-    for (label, chi), rs in sorted(groups.items()):
+    for (chi, theta, label), rs in sorted(groups.items()):
         f = np.array([float(r["F_pillar_normalised"]) for r in rs])
         fr2 = np.array([float(r["Fr"]) ** 2 for r in rs])
         b = f - cd * fr2
-        rows.append({"arrangement": label, "chi_per_cm2": chi, "n_runs": len(rs),
-                     "theta_deg": sorted({float(r["theta_deg"]) for r in rs}),
-                     "h_over_d_mean": float(np.mean([float(r["h_over_d"]) for r in rs])),
-                     "Fr_mean": float(np.mean(np.sqrt(fr2))),
-                     "F_normalised_mean": float(f.mean()),
-                     "F_normalised_std": float(f.std(ddof=1)) if f.size > 1 else math.nan,
-                     "beta_eff_mean": float(b.mean()),
-                     "beta_eff_std": float(b.std(ddof=1)) if b.size > 1 else math.nan,
-                     "cd_used": float(cd)})
+        row: dict[str, Any] = {
+            "arrangement": label, "chi_per_cm2": chi, "theta_deg": theta, "n_runs": len(rs),
+            "seeds": sorted({int(r.get("seed", 1)) for r in rs}),
+            "h_over_d_mean": float(np.mean([float(r["h_over_d"]) for r in rs])),
+            "Fr_mean": float(np.mean(np.sqrt(fr2))),
+            "F_normalised_mean": float(f.mean()),
+            "F_normalised_std": float(f.std(ddof=1)) if f.size > 1 else math.nan,
+            "beta_eff_mean": float(b.mean()),
+            "beta_eff_std": float(b.std(ddof=1)) if b.size > 1 else math.nan,
+            "cd_used": float(cd)}
+        for key, err_key in ARRANGEMENT_QUANTITIES:
+            vals = [(_forest_share(r) if key == "forest_share" else r.get(key)) for r in rs]
+            if any(v is None for v in vals):
+                continue
+            errs = np.array([float(r[err_key]) if err_key and r.get(err_key) is not None
+                             else math.nan for r in rs])
+            mean, half, how = _mean_ci95(np.array(vals, dtype=float), errs)
+            row[f"{key}_mean"] = mean
+            row[f"{key}_ci95"] = [mean - half, mean + half]
+            row["interval"] = how
+        rows.append(row)
+    for row in rows:
+        ref = next((r for r in rows if r["arrangement"] == "lattice 0°"
+                    and r["chi_per_cm2"] == row["chi_per_cm2"]
+                    and r["theta_deg"] == row["theta_deg"]), None)
+        row["F_vs_lattice0"] = [math.nan, math.nan, math.nan]
+        if ref is not None and "F_pillar_N_mean" in row and "F_pillar_N_mean" in ref:
+            m, m0 = row["F_pillar_N_mean"], ref["F_pillar_N_mean"]
+            h = (row["F_pillar_N_ci95"][1] - m) / m
+            h0 = (ref["F_pillar_N_ci95"][1] - m0) / m0
+            rel = m / m0 - 1.0
+            half = (1 + rel) * math.hypot(h, h0)
+            row["F_vs_lattice0"] = [rel, rel - half, rel + half]
     return rows
 
 

@@ -59,9 +59,12 @@ def calibration(dirs: Sequence[Path], results: Sequence[dict], *,
         "bare_vs_mu_of_I": compare_bare(results), "runs": [str(d) for d in dirs],
         "include_unsteady": bool(include_unsteady),
         "steady": [bool(r["steady"]) for r in results]}
-    labels = {arrangement_label(r).split(" (")[0] for r in results if r.get("n_pillars")}
-    if len(labels) > 1 and not mixed:
-        doc["arrangement"] = arrangement_table(results, steady_only=not include_unsteady)
+    # per arrangement, χ and θ: U, h, force per pillar, forest share with 95 % intervals
+    # (a list, empty without runs with pillars; null for runs of mixed contact models)
+    doc["arrangement"] = (None if mixed else
+                          arrangement_table(results, steady_only=not include_unsteady))
+    doc["arrangement_labels"] = sorted({arrangement_label(r).split(" (")[0]
+                                        for r in results if r.get("n_pillars")})
     return doc
 
 
@@ -104,12 +107,7 @@ def calibration_lines(doc: dict[str, Any], dirs: Sequence[Path], results: Sequen
         if d["note"]:
             lines.append(f"note: {d['note']}")
     for a in doc.get("arrangement") or []:
-        spread = a["F_normalised_std"]
-        spread_text = "" if math.isnan(spread) else f" ± {spread:.3f} (run-to-run)"
-        lines.append(f"arrangement {a['arrangement']:14s} chi = {a['chi_per_cm2']:g}: "
-                     f"{a['n_runs']} run(s), F/(ρgh²D cosθ) = {a['F_normalised_mean']:.3f}"
-                     f"{spread_text}, beta_eff = {a['beta_eff_mean']:.3f} "
-                     f"(C_d = {a['cd_used']:.3g})")
+        lines.append(_arrangement_line(a))
     m = doc["mu_of_I"]
     if m is not None:
         lines.append(f"DEM mu(I): theta1 = {m['theta1_deg']:.2f}°, theta2 = "
@@ -120,6 +118,27 @@ def calibration_lines(doc: dict[str, Any], dirs: Sequence[Path], results: Sequen
                      f"{b['mu_dem']:.3f}, paper μ(I_b) = {b['mu_paper']:.3f}"
                      f"{'' if b['steady'] else '  (not steady)'}")
     return lines
+
+
+def _arrangement_line(a: dict[str, Any]) -> str:
+    """One row of the arrangement table: means with their 95 % intervals."""
+    def ci(key: str, fmt: str, scale: float = 1.0) -> str:
+        if f"{key}_mean" not in a:
+            return "?"
+        m = a[f"{key}_mean"] * scale
+        lo, hi = (v * scale for v in a[f"{key}_ci95"])
+        half = (hi - lo) / 2
+        return f"{m:{fmt}}" + ("" if math.isnan(half) else f" ± {half:{fmt}}")
+
+    rel = a.get("F_vs_lattice0", [math.nan] * 3)
+    vs = "" if math.isnan(rel[0]) or a["arrangement"] == "lattice 0°" else \
+        f", F vs lattice 0°: {100 * rel[0]:+.1f} % [{100 * rel[1]:+.1f}, {100 * rel[2]:+.1f}]"
+    return (f"arrangement {a['arrangement']:12s} chi = {a['chi_per_cm2']:g}, θ = "
+            f"{a['theta_deg']:g}°: {a['n_runs']} run(s); U = {ci('U_reduced', '.3f')} √(gd), "
+            f"h/d = {ci('h_over_d', '.2f')}, F = {ci('F_pillar_N', '.3f', 1e3)} mN, "
+            f"F/(ρgh²D cosθ) = {ci('F_pillar_normalised', '.3f')}, forest share = "
+            f"{ci('forest_share', '.3f')}, beta_eff = {a['beta_eff_mean']:.3f} "
+            f"(C_d = {a['cd_used']:.3g}); 95 % over {a.get('interval', '?')}{vs}")
 
 
 def plan_rows(points: Sequence[tuple[Any, dict[str, Any]]], *, nprocs: int, max_steps: int,
