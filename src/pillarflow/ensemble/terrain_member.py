@@ -70,11 +70,14 @@ class TerrainScenario:
     @classmethod
     def from_case(cls, path: str | Path) -> TerrainScenario:
         from ..terrain.case import read_case
-        from ..terrain.pipeline import friction_params_with_defaults
+        from ..terrain.pipeline import check_case_inputs, friction_params_with_defaults
 
         case = read_case(path)
         case = dataclasses.replace(case, friction_params=friction_params_with_defaults(case))
-        return cls(case.check())
+        scen = cls(case.check())
+        inputs, _ = _loaded(scen.case)
+        check_case_inputs(scen.case, inputs)
+        return scen
 
     @property
     def parameters(self) -> tuple[str, ...]:
@@ -100,67 +103,71 @@ class TerrainScenario:
         return FieldGrid(nx=g.ncols, ny=g.nrows, x0_m=g.x_west_m, y0_m=g.y_north_m,
                          dx_m=g.cell_size_m, dy_m=-g.cell_size_m, crs=g.crs_wkt)
 
+    def map_background(self) -> dict[str, Any]:
+        """Terrain, forest and path under the probability maps (``outputs.probability_figure``)."""
+        inputs, track = _loaded(self.case)
+        forest = inputs.forest
+        return {"elevation_m": inputs.elevation_m, "grid": inputs.grid,
+                "forest_mask": None if forest is None else forest.mask,
+                "path_xy": (track.x_m, track.y_m)}
+
     def describe(self) -> dict[str, Any]:
         return {"scenario": self.name, "case_toml": self.case.to_toml()}
 
-    def run(self, inputs: dict[str, Any]) -> MemberOutput:
+    def member_case(self, inputs: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
+        """The case of a member (its numbers and friction applied) and the changes the
+        case cannot hold (release, forest scale, drag), for
+        :func:`pillarflow.terrain.pipeline.solver_arguments`."""
         from ..terrain.forest import ForestDrag, parse_drag
-        from ..terrain.pipeline import make_friction_law
-        from ..terrain.products import runout
-        from ..terrain.solver import run_terrain
 
         case = self.case
-        base, track = _loaded(case)
+        base, _ = _loaded(case)
         v = dict(inputs)
-        changes = {k: float(v.pop(k)) for k in CASE_NUMBERS if k in v}
-        fparams = dict(case.friction_params)
+        changes: dict[str, Any] = {k: float(v.pop(k)) for k in CASE_NUMBERS if k in v}
+        law = str(v.pop("friction", case.friction))
+        # the case's own parameters go with its own law; another law starts from its defaults
+        fparams = dict(case.friction_params) if law == case.friction else {}
         for k in [k for k in v if k not in CASE_NUMBERS + MEMBER_KNOBS]:
             fparams[k] = float(v.pop(k))
-        law = str(v.pop("friction", case.friction))
+        changes["friction"] = law
+        changes["friction_params"] = fparams
         case = dataclasses.replace(case, **changes)
-        release = np.array(base.release_thickness_m, dtype=float)
-        if "release_thickness_m" in v:
-            release = np.where(release > 0, float(v.pop("release_thickness_m")), 0.0)
-        release = release * float(v.pop("release_scale", 1.0))
-        drag = parse_drag(str(v.pop("forest_drag", case.forest_drag)))
-        if "beta" in v or "cd" in v:
-            drag = ForestDrag(beta=float(v.pop("beta", drag.beta)),
-                              cd=float(v.pop("cd", drag.cd)), h_cap_m=drag.h_cap_m,
-                              name="member")
+        extra: dict[str, Any] = {}
+        if "release_thickness_m" in v or "release_scale" in v:
+            release = np.array(base.release_thickness_m, dtype=float)
+            if "release_thickness_m" in v:
+                release = np.where(release > 0, float(v.pop("release_thickness_m")), 0.0)
+            extra["release_thickness_m"] = release * float(v.pop("release_scale", 1.0))
+        if "forest_drag" in v or "beta" in v or "cd" in v:
+            drag = parse_drag(str(v.pop("forest_drag", case.forest_drag)))
+            if "beta" in v or "cd" in v:
+                drag = ForestDrag(beta=float(v.pop("beta", drag.beta)),
+                                  cd=float(v.pop("cd", drag.cd)), h_cap_m=drag.h_cap_m,
+                                  name="member")
+            extra["drag"] = drag
         scale = float(v.pop("forest_scale", 1.0))
-        if scale < 0:
+        if not scale >= 0:
             raise ParameterError(f"forest_scale = {scale!r} is out of range; valid: >= 0")
-        kwargs: dict[str, Any] = dict(
-            friction=make_friction_law(law, fparams), drag=drag,
-            density_kg_m3=case.flow_density_kg_m3, t_end_s=case.t_end_s,
-            ke_stop_fraction=case.ke_stop_fraction, mu_raster=base.mu,
-            xi_raster=base.xi_m_s2, progress=None, snapshot_every_s=None)
-        if base.forest is not None:
-            kwargs["forest_nd_per_m"] = base.forest.nd_per_m * scale
-            if base.forest.diameter_m is not None:
-                kwargs["tree_diameter_m"] = base.forest.diameter_m
-        if case.breakage_modulus_of_rupture_pa is not None:
-            from ..terrain.forest import Breakage
+        extra["forest_scale"] = scale
+        return case, extra
 
-            kwargs["breakage"] = Breakage(
-                modulus_of_rupture_pa=case.breakage_modulus_of_rupture_pa)
-        if case.detrainment_k_pa is not None:
-            from ..terrain.forest import Detrainment
+    def run(self, inputs: dict[str, Any]) -> MemberOutput:
+        """The case's own run (:func:`pillarflow.terrain.pipeline.solver_arguments`, the
+        mapping ``simulate terrain`` uses) with the member's changes applied, its outside
+        cells masked and its numbers those of ``simulate terrain``'s summary."""
+        from ..terrain.pipeline import mask_outside, solver_arguments
+        from ..terrain.products import summary
+        from ..terrain.solver import run_terrain
 
-            kwargs["detrainment"] = Detrainment(k_pa=case.detrainment_k_pa)
-        res = run_terrain(base.elevation_m, base.cell_size_m, release, **kwargs)
-        grid = base.grid
+        base, track = _loaded(self.case)
+        case, extra = self.member_case(inputs)
+        res = run_terrain(**solver_arguments(case, base, **extra))
+        res = mask_outside(res, base.outside_mask)
+        doc = summary(res, base.grid, track, base.forest,
+                      threshold_kPa=float(case.pressure_threshold_kPa),
+                      half_width_m=case.path_half_width_m)
+        scal = {k: (0.0 if doc[k] is None else float(doc[k])) for k in self.scalar_names}
         ppr = np.asarray(res.peak_pressure_kPa, dtype=float)
-        thr = float(case.pressure_threshold_kPa)
-        ro = runout(ppr, base.elevation_m, grid, track, thr)["runout_m"]
-        a_bed = grid.cell_area_m2 / np.asarray(res.cos_theta)
-        scal = {"runout_m": 0.0 if ro is None else float(ro),
-                "affected_area_m2": float(np.count_nonzero(ppr > thr) * grid.cell_area_m2),
-                "max_speed_m_s": float(np.max(res.peak_speed_m_s)),
-                "max_pressure_kPa": float(np.max(ppr)),
-                "deposit_volume_m3": float(np.sum(np.asarray(res.final_thickness_m) * a_bed)),
-                "t_stop_s": float(res.t_stop_s),
-                "mass_balance_rel_error": float(res.mass_balance_rel_error)}
         return MemberOutput(scal, {"peak_pressure_kPa": ppr.astype(FIELD_DTYPE),
                                    "peak_thickness_m": np.asarray(res.peak_thickness_m,
                                                                   dtype=FIELD_DTYPE)})

@@ -130,30 +130,76 @@ def with_solver_defaults(case: TerrainCase) -> TerrainCase:
                             if getattr(case, k) is None and k in sig})
 
 
-def solve(case: TerrainCase, inputs: CaseInputs, *, progress: IO[str] | None,
-          checkpoint_path: Path | None, resume: bool) -> Any:
-    """Call :func:`pillarflow.terrain.run_terrain` with the case's arrays."""
+def check_case_inputs(case: TerrainCase, inputs: CaseInputs) -> None:
+    """The checks of a case against its loaded inputs that the solver's own objects make
+    (friction law, drag preset, breakage's diameters, rasters of the law's parameters),
+    before anything is written or any member runs."""
+    from ..errors import ParameterError
+    from .forest import parse_drag
+
+    make_friction_law(case.friction, case.friction_params)
+    parse_drag(case.forest_drag)
+    if case.breakage_modulus_of_rupture_pa is not None and (
+            inputs.forest is None or inputs.forest.diameter_m is None):
+        raise ParameterError("--breakage-modulus-of-rupture-pa needs the trunk diameters "
+                             "(--tree-diameter-m or --tree-diameter-cm with the forest)")
+    if inputs.xi_m_s2 is not None and case.friction != "voellmy":
+        raise ParameterError(f"--xi-raster is not a parameter of --friction {case.friction} "
+                             "(like --xi-m-s2): a raster of ξ goes with --friction voellmy")
+    if inputs.mu is not None and case.friction not in ("voellmy", "coulomb"):
+        raise ParameterError(f"--mu-raster goes with --friction voellmy or coulomb (μ = tan "
+                             f"δ per cell); got --friction {case.friction}")
+
+
+def solver_arguments(case: TerrainCase, inputs: CaseInputs, *,
+                     release_thickness_m: Any = None, forest_scale: float = 1.0,
+                     drag: Any = None, progress: IO[str] | bool | None = None,
+                     checkpoint_path: Path | None = None, resume: bool = False,
+                     ) -> dict[str, Any]:
+    """The keyword arguments of :func:`pillarflow.terrain.run_terrain` for ``case``.
+
+    The one mapping from a case to a run (issue 23), used by ``simulate terrain``
+    (:func:`solve`) and by the ensemble's terrain member, which passes its changes: another
+    release (``release_thickness_m``), the stem density scaled by ``forest_scale``, a
+    drag law (``drag``); its numbers and friction arrive in ``case`` itself. Every key of
+    the case reaches the solver: the numerical ones (``cfl``, ``order``, ``h_dry_m``,
+    ``arrival_thickness_m``, ``g_m_s2``) when set, else the solver's defaults, and the
+    snapshot interval, which also sets the times the steps end on.
+    """
     from .forest import Breakage, Detrainment
-    from .solver import run_terrain
 
     forest = inputs.forest
     kwargs: dict[str, Any] = dict(
+        elevation_m=inputs.elevation_m, cell_size_m=inputs.cell_size_m,
+        release_thickness_m=(inputs.release_thickness_m if release_thickness_m is None
+                             else release_thickness_m),
         friction=make_friction_law(case.friction, friction_params_with_defaults(case)),
-        drag=case.forest_drag, density_kg_m3=case.flow_density_kg_m3, t_end_s=case.t_end_s,
+        drag=case.forest_drag if drag is None else drag,
+        density_kg_m3=case.flow_density_kg_m3, t_end_s=case.t_end_s,
         ke_stop_fraction=case.ke_stop_fraction, mu_raster=inputs.mu, xi_raster=inputs.xi_m_s2,
-        progress=progress is not None, checkpoint_path=checkpoint_path, resume=resume,
+        progress=progress is not None and progress is not False,
+        checkpoint_path=checkpoint_path, resume=resume,
         snapshot_every_s=case.snapshot_every_s,
         **{k: getattr(case, k) for k in SOLVER_KEYS if getattr(case, k) is not None})
     if forest is not None:
-        kwargs["forest_nd_per_m"] = forest.nd_per_m
+        kwargs["forest_nd_per_m"] = (forest.nd_per_m if forest_scale == 1.0
+                                     else forest.nd_per_m * forest_scale)
         if forest.diameter_m is not None:
             kwargs["tree_diameter_m"] = forest.diameter_m
     if case.breakage_modulus_of_rupture_pa is not None:
         kwargs["breakage"] = Breakage(modulus_of_rupture_pa=case.breakage_modulus_of_rupture_pa)
     if case.detrainment_k_pa is not None:
         kwargs["detrainment"] = Detrainment(k_pa=case.detrainment_k_pa)
-    return run_terrain(inputs.elevation_m, inputs.cell_size_m, inputs.release_thickness_m,
-                       **kwargs)
+    return kwargs
+
+
+def solve(case: TerrainCase, inputs: CaseInputs, *, progress: IO[str] | None,
+          checkpoint_path: Path | None, resume: bool) -> Any:
+    """Call :func:`pillarflow.terrain.run_terrain` with the case's arrays."""
+    from .solver import run_terrain
+
+    return run_terrain(**solver_arguments(case, inputs, progress=progress,
+                                          checkpoint_path=checkpoint_path, resume=resume))
 
 
 def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume: bool = False,
@@ -191,23 +237,8 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
     inputs, notes = load_checked(case)
     notes = [*notes, *inputs.notes]
     if solver is None:  # the solver's own parameter objects, checked before any write
-        from .forest import parse_drag
-
-        make_friction_law(case.friction, case.friction_params)
-        parse_drag(case.forest_drag)
+        check_case_inputs(case, inputs)
         case = with_solver_defaults(case)
-        if case.breakage_modulus_of_rupture_pa is not None and (
-                inputs.forest is None or inputs.forest.diameter_m is None):
-            from ..errors import ParameterError
-
-            raise ParameterError("--breakage-modulus-of-rupture-pa needs the trunk diameters "
-                                 "(--tree-diameter-m or --tree-diameter-cm with the forest)")
-        if (inputs.mu is not None or inputs.xi_m_s2 is not None) and case.friction not in (
-                "voellmy", "coulomb"):
-            from ..errors import ParameterError
-
-            raise ParameterError(f"--mu-raster/--xi-raster go with --friction voellmy (or "
-                                 f"coulomb for mu); got --friction {case.friction}")
     track = (read_path_line(case.path_line) if case.path_line else
              thalweg(inputs.elevation_m, inputs.grid, inputs.release_thickness_m))
     check_out_dir(out, force=force, resume=resume)

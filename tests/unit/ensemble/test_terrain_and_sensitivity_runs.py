@@ -46,3 +46,31 @@ def test_sensitivity_of_the_steady_flux():
     s = res.sensitivity["outputs"]["Q_tilde"]
     assert s["ST"]["h_over_d"] > 0.95 and abs(s["ST"]["lambda"]) < 1e-12
     assert s["S1"]["h_over_d"] == pytest.approx(s["ST"]["h_over_d"], abs=0.05)
+
+
+def test_member_without_changes_is_the_cases_own_run(tmp_path):
+    """Issue 22/23: a member is the case's run (order 2, corridor, g, cfl, ...), bitwise."""
+    pytest.importorskip("pillarflow.terrain.solver")
+    from pillarflow.ensemble.terrain_member import TerrainScenario
+    from pillarflow.terrain.case import read_case
+    from pillarflow.terrain.pipeline import run_case
+
+    case_file = tmp_path / "case.toml"
+    case_file.write_text("demo = true\ndemo_cell_size_m = 40.0\nt_end_s = 60.0\norder = 2\n"
+                         "path_half_width_m = 60.0\ng_m_s2 = 5.0\ncfl = 0.4\n"
+                         "pressure_threshold_kPa = 2.0\nsnapshot_every_s = 7.0\n")
+    run = run_case(read_case(case_file), tmp_path / "run", progress=None, maps=False)
+    scen = TerrainScenario.from_case(case_file)
+    member = scen.run({})
+    # the case's own numbers reached the solver (they were dropped: first order, g = 9.81)
+    assert run.result.parameters["order"] == 2 and run.result.parameters["g_m_s2"] == 5.0
+    for name in ("peak_pressure_kPa", "peak_thickness_m"):
+        np.testing.assert_array_equal(member.fields[name],
+                                      np.asarray(getattr(run.result, name), np.float32))
+    for key in ("runout_m", "affected_area_m2", "max_speed_m_s", "t_stop_s",
+                "deposit_volume_m3", "mass_balance_rel_error"):
+        assert member.scalars[key] == run.summary[key], key
+    # a member's change does change the run (the comparison can fail)
+    other = scen.run({"mu": 0.3})
+    assert not np.array_equal(other.fields["peak_pressure_kPa"],
+                              member.fields["peak_pressure_kPa"])
