@@ -193,3 +193,30 @@ def test_continuation_starts_from_the_donors_state(tmp_path, needs_lammps):
     assert res["steps"] == 2000 and res["continued_from"] == "a"
     assert res["theta_deg"] == 30.0
     assert json.loads((tmp_path / "b" / "config.json").read_text())["continued_from"] == "a"
+
+
+def test_compare_stiffness_pairs_runs_that_differ_only_in_kn(tmp_path, capsys):
+    contact = {"normal_model": "hooke", "restitution": 0.75, "friction": 0.5,
+               "rolling_friction": 0.1}
+    base = {"theta_deg": 29.0, "chi_per_cm2": 0.0, "n_pillars": 0, "n_grains": 1633,
+            "cell_x_over_d": 12.0, "steady": True}
+    stiff = dict(base, contact=dict(contact, kn=2e5), U_reduced=2.0, h_over_d=11.0)
+    soft = dict(base, contact=dict(contact, kn=5e4), U_reduced=2.1, U_reduced_stderr=0.05,
+                h_over_d=11.5, h_over_d_stderr=0.1)
+    other = dict(soft, theta_deg=31.0)                     # another slope: no pair
+    other_e = dict(soft, contact=dict(contact, kn=5e4, restitution=0.6))  # other contacts
+    rows = campaign.compare_stiffness([stiff, soft, other, other_e], ["a", "b", "c", "d"])
+    assert len(rows) == 1 and (rows[0]["stiff"], rows[0]["soft"]) == ("a", "b")
+    q = rows[0]["quantities"]
+    # the stiff run has no stored error: the soft run's is assumed for both
+    assert q["U_reduced"]["bound95"] == pytest.approx(1.96 * math.hypot(0.05, 0.05))
+    assert q["U_reduced"]["agree"] and q["U_reduced"]["assumed_error"]
+    assert q["U_reduced"]["rel_diff"] == pytest.approx(0.05)
+    assert not q["h_over_d"]["agree"]  # 0.5 d apart, bound 0.28 d
+    files = []
+    for name, r in (("a", stiff), ("b", soft)):
+        files.append(tmp_path / f"{name}.json")
+        files[-1].write_text(json.dumps(r))
+    assert main(["dem", "campaign", "compare", "--runs", *map(str, files)]) == 0
+    out = capsys.readouterr().out
+    assert "agree" in out and "DIFFER" in out

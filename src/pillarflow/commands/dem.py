@@ -86,6 +86,15 @@ def _register_campaign(dsub: argparse._SubParsersAction) -> None:
         "nohup nice -n 19 pillarflow dem campaign run &")
     ksub = k.add_subparsers(dest="campaign_command", metavar="CAMPAIGN_COMMAND")
     ksub.required = True
+    cmp_ = ksub.add_parser(
+        "compare", help="stiff vs soft contacts: U, h, force per pillar, forest share",
+        description="Pair the runs given that differ only in the normal stiffness k_n and "
+        "print, per quantity, both values, the difference and its 95 % bound from the runs' "
+        "block standard errors.")
+    cmp_.add_argument("--runs", nargs="+", type=Path, required=True,
+                      help="result files or run directories")
+    add_json_flag(cmp_)
+    cmp_.set_defaults(func=run_campaign_command)
     for name, helptext in (("run", "store the plan in --dir and start the campaign"),
                            ("resume", "go on with the stored plan of --dir"),
                            ("status", "print the state of every planned run and the cost")):
@@ -115,6 +124,17 @@ def _register_campaign(dsub: argparse._SubParsersAction) -> None:
 def run_campaign_command(args: argparse.Namespace) -> int:
     from ..dem import campaign
 
+    if args.campaign_command == "compare":
+        from ..dem.calibrate import load_results
+
+        rows = campaign.compare_stiffness(load_results(args.runs),
+                                          [p.stem if p.suffix == ".json" else p.name
+                                           for p in args.runs])
+        if args.json:
+            print_json(rows)
+        else:
+            print("\n".join(campaign.compare_lines(rows)))
+        return 0
     if args.campaign_command == "status":
         st = campaign.campaign_status(args.dir, atom_steps_per_s=args.speed)
         if args.json:

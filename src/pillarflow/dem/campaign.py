@@ -498,3 +498,89 @@ def _hm(seconds: float | None) -> str:
     s = float(seconds)
     return f"{int(s // 3600)} h {int(s % 3600 // 60):02d} min" if s >= 3600 else \
         f"{s / 60:.0f} min"
+
+
+# ------------------------------------------------------------- stiff vs soft contacts
+#: what a stiff–soft pair must share (result keys; the contacts but k_n)
+_PAIR_KEYS = ("theta_deg", "chi_per_cm2", "n_pillars", "arrangement", "orientation_deg",
+              "cell_x_over_d")
+_COMPARED = (("U_reduced", "U_reduced_stderr"), ("h_over_d", "h_over_d_stderr"),
+             ("F_pillar_N", "F_pillar_N_stderr"), ("forest_share", "forest_share_stderr"))
+
+
+def _pair_key(r: Mapping[str, Any]) -> str:
+    c = dict(r.get("contact") or {})
+    c.pop("kn", None)
+    doc = {k: r.get(k) for k in _PAIR_KEYS}
+    doc["arrangement"] = doc["arrangement"] or "lattice"
+    doc["orientation_deg"] = float(doc["orientation_deg"] or 0.0)
+    doc["seed"] = r.get("seed", 1) if doc["arrangement"] == "random" else None
+    doc["n_grains"] = r.get("n_grains")  # same cell and fill: the same grains
+    return json.dumps({**doc, "contact": c}, sort_keys=True, default=str)
+
+
+def compare_stiffness(results: Sequence[Mapping[str, Any]], names: Sequence[str]
+                      ) -> list[dict[str, Any]]:
+    """Stiff–soft pairs among ``results``: the same cell, slope and contacts but k_n.
+
+    For each pair and quantity (U, h, force per pillar, forest share): both values, the
+    difference soft − stiff and its 95 % bound 1.96 √(σ_stiff² + σ_soft²) from the runs'
+    block standard errors (a run without one — stored before they existed — is given the
+    other's: ``assumed_error``), and ``agree`` = |Δ| ≤ that bound. Pairs are reported
+    whatever the runs' steadiness, which is listed (a comparison of unsteady runs tells
+    little).
+    """
+    by: dict[str, list[int]] = {}
+    for i, r in enumerate(results):
+        if (r.get("contact") or {}).get("kn") is None:
+            continue
+        by.setdefault(_pair_key(r), []).append(i)
+    rows = []
+    for idx in by.values():
+        kns = {float(results[i]["contact"]["kn"]) for i in idx}
+        if len(kns) < 2:
+            continue
+        stiff = max(idx, key=lambda i: float(results[i]["contact"]["kn"]))
+        for soft in (i for i in idx if float(results[i]["contact"]["kn"]) < max(kns)):
+            a, b = results[stiff], results[soft]
+            row: dict[str, Any] = {
+                "stiff": names[stiff], "soft": names[soft], "theta_deg": a["theta_deg"],
+                "chi_per_cm2": a["chi_per_cm2"], "kn_stiff": a["contact"]["kn"],
+                "kn_soft": b["contact"]["kn"], "steady": [bool(a.get("steady")),
+                                                          bool(b.get("steady"))],
+                "quantities": {}}
+            for key, err in _COMPARED:
+                if a.get(key) is None or b.get(key) is None:
+                    continue
+                ea, eb = a.get(err), b.get(err)
+                assumed = ea is None or eb is None
+                ea = eb if ea is None else ea
+                eb = ea if eb is None else eb
+                diff = float(b[key]) - float(a[key])
+                bound = (1.96 * math.hypot(float(ea), float(eb)) if ea is not None
+                         else math.nan)
+                row["quantities"][key] = {
+                    "stiff": float(a[key]), "soft": float(b[key]), "diff": diff,
+                    "rel_diff": diff / float(a[key]) if float(a[key]) else math.nan,
+                    "bound95": bound, "agree": bool(abs(diff) <= bound),
+                    "assumed_error": assumed}
+            rows.append(row)
+    return rows
+
+
+def compare_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The text of :func:`compare_stiffness`."""
+    if not rows:
+        return ["no stiff-soft pairs among the runs given"]
+    lines = []
+    for r in rows:
+        lines.append(f"theta = {r['theta_deg']:g} deg, chi = {r['chi_per_cm2']:g}: "
+                     f"{r['stiff']} (k_n {r['kn_stiff']:g}) vs {r['soft']} "
+                     f"(k_n {r['kn_soft']:g}); steady: {r['steady'][0]}, {r['steady'][1]}")
+        for key, q in r["quantities"].items():
+            lines.append(f"  {key:14s} {q['stiff']:.4g} -> {q['soft']:.4g}: "
+                         f"{100 * q['rel_diff']:+.1f} % (|diff| {abs(q['diff']):.3g} vs 95 % "
+                         f"bound {q['bound95']:.3g}"
+                         f"{', error assumed' if q['assumed_error'] else ''}"
+                         f"): {'agree' if q['agree'] else 'DIFFER'}")
+    return lines
