@@ -15,7 +15,7 @@ gate at 5.5 mm; 1D with 50 and 100 cells, 2D with 100 × 74 cells):
   call per step from Python, the bookkeeping in Python): the driver's cost before the loop
   was compiled.
 
-and prints the ratios end-to-end / kernel-alone. Targets (issue 12): ≥ 0.5 in 1D (50–100
+and prints the ratios end-to-end / kernel-alone. Targets: ≥ 0.5 in 1D (50–100
 cells), ≥ 0.8 in 2D.
 
     NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_controller.py [--t-end-s 20] [--repeats 3]
@@ -122,7 +122,7 @@ def main() -> None:
     print("lab chute, mu(I), chi = 0.51 cm^-2, gate 5.5 mm, order 2, "
           f"t_end = {args.t_end_s:g} s, 1 core; best of {args.repeats}")
     print(f"{'grid':14s} {'kernel':>9s} {'kernel py':>10s} {'end-to-end':>11s} "
-          f"{'e2e py':>9s} {'ratio':>6s} {'target':>7s} {'py/kernel':>10s}")
+          f"{'e2e py':>9s} {'ratio':>6s} {'target':>7s} {'met':>4s} {'py/kernel':>10s}")
     for label, kw, target in cases:
         case = Case(LabConfig(theta_deg=29.5, chi_per_cm2=0.51, gate_mm=5.5,
                               reservoir_kg=5.0, t_end_s=args.t_end_s, **kw))
@@ -137,7 +137,8 @@ def main() -> None:
         kc = case.kernel
         print(f"{label:14s} {kc / 1e6:7.2f} M {case.kernel_py / 1e6:8.2f} M "
               f"{case.e2e / 1e6:9.2f} M {case.e2e_py / 1e6:7.2f} M {case.e2e / kc:6.2f} "
-              f"{target:7.2f} {case.e2e_py / kc:10.2f}   ({case.steps} steps)")
+              f">={target:5.2f} {'yes' if case.e2e / kc >= target else 'NO':>4s} "
+              f"{case.e2e_py / kc:10.2f}   ({case.steps} steps)")
     print("kernel: the same run (CFL steps, inflow on) with nothing but the step kernel, in a "
           "compiled loop;\nkernel py: that bare loop in Python (one call per step); "
           "end-to-end: run_lab, warm (controller,\ncompiled loop, bookkeeping, 50 Hz series,"

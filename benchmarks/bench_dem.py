@@ -15,6 +15,8 @@ import json
 import tempfile
 from pathlib import Path
 
+from _targets import verdict
+
 from pillarflow.dem.launch import execute
 from pillarflow.dem.runner import RunControl
 from pillarflow.dem.setup import cell_config
@@ -37,6 +39,9 @@ def main() -> None:
             print(f"ranks {n}: {res['n_grains']} grains x {res['steps']} steps, "
                   f"{res['atom_steps_per_s']:.3g} atom-steps/s, wall {res['wall_s']:.2f} s, "
                   f"outside LAMMPS {100 * res['driver_share']:.2f} %")
+    worst = max(r["driver_share"] for r in rows.values())
+    print(f"time outside LAMMPS (worst of the runs): "
+          f"{verdict(100 * worst, 5, '%', higher_is_better=False, fmt='.2f')}")
     if args.np > 1:
         print(f"speed-up {args.np} ranks / 1 rank: "
               f"{rows[args.np]['atom_steps_per_s'] / rows[1]['atom_steps_per_s']:.2f}")

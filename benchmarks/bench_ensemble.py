@@ -26,6 +26,7 @@ import argparse
 import json
 import os
 import shutil
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -33,6 +34,7 @@ from pathlib import Path
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+from _targets import verdict  # noqa: E402
 
 
 class BusyMember:
@@ -97,12 +99,21 @@ NORWAY = Path(__file__).resolve().parents[2] / "shared" / "data" / "field" / "no
 
 
 def _norway_case() -> str:
-    """A case file of the forested Norwegian path (354 × 354 cells of 5 m, 1 m release,
-    n D raster, Voellmy μ = 0.155, ξ = 4000 m/s², 200 s), as bench_terrain.py runs it."""
+    """A case file of the forested Norwegian path (1 m release, n D raster, Voellmy
+    μ = 0.155, ξ = 4000 m/s², 200 s), as bench_terrain.py runs it: the 354 × 354 cells of
+    5 m of ``../shared`` when present, else the package's bundled 85 × 85 cells of 20 m."""
+    if (NORWAY / "dem_5m_sn1.asc").is_file():
+        files = [NORWAY / f for f in ("dem_5m_sn1.asc", "rel_sn1.asc", "nD.asc")]
+    else:
+        from pillarflow.terrain.bundled import field_data_path
+
+        base = field_data_path("norway_forest_20m")
+        files = [base / f for f in ("dem.asc", "release.asc", "nd_per_m.asc")]
+    print(f"bench_ensemble.py: terrain members on {files[0].parent}", file=sys.stderr)
     path = Path(tempfile.mkdtemp(prefix="bench_ensemble_case_")) / "case.toml"
-    path.write_text(f'dem = "{NORWAY / "dem_5m_sn1.asc"}"\n'
-                    f'release = "{NORWAY / "rel_sn1.asc"}"\n'
-                    f'forest_nd_per_m = "{NORWAY / "nD.asc"}"\n'
+    path.write_text(f'dem = "{files[0]}"\n'
+                    f'release = "{files[1]}"\n'
+                    f'forest_nd_per_m = "{files[2]}"\n'
                     't_end_s = 200.0\n[friction_params]\nmu = 0.155\nxi_m_s2 = 4000.0\n')
     return str(path)
 
@@ -195,6 +206,12 @@ def main() -> None:
         out[f"overhead_share_{k}"] = (out[k]["overhead_per_member_s"]
                                       / out[k]["mean_member_s"])
     out["load_average_after"] = os.getloadavg()
+    out["targets"] = {
+        "speedup_2_vs_1": verdict(out["speedup_2_vs_1"], 1.7, "x", fmt=".2f"),
+        "overhead_share_lab": verdict(100 * out["overhead_share_lab"], 2.0, "%",
+                                      higher_is_better=False, fmt=".2f")}
+    for k, v in out["targets"].items():
+        print(f"bench_ensemble.py: {k}: {v}", file=sys.stderr)
     print(json.dumps(out, indent=2))
 
 

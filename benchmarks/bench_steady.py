@@ -3,7 +3,7 @@
 Prints, measured in one run on the same random points, the throughput of
 ``pillarflow.solve_steady`` (full inertial model, C_d > 0) on 10⁶ points and that of a
 competent per-point loop (scipy's brentq on the scalar balance), and their ratio.
-Targets (DESIGN §5 / issue 2): ≥ 10⁷ points/s on one core, ≥ 150× the loop.
+Targets (DESIGN §5): ≥ 10⁷ points/s on one core, ≥ 150× the loop.
 
 Run: ``python benchmarks/bench_steady.py [--n 1000000] [--n-loop 2000]``
 """
@@ -18,6 +18,7 @@ import time
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+from _targets import verdict  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
 from pillarflow import PAPER, solve_steady  # noqa: E402
@@ -105,6 +106,8 @@ def main() -> None:
     print(f"ratio solve_steady / plain-float brentq loop: {rate / loop_rate:,.0f}x")
     print(f"ratio solve_steady / balance_residual brentq loop: {rate / api_loop_rate:,.0f}x")
     print(f"max relative difference vs brentq: {err:.2e}")
+    print(f"target, one core: {verdict(rate / 1e6, 10, 'M points/s')}; "
+          f"{verdict(rate / loop_rate, 150, 'x', fmt='.0f')} the plain-float loop")
 
 
 if __name__ == "__main__":

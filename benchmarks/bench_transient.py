@@ -8,7 +8,7 @@ estimate of cell-updates/s for the arrays a step touches.
 
     .venv/bin/python benchmarks/bench_transient.py [--nx 512 --ny 256 --steps 40]
 
-Targets (issue 5): ≥ 60 M cell-updates/s at first order, ≥ 20 M at second order, ≥ 10× the
+Targets: ≥ 60 M cell-updates/s at first order, ≥ 20 M at second order, ≥ 10× the
 NumPy oracle.
 """
 
@@ -19,6 +19,7 @@ import math
 import time
 
 import numpy as np
+from _targets import verdict
 
 from pillarflow.transient import (
     Boundaries,
@@ -87,14 +88,16 @@ def main() -> None:
     print(f"memory bandwidth (numpy copy, read+write): {bw:8.2f} GB/s")
     print(f"  bandwidth-bound estimate: order 1 {bw * 1e9 / bytes_o1 / 1e6:8.1f} M/s, "
           f"order 2 {bw * 1e9 / bytes_o2 / 1e6:8.1f} M/s")
-    print(f"numba order 1: {r1 / 1e6:8.2f} M cell-updates/s   (target >= 60)"
-          f"   {1e9 / r1:6.1f} ns/cell")
-    print(f"numba order 2: {r2 / 1e6:8.2f} M cell-updates/s   (target >= 20)"
-          f"   {1e9 / r2:6.1f} ns/cell")
+    print(f"numba order 1: {verdict(r1 / 1e6, 60, 'M cell-updates/s', fmt='.1f')}"
+          f"   ({1e9 / r1:.1f} ns/cell)")
+    print(f"numba order 2: {verdict(r2 / 1e6, 20, 'M cell-updates/s', fmt='.1f')}"
+          f"   ({1e9 / r2:.1f} ns/cell)")
     print(f"numpy order 1: {rn1 / 1e6:8.3f} M cell-updates/s")
     print(f"numpy order 2: {rn2 / 1e6:8.3f} M cell-updates/s")
-    print(f"ratio numba/numpy: order 1 {r1 / rn1:6.1f}x, order 2 {r2 / rn2:6.1f}x "
-          "(target >= 10x)")
+    print(f"ratio numba/numpy: order 1 {verdict(r1 / rn1, 10, 'x', fmt='.1f')}; "
+          f"order 2 {verdict(r2 / rn2, 10, 'x', fmt='.1f')}")
+    print("(the targets are figures of one quiet core; on a shared machine the wall-clock "
+          "rates fall with the load)")
 
 
 if __name__ == "__main__":
