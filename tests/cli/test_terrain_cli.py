@@ -107,6 +107,9 @@ def _grid_files(tmp_path):
     neg[0, 0] = -1.0
     p["neg"] = write_raster(tmp_path / "neg.asc", neg, g)
     p["cm"] = write_raster(tmp_path / "cm.asc", np.full(g.shape, 30.0), g)
+    huge = dem.copy()
+    huge[4, 5] = 1e308
+    p["huge"] = write_raster(tmp_path / "huge.asc", huge, g)
     p["far"] = tmp_path / "far.geojson"
     p["far"].write_text(json.dumps({"type": "Polygon", "coordinates": [
         [[1e4, 1e4], [1e4 + 50, 1e4], [1e4 + 50, 1e4 + 50], [1e4, 1e4]]]}))
@@ -124,6 +127,15 @@ BAD = [
     (["--mu", "-1"], "mu = -1"),
     (["--forest-nd-per-m", "0.02", "--breakage-modulus-of-rupture-pa", "4e7"], "diameters"),
     (["--friction", "coulomb", "--delta-deg", "95"], "delta_deg = 95"),
+    # issue 22: accepted before, and ran to NaN, overflow or for ever with exit 0
+    (["--friction", "coulomb", "--xi-raster", "{dem}"], "--xi-raster is not a parameter"),
+    (["--flow-density-kg-m3", "1e308"], "flow_density_kg_m3 = 1e+308"),
+    (["--release-thickness-m", "1e308"], "release_thickness_m"),
+    (["--snapshot-every-s", "1e-9"], "snapshot_every_s"),
+    (["--mu", "1e308"], "mu = 1e+308"),
+    (["--xi-m-s2", "1e-308"], "xi_m_s2 = 1e-308"),
+    (["--forest-nd-per-m", "1e308"], "n D reaches"),
+    (["--dem", "{huge}"], "beyond 100000 m"),
 ]
 
 
@@ -329,3 +341,28 @@ def test_order_two_from_the_command_line_and_the_case_file(demo_run, tmp_path, c
         main([*DEMO, "--order", "3", "--out", str(tmp_path / "three")])
     assert exc.value.code == 2 and not (tmp_path / "three").exists()
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("line, needle", [
+    ('dem_nodata_outside = "false"', "dem_nodata_outside = 'false' is text"),
+    ('demo = "yes"', "demo = 'yes' is text"),
+    ('flow_density_kg_m3 = "200"', "flow_density_kg_m3 = '200' is text"),
+    ("dem = 3", "dem = 3 is a number"),
+    ("order = 2.0", "order = 2.0 is a number; order must be an integer"),
+    ("g_m_s2 = 1e-300", "g_m_s2 = 1e-300 is out of range"),
+    ("g_m_s2 = 1e300", "g_m_s2 = 1e+300 is out of range"),
+    ("snapshot_every_s = 1e-9", "snapshot_every_s"),
+    ('[friction_params]\nmu = "0.155"', "friction_params.mu = '0.155' is text"),
+    ("[friction_params]\nmu = true", "friction_params.mu = True is a boolean"),
+])
+def test_case_file_types_and_ranges_are_strict(tmp_path, capsys, line, needle):
+    f = _grid_files(tmp_path)
+    case = tmp_path / "case.toml"
+    head = "" if line.startswith(("dem =", "demo")) else (
+        f"dem = {json.dumps(f['dem'])}\nrelease = {json.dumps(f['rel'])}\n")
+    case.write_text(head + line + "\n")
+    out = tmp_path / "out"
+    assert main(["simulate", "terrain", "--case", str(case), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+    assert not out.exists()

@@ -111,9 +111,25 @@ class TerrainCase:
     # ------------------------------------------------------------- validation
     def check(self) -> TerrainCase:
         """Raise :class:`ParameterError` for a value out of range or inputs that conflict."""
+        check_types(self)
         if not self.demo and (self.dem is None or self.release is None):
             missing = "--dem" if self.dem is None else "--release"
             raise ParameterError(f"{missing} is required (or --demo, or --case FILE)")
+        for name, (low, high) in PHYSICAL_RANGES.items():
+            v = getattr(self, name)
+            if v is not None:
+                _in_range(name, v, low, high)
+        for name, v in self.friction_params.items():
+            if name in FRICTION_RANGES:
+                _in_range(name, v, *FRICTION_RANGES[name])
+        if self.snapshot_every_s is not None and math.isfinite(self.t_end_s):
+            n_snap = self.t_end_s / self.snapshot_every_s
+            if n_snap > MAX_SNAPSHOTS:
+                raise ParameterError(
+                    f"snapshot_every_s = {self.snapshot_every_s!r} gives {n_snap:.3g} snapshots "
+                    f"over t_end_s = {self.t_end_s!r}; at most {MAX_SNAPSHOTS:g} (each is a "
+                    "raster kept in memory): valid range: snapshot_every_s >= "
+                    f"{self.t_end_s / MAX_SNAPSHOTS:g}")
         _positive("flow_density_kg_m3", self.flow_density_kg_m3)
         _positive("t_end_s", self.t_end_s)
         if not 0 <= self.ke_stop_fraction < 1:
@@ -314,6 +330,11 @@ class TerrainCase:
 
         if self.forest_nd_per_m is not None:
             nd = get("forest_nd_per_m").values
+            if np.any(nd > MAX_ND_PER_M):
+                raise ParameterError(
+                    f"--forest-nd-per-m = {self.forest_nd_per_m!r}: n D reaches "
+                    f"{float(nd.max()):.3g} 1/m; valid range: 0 <= n D <= {MAX_ND_PER_M:g} 1/m "
+                    "(trunks of 0.1 m would touch; forests are below 0.1 1/m)")
             notes.append("forest given as n D [1/m]")
             diam = self._diameter_m(get) if (self.tree_diameter_m is not None
                                              or self.tree_diameter_cm is not None) else None
@@ -342,6 +363,106 @@ class TerrainCase:
             notes.append(f"{int(where_n_only.sum())} cells with stems but no diameter "
                          "carry no forest")
         return ForestInputs.from_n_d(n, d)
+
+
+BOOL_KEYS = ("dem_nodata_outside", "demo")
+"""Case keys that are booleans (``true``/``false`` in TOML; text is refused)."""
+
+TEXT_KEYS = ("dem", "release", "forest_mask", "forest_drag", "friction", "mu_raster",
+             "xi_raster", "resample", "path_line")
+"""Case keys that are text (paths and names; a number is refused)."""
+
+SPEC_KEYS = ("forest_nd_per_m", "forest_stems_per_ha", "forest_stems_per_m2",
+             "tree_diameter_m", "tree_diameter_cm")
+"""Case keys that are a raster's path or a uniform number."""
+
+INT_KEYS = ("order",)
+
+PHYSICAL_RANGES: dict[str, tuple[float, float]] = {
+    "flow_density_kg_m3": (1.0, 25_000.0),       # powder snow ~ 1 .. dense rock
+    "t_end_s": (0.0, 1e7),
+    "release_thickness_m": (0.0, 1000.0),
+    "path_half_width_m": (0.0, 1e6),
+    "demo_cell_size_m": (0.5, 400.0),            # the demo path is 1600 m x 400 m
+    "pressure_threshold_kPa": (0.0, 1e6),
+    "snapshot_every_s": (0.0, 1e7),
+    "breakage_modulus_of_rupture_pa": (0.0, 1e10),
+    "detrainment_k_pa": (0.0, 1e9),
+    "stems_per_ha": (0.0, 1e6),
+    "h_dry_m": (0.0, 1.0),
+    "arrival_thickness_m": (0.0, 100.0),
+    "g_m_s2": (0.01, 300.0),                     # params.RANGES: the Sun's surface is 274
+    "cfl": (0.0, 0.5),                           # the solver's first-order 2-D limit
+}
+"""Open intervals (low, high] of the case's numbers: finite and physical (issue 22: a
+density of 1e308 or g = 1e-300 ran to NaN or for ever with exit 0)."""
+
+FRICTION_RANGES: dict[str, tuple[float, float]] = {
+    "mu": (0.0, 10.0),               # tan 84 deg
+    "xi_m_s2": (1.0, 1e6),           # Voellmy xi: 100 .. 10^4 m/s^2 in practice
+    "delta_deg": (0.0, 90.0),
+}
+"""Ranges of friction parameters the terrain runs take (Voellmy, Coulomb)."""
+
+MAX_SNAPSHOTS = 100_000
+"""Most snapshots of one run (``t_end_s / snapshot_every_s``)."""
+
+MAX_ABS_ELEVATION_M = 1e5
+"""Largest |elevation| read as metres (the Earth spans -11 km .. 8.8 km)."""
+
+MAX_ND_PER_M = 10.0
+"""Largest n D [1/m]: trunks of 0.1 m would touch (n D^2 = 1); real forests are < 0.1."""
+
+
+def _kind(value: Any) -> str:
+    return ("a boolean" if isinstance(value, bool) else "text" if isinstance(value, str)
+            else "a number" if isinstance(value, (int, float)) else type(value).__name__)
+
+
+def check_types(case: TerrainCase) -> None:
+    """Refuse a case key of the wrong type (a string is not a boolean or a number).
+
+    Raises
+    ------
+    ParameterTypeError
+        Naming the key, its value and the type it needs.
+    """
+    from ..errors import ParameterTypeError
+
+    for f in fields(case):
+        name, v = f.name, getattr(case, f.name)
+        if v is None or name == "friction_params":
+            continue
+        if name in BOOL_KEYS:
+            ok, want = isinstance(v, (bool, np.bool_)), "true or false"
+        elif name in TEXT_KEYS:
+            ok, want = isinstance(v, str), "text (a path or a name in quotes)"
+        elif name in SPEC_KEYS:
+            ok = isinstance(v, str) or (isinstance(v, (int, float))
+                                        and not isinstance(v, bool))
+            want = "a raster's path (text) or a number"
+        elif name in INT_KEYS:
+            ok = isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+            want = "an integer"
+        else:
+            ok = (isinstance(v, (int, float, np.integer, np.floating))
+                  and not isinstance(v, (bool, np.bool_)))
+            want = "a number"
+        if not ok:
+            raise ParameterTypeError(f"{name} = {v!r:.60} is {_kind(v)}; {name} must be {want}")
+    params = case.friction_params
+    if not isinstance(params, dict):
+        raise ParameterTypeError(f"friction_params = {params!r:.60} must be a table of numbers")
+    for k, v in params.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ParameterTypeError(f"friction_params.{k} = {v!r:.60} is {_kind(v)}; it must "
+                                     "be a number")
+
+
+def _in_range(name: str, value: Any, low: float, high: float) -> None:
+    if not (math.isfinite(value) and low < value <= high):
+        raise ParameterError(f"{name} = {value!r} is out of range; valid range: {low:g} < "
+                             f"{name} <= {high:g}")
 
 
 _PATH_KEYS = ("dem", "release", "forest_nd_per_m", "forest_stems_per_ha", "forest_stems_per_m2",
@@ -402,13 +523,21 @@ def read_case(path: str | Path) -> TerrainCase:
     Unknown keys are refused, naming them and the valid ones; relative paths are taken
     from the case file's folder.
     """
+    from .._fs import read_text
+
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise DataFormatError(f"--case = {str(path)!r}: no such file")
     try:
-        doc = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise DataFormatError(f"--case = {str(path)!r} is not valid TOML ({exc})") from None
+        text = read_text(path, "case file (TOML)")
+    except DataFormatError as exc:
+        raise DataFormatError(f"--case: {exc}") from None
+    try:
+        doc = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        msg = " ".join(str(exc).split()) if not isinstance(exc, RecursionError) else \
+            "nested too deeply"
+        raise DataFormatError(f"--case = {str(path)!r} is not valid TOML ({msg})") from None
     valid = {f.name for f in fields(TerrainCase)}
     unknown = sorted(set(doc) - valid)
     if unknown:
@@ -417,14 +546,20 @@ def read_case(path: str | Path) -> TerrainCase:
     params = doc.get("friction_params", {})
     if not isinstance(params, dict):
         raise DataFormatError(f"--case = {str(path)!r}: friction_params must be a table")
-    try:
-        doc["friction_params"] = {str(k): float(v) for k, v in params.items()}
-    except (TypeError, ValueError):
-        raise DataFormatError(f"--case = {str(path)!r}: friction_params must hold numbers "
-                              f"(got {params!r})") from None
+    for k, v in params.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise DataFormatError(f"--case = {str(path)!r}: friction_params.{k} = {v!r:.40} "
+                                  f"is {_kind(v)}; it must be a number")
+    doc["friction_params"] = {str(k): float(v) for k, v in params.items()}
     try:
         case = TerrainCase(**doc)
     except TypeError as exc:
+        raise DataFormatError(f"--case = {str(path)!r}: {exc}") from None
+    from ..errors import ParameterTypeError
+
+    try:
+        check_types(case)
+    except ParameterTypeError as exc:
         raise DataFormatError(f"--case = {str(path)!r}: {exc}") from None
     return case.with_absolute_paths(path.parent)
 
@@ -526,6 +661,14 @@ def _check_terrain(dem: Raster) -> None:
             "grid's edge)")
     if not np.all(np.isfinite(dem.values)):
         raise ParameterError(f"--dem = {dem.source!r} has infinite elevations")
+    big = np.abs(dem.values) > MAX_ABS_ELEVATION_M
+    if np.any(big):
+        rows, cols = np.nonzero(big)
+        raise ParameterError(
+            f"--dem = {dem.source!r} has elevations beyond {MAX_ABS_ELEVATION_M:g} m in "
+            f"magnitude ({dem.values[rows[0], cols[0]]:.3g} at row {rows[0]}, column "
+            f"{cols[0]}; {int(big.sum())} cells): an undeclared NODATA value? Declare it with "
+            f"--dem-nodata; valid range: |z| <= {MAX_ABS_ELEVATION_M:g} m")
 
 
 def _check_release(release: Raster, dem: Raster) -> None:
