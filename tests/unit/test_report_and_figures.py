@@ -164,3 +164,37 @@ def test_published_value_written_with_the_papers_digits():
                        label="θ1 (χ = 0.51 cm⁻²)", published_text="25.0")
     html = parameter_table_html([row])
     assert "<td>25.0</td>" in html and "<td>25</td>" not in html
+
+
+def _axis_labels(fig):
+    out = []
+    for ax in fig.axes:
+        out += [ax.get_xlabel(), ax.get_ylabel()]
+    return [t for t in out if t]
+
+
+def test_fig6_keys_dashed_and_solid_lines_and_units_in_parentheses():
+    """Fig. 6 draws two fits per density (dashed C_d = 0, solid inertial): a key must say
+    which is which, and θ is written θ (°) as in every other figure (issue 21)."""
+    from pillarflow.fitting import fit_flow, synthetic_flow
+    from pillarflow.params import PAPER
+    from pillarflow.viz.fit_plots import plot_flow_fit
+
+    data = synthetic_flow(seed=1, chi_per_cm2=(0.0, 0.51), rel_noise=0.02)
+    inertial = fit_flow(data, free=("beta", "cd"), n_boot=0)
+    nonin = fit_flow(data, free=("beta",), params=PAPER.replace(cd=0.0), n_boot=0)
+    fig = plot_flow_fit(data, inertial=inertial, noninertial=nonin)
+    ax_a, ax_b = fig.axes[:2]
+    for ax in (ax_a, ax_b):
+        leg = ax.get_legend()
+        assert leg is not None
+        items = {t.get_text(): h for t, h in zip(leg.get_texts(), leg.legend_handles,
+                                                 strict=True)}
+        assert items["$C_d$ = 0 fit (Eq. 7)"].get_linestyle() == "--"
+        assert items["inertial fit (Eq. 6)"].get_linestyle() == "-"
+    assert ax_b.get_xlabel() == "θ (°)"
+    data_s = synthetic_stopping(seed=4)
+    figs = [fig, plot_hstop_fit(data_s, fit_hstop(data_s, n_boot=0)), plot_runs([_run(0)])]
+    for f in figs:
+        for lab in _axis_labels(f) + [a.get_xlabel() for ax in f.axes for a in ax.child_axes]:
+            assert "[" not in lab, lab            # one convention: unit in parentheses

@@ -99,11 +99,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(doc)
     else:
-        print(f"forest {doc['forest_area_m2']:.4g} m²; meets Q/Q0 <= {args.target_ratio:g} on "
-              f"{doc['meets_target_area_m2']:.4g} m², short on "
-              f"{doc['short_of_target_area_m2']:.4g} m² (median "
-              f"{doc['median_deficit_stems_per_ha'] or 0:.4g} stems/ha missing); wrote "
-              f"{args.out}")
+        print(f"{dm.summary_text()}; wrote {args.out}")
     return 0
 
 

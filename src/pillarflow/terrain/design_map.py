@@ -55,28 +55,74 @@ class DesignMap:
     forest_mask: np.ndarray
     target_ratio: float
     h_m: float
+    theta1_deg: float = 22.2
+    theta2_deg: float = 36.6
 
     def summary(self) -> dict[str, Any]:
+        """Areas [m²] that partition the map, and the same partition inside the forest.
+
+        ``area_m2 = below_theta1_area_m2 + steady_area_m2 + above_theta2_area_m2`` and
+        ``steady_area_m2 = meets_target_area_m2 + short_of_target_area_m2`` (every cell
+        with a steady bare flow, forested or not: outside the forest "short" means the
+        stems it would need); ``forest_area_m2`` splits the same way into the ``forest_*``
+        keys. ``area_partition`` states both sums in words.
+        """
         a = self.grid.cell_area_m2
         steady = self.regime == STEADY
+        below = self.regime == BELOW_THETA1
+        above = self.regime == ABOVE_THETA2
         f = self.forest_mask
         meets = steady & (self.flux_ratio <= self.target_ratio)
         short = steady & ~meets
         ratios = self.flux_ratio[steady & f]
+
+        def area(m: np.ndarray) -> float:
+            return float(a * np.count_nonzero(m))
+
         return {
             "target_ratio": self.target_ratio, "h_m": self.h_m,
             "area_m2": float(a * self.regime.size),
-            "steady_area_m2": float(a * steady.sum()),
-            "below_theta1_area_m2": float(a * (self.regime == BELOW_THETA1).sum()),
-            "above_theta2_area_m2": float(a * (self.regime == ABOVE_THETA2).sum()),
-            "forest_area_m2": float(a * f.sum()),
-            "meets_target_area_m2": float(a * meets.sum()),
-            "short_of_target_area_m2": float(a * short.sum()),
-            "short_of_target_forest_area_m2": float(a * (short & f).sum()),
+            "below_theta1_area_m2": area(below),
+            "steady_area_m2": area(steady),
+            "above_theta2_area_m2": area(above),
+            "meets_target_area_m2": area(meets),
+            "short_of_target_area_m2": area(short),
+            "forest_area_m2": area(f),
+            "forest_below_theta1_area_m2": area(below & f),
+            "forest_above_theta2_area_m2": area(above & f),
+            "forest_meets_target_area_m2": area(meets & f),
+            "short_of_target_forest_area_m2": area(short & f),
+            "area_partition": (
+                "area_m2 = below_theta1_area_m2 + steady_area_m2 + above_theta2_area_m2; "
+                "steady_area_m2 = meets_target_area_m2 + short_of_target_area_m2 (forested "
+                "or not); forest_area_m2 = forest_below_theta1_area_m2 + "
+                "forest_meets_target_area_m2 + short_of_target_forest_area_m2 + "
+                "forest_above_theta2_area_m2"),
             "median_flux_ratio_in_forest": float(np.median(ratios)) if ratios.size else None,
             "median_deficit_stems_per_ha": (float(np.median(self.deficit_stems_per_ha[short]))
                                             if short.any() else None),
         }
+
+    def summary_text(self) -> str:
+        """The summary in words, areas in km², each total with the parts that make it."""
+        d = self.summary()
+
+        def km2(k: str) -> str:
+            return f"{d[k] / 1e6:.3g} km²"
+
+        med = d["median_deficit_stems_per_ha"]
+        return (
+            f"map {km2('area_m2')} = {km2('below_theta1_area_m2')} below θ1 = "
+            f"{self.theta1_deg:g}° (flows stop without forest) + {km2('steady_area_m2')} "
+            f"steady + {km2('above_theta2_area_m2')} above θ2 = {self.theta2_deg:g}° (no "
+            f"steady flow: forest cannot hold); steady {km2('steady_area_m2')} = "
+            f"{km2('meets_target_area_m2')} meeting Q/Q0 <= {self.target_ratio:g} + "
+            f"{km2('short_of_target_area_m2')} short of it (median "
+            f"{0 if med is None else med:.4g} stems/ha missing); forest "
+            f"{km2('forest_area_m2')} = {km2('forest_below_theta1_area_m2')} below θ1 + "
+            f"{km2('forest_meets_target_area_m2')} meeting + "
+            f"{km2('short_of_target_forest_area_m2')} short + "
+            f"{km2('forest_above_theta2_area_m2')} above θ2")
 
 
 def slope_rad(elevation_m: np.ndarray, cell_size_m: float) -> np.ndarray:
@@ -164,7 +210,18 @@ def design_map(elevation_m: np.ndarray, grid: Grid, stems_per_m2: np.ndarray,
     return DesignMap(grid=grid, slope_deg=np.degrees(theta), regime=regime, flux_ratio=ratio,
                      required_stems_per_ha=need, stems_per_ha=have,
                      deficit_stems_per_ha=deficit, forest_mask=forest,
-                     target_ratio=float(target_ratio), h_m=float(h_m))
+                     target_ratio=float(target_ratio), h_m=float(h_m),
+                     theta1_deg=float(theta1_deg), theta2_deg=float(theta2_deg))
+
+
+RASTER_META = {
+    "slope_deg": ("local slope angle theta = arctan |grad z|", "degree"),
+    "flux_ratio": ("steady flux ratio Q(forest)/Q(bare) at fixed h (NODATA outside "
+                   "theta1 < theta < theta2)", "1"),
+    "required_stems_per_ha": ("stems per hectare of map for the target flux ratio", "ha-1"),
+    "deficit_stems_per_ha": ("stems per hectare missing for the target flux ratio", "ha-1"),
+}
+"""Band description and unit (UDUNITS) of each design raster."""
 
 
 def write_design_map(out: Path, dm: DesignMap, elevation_m: np.ndarray, *,
@@ -172,35 +229,86 @@ def write_design_map(out: Path, dm: DesignMap, elevation_m: np.ndarray, *,
     """Rasters (ESRI ASCII + GeoTIFF) and the PNG map of a :class:`DesignMap`."""
     out = Path(out)
     files: list[Path] = []
-    for name in ("slope_deg", "flux_ratio", "required_stems_per_ha", "deficit_stems_per_ha"):
+    for name, (desc, units) in RASTER_META.items():
         for ext in (".asc", ".tif"):
-            files.append(write_raster(out / f"{name}{ext}", getattr(dm, name), dm.grid))
+            files.append(write_raster(out / f"{name}{ext}", getattr(dm, name), dm.grid,
+                                      description=desc, units=units))
     files.append(write_raster(out / "regime.asc", dm.regime.astype(float), dm.grid))
     if maps:
         files.append(_figure(out / "design_map.png", dm, elevation_m))
     return files
 
 
-def _figure(path: Path, dm: DesignMap, elevation_m: np.ndarray) -> Path:
-    from matplotlib.figure import Figure
+REGIME_STYLE = {
+    BELOW_THETA1: ("#9ecae1", "", "θ < θ1 = {t1:g}°: flows stop without forest"),
+    ABOVE_THETA2: ("#8c8c8c", "xx", "θ > θ2 = {t2:g}°: no steady flow, forest cannot hold"),
+}
+"""Colour, hatch and legend text of the cells outside θ1 < θ < θ2."""
+MEETS_COLOUR = "#74c476"
 
-    from .maps import _extent, base_map
+
+def _regime_layer(ax: Any, dm: DesignMap, ext: list[float]) -> list[Any]:
+    """Cells outside θ1 < θ < θ2 in their own colours; returns their legend handles."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    handles = []
+    x, y = dm.grid.x_centres_m(), dm.grid.y_centres_m()
+    for code, (colour, hatch, text) in REGIME_STYLE.items():
+        m = dm.regime == code
+        if not m.any():
+            continue
+        ax.imshow(np.ma.masked_where(~m, np.ones(m.shape)), extent=ext, origin="upper",
+                  cmap=ListedColormap([colour]), vmin=0, vmax=1, alpha=0.85,
+                  interpolation="nearest", zorder=2)
+        if hatch:
+            ax.contourf(x, y, m.astype(float), levels=[0.5, 1.5], colors="none",
+                        hatches=[hatch], zorder=2)
+        handles.append(Patch(facecolor=colour, edgecolor="0.2", hatch=hatch, alpha=0.85,
+                             label=text.format(t1=dm.theta1_deg, t2=dm.theta2_deg)))
+    return handles
+
+
+def _figure(path: Path, dm: DesignMap, elevation_m: np.ndarray) -> Path:
+    from matplotlib.colors import ListedColormap
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    from .maps import _extent, base_map, forest_overlay
 
     aspect = dm.grid.nrows / dm.grid.ncols
-    fig = Figure(figsize=(13.0, float(np.clip(5.2 * aspect + 1.4, 3.2, 7.5))), dpi=100)
+    fig = Figure(figsize=(13.0, float(np.clip(5.2 * aspect + 2.2, 4.0, 8.5))), dpi=100,
+                 layout="constrained")
     ax1, ax2 = fig.subplots(1, 2)
     ext = _extent(dm.grid)
     for ax in (ax1, ax2):
-        base_map(ax, elevation_m, dm.grid, forest_mask=dm.forest_mask)
+        base_map(ax, elevation_m, dm.grid)
     im = ax1.imshow(np.ma.masked_invalid(dm.flux_ratio), extent=ext, origin="upper",
-                    cmap="RdYlGn_r", vmin=0, vmax=1, alpha=0.85, interpolation="nearest")
+                    cmap="RdYlGn_r", vmin=0, vmax=1, alpha=0.85, interpolation="nearest",
+                    zorder=2)
     fig.colorbar(im, ax=ax1, label="Q(forest)/Q(bare)", shrink=0.85)
     ax1.set_title(f"flux ratio of the local forest, h = {dm.h_m:g} m", fontsize=10)
-    short = np.ma.masked_where(~(dm.deficit_stems_per_ha > 0), dm.deficit_stems_per_ha)
-    im2 = ax2.imshow(short, extent=ext, origin="upper", cmap="magma_r", alpha=0.85,
-                     interpolation="nearest")
-    fig.colorbar(im2, ax=ax2, label="stems/ha missing", shrink=0.85)
-    ax2.set_title(f"short of the target Q/Q0 = {dm.target_ratio:g}", fontsize=10)
-    fig.tight_layout()
+    regimes = _regime_layer(ax1, dm, ext)
+    _regime_layer(ax2, dm, ext)
+    steady = dm.regime == STEADY
+    meets = steady & (dm.flux_ratio <= dm.target_ratio)
+    extra = []
+    if meets.any():
+        ax2.imshow(np.ma.masked_where(~meets, np.ones(meets.shape)), extent=ext,
+                   origin="upper", cmap=ListedColormap([MEETS_COLOUR]), vmin=0, vmax=1,
+                   alpha=0.85, interpolation="nearest", zorder=2)
+        extra.append(Patch(facecolor=MEETS_COLOUR, alpha=0.85,
+                           label=f"meets Q/Q0 ≤ {dm.target_ratio:g}"))
+    short = np.ma.masked_where(~(steady & ~meets), dm.deficit_stems_per_ha)
+    if short.count():
+        im2 = ax2.imshow(short, extent=ext, origin="upper", cmap="magma_r", alpha=0.85,
+                         interpolation="nearest", zorder=2)
+        fig.colorbar(im2, ax=ax2, label="stems/ha missing", shrink=0.85)
+    ax2.set_title(f"stems missing for the target Q/Q0 = {dm.target_ratio:g}", fontsize=10)
+    forest = []
+    for ax in (ax1, ax2):
+        forest = forest_overlay(ax, dm.grid, dm.forest_mask)
+    fig.legend(handles=regimes + extra + forest, loc="outside lower center",
+               ncol=min(4, len(regimes + extra + forest)), fontsize=8, frameon=False)
     fig.savefig(path)
     return path

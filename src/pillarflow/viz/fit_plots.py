@@ -97,7 +97,7 @@ def plot_hstop_fit(data: StoppingData, result: StoppingFitResult) -> Figure:
         th = np.linspace(th1 + 0.05, theta2 - 1e-3, 300)
         y = hstop_over_d_model(th, np.tan(np.radians(th1)), theta2, lam, params)
         ax.plot(th, y, "-", color=col)
-    ax.set_xlabel("θ [°]")
+    ax.set_xlabel("θ (°)")
     ax.set_ylabel("$h_{stop}/d$")
     ax.set_ylim(0, 1.3 * float(np.max(data.hstop_over_d)))
     ax.legend(frameon=False, fontsize=8, loc="upper right")
@@ -122,7 +122,7 @@ def plot_hstop_fit(data: StoppingData, result: StoppingFitResult) -> Figure:
                                        grain_diameter_m=params.grains.diameter_m), "k-", lw=1)
         ins.set_title(f"tan θ1 = {law.value('tan_theta1_0'):.3f} + "
                       f"{law.value('alpha'):.3g} χDd", fontsize=7)
-    ins.set_xlabel("χ [cm⁻²]", fontsize=7)
+    ins.set_xlabel("χ (cm⁻²)", fontsize=7)
     ins.set_ylabel("tan θ1", fontsize=7)
     ins.tick_params(labelsize=6)
     return fig
@@ -179,11 +179,19 @@ def plot_flow_fit(data: FlowData, *, inertial: FitResult | None = None,
     ax_a.set_xlabel("h/d")
     ax_a.set_ylabel("$\\tilde Q$")
     ax_a.set_title(f"(a) θ = {theta_deg:g}°", fontsize=9)
-    ax_b.set_xlabel("θ [°]")
+    ax_b.set_xlabel("θ (°)")
     ax_b.set_ylabel("$\\tilde Q/(h/d)^{5/2}$")
     at_h = "" if slope_h_over_d is None else f" at h ≈ {slope_h_over_d:g} d"
-    ax_b.set_title(f"(b){at_h}  dashed: $C_d$ = 0, solid: inertial", fontsize=9)
-    ax_a.legend(frameon=False, fontsize=8)
+    ax_b.set_title(f"(b){at_h}", fontsize=9)
+    # the key of the line styles (the colours are the densities, keyed by the markers)
+    from matplotlib.lines import Line2D
+
+    styles = {"--": "$C_d$ = 0 fit (Eq. 7)", "-": "inertial fit (Eq. 6)"}
+    keys = [Line2D([], [], color="0.2", ls=ls, label=styles[ls]) for _, ls in fits]
+    handles, _ = ax_a.get_legend_handles_labels()
+    ax_a.legend(handles=handles + keys, frameon=False, fontsize=8)
+    if keys:
+        ax_b.legend(handles=keys, frameon=False, fontsize=8)
     return fig
 
 
