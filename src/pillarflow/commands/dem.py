@@ -245,7 +245,7 @@ def run(args: argparse.Namespace) -> int:
 
 def run_calibrate(args: argparse.Namespace) -> int:
     from ..dem import table
-    from ..dem.calibrate import load_results
+    from ..dem.calibrate import load_results, unique_runs
     from ..dem.launch import execute_campaign
 
     if args.plan:
@@ -262,6 +262,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
         dirs += execute_campaign(_campaign_points(args), args.campaign_dir, nprocs=args.np)
     if not dirs:
         raise ParameterError("dem calibrate needs --runs DIR ... or --execute (see --plan)")
+    dirs, repeats = unique_runs(dirs)
+    for note in repeats:
+        print(f"pillarflow dem calibrate: note: {note}", file=sys.stderr)
     results = load_results(dirs)
     if table.mixed_contacts(results):
         print("pillarflow dem calibrate: the runs use different contact parameters; beta, C_d "

@@ -99,13 +99,64 @@ def _sigma(v: float, e: float, ref: float, ref_e: float) -> float:
     return (v - ref) / tot
 
 
+RESULT_RANGES: dict[str, tuple[float, float]] = {
+    "Fr": (0.0, 1e3),
+    "F_pillar_normalised": (0.0, 1e6),
+}
+"""Closed ranges of a run's numbers the calibration fits (a Froude number and the force per
+pillar F/(ρ g h² D cos θ): non-negative, finite; 1e6 is far above any granular drag)."""
+
+
+def _result_file(p: str | Path) -> Path:
+    path = Path(p)
+    return path / "result.json" if path.is_dir() else path
+
+
+def unique_runs(paths: Iterable[str | Path]) -> tuple[list[str | Path], list[str]]:
+    """The run directories (or result files) with repeats left out, and a note per repeat.
+
+    A run given twice (the same path, a link to it, or a copy of its ``result.json``:
+    same SHA-256) would be counted twice by the fits; it is kept once.
+    """
+    import hashlib
+
+    kept: list[str | Path] = []
+    notes: list[str] = []
+    seen: dict[str, str] = {}
+    for p in paths:
+        f = _result_file(p)
+        try:
+            digest = hashlib.sha256(f.read_bytes()).hexdigest() if f.is_file() else \
+                str(f.resolve())
+        except OSError:
+            digest = str(f.resolve())
+        if digest in seen:
+            notes.append(f"{str(p)!r} is the same run as {seen[digest]!r} (same "
+                         f"{'file' if not f.is_file() else 'result.json contents'}); "
+                         "counted once")
+            continue
+        seen[digest] = str(p)
+        kept.append(p)
+    return kept, notes
+
+
+def _check_numbers(doc: dict[str, Any], path: Path) -> None:
+    for key, (low, high) in RESULT_RANGES.items():
+        v = doc.get(key)
+        if v is None:
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+                math.isfinite(v) and low <= v <= high):
+            raise DataFormatError(f"{str(path)!r}: {key} = {v!r:.40} is not a valid result; "
+                                  f"valid range: {low:g} <= {key} <= {high:g}")
+
+
 def load_results(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
-    """Read ``result.json`` of run directories (or the JSON files themselves)."""
+    """Read ``result.json`` of run directories (or the JSON files themselves); their Froude
+    numbers and normalised forces must be finite and in :data:`RESULT_RANGES`."""
     out = []
     for p in paths:
-        path = Path(p)
-        if path.is_dir():
-            path = path / "result.json"
+        path = _result_file(p)
         try:
             doc = json.loads(read_text(path, "DEM result"))
             if not isinstance(doc, dict):
@@ -113,9 +164,10 @@ def load_results(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
             config = path.parent / "config.json"
             if "contact" not in doc and config.exists():  # older runs: from their config
                 doc["contact"] = json.loads(config.read_text())["config"]["contact"]
-        except (OSError, json.JSONDecodeError, KeyError, TypeError) as exc:
-            raise DataFormatError(f"cannot read a DEM result from {str(path)!r}: {exc}") \
-                from None
+        except (OSError, json.JSONDecodeError, KeyError, TypeError, RecursionError) as exc:
+            raise DataFormatError(f"cannot read a DEM result from {str(path)!r}: "
+                                  f"{' '.join(str(exc).split())[:120]}") from None
+        _check_numbers(doc, path)
         out.append(doc)
     return out
 

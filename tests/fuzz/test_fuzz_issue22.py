@@ -1,0 +1,55 @@
+"""Issue 22's findings, each a regression case: wrong answers with exit 0, tracebacks,
+inputs accepted silently. Every case obeys the invariants of ``_harness``."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import pytest
+from _harness import check_outcome, run_cli
+
+
+def _dem_result(theta_deg: float, fr: float) -> dict:
+    """A ``dem run`` result with pillars and the drag law F/(ρ g h² D cos θ) = 1.5 + 3 Fr²."""
+    return {"theta_deg": theta_deg, "chi_per_cm2": 1.0, "n_pillars": 1, "steady": True,
+            "h_over_d": 10.0, "phi": 0.58, "U_m_s": 0.1, "Fr": fr,
+            "U_reduced": fr * math.sqrt(10.0 * math.cos(math.radians(theta_deg))),
+            "F_pillar_normalised": 1.5 + 3.0 * fr**2 + (0.05 if fr == 0.4 else 0.0)}
+
+
+def _runs(tmp_path, docs):
+    dirs = []
+    for k, doc in enumerate(docs):
+        d = tmp_path / f"run{k}"
+        d.mkdir()
+        (d / "result.json").write_text(json.dumps(doc))
+        dirs.append(str(d))
+    return dirs
+
+
+def test_dem_calibrate_counts_a_repeated_run_once(tmp_path):
+    dirs = _runs(tmp_path, [_dem_result(30, 0.2), _dem_result(33, 0.4), _dem_result(36, 0.6)])
+    once = run_cli(["dem", "calibrate", "--runs", *dirs, "--json"])
+    check_outcome(once, expect="ok")
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    (copy / "result.json").write_bytes((tmp_path / "run1" / "result.json").read_bytes())
+    os.symlink(tmp_path / "run1", tmp_path / "link")
+    twice = run_cli(["dem", "calibrate", "--runs", *dirs, dirs[1], str(tmp_path / "link"),
+                     str(copy), "--json"])
+    check_outcome(twice, expect="ok")
+    a, b = json.loads(once.out)["drag"], json.loads(twice.out)["drag"]
+    assert a["beta"] == b["beta"] and a["cd"] == b["cd"]       # β moved 1.455 -> 1.329
+    assert twice.err.count("counted once") == 3
+
+
+@pytest.mark.parametrize("bad", [float("nan"), 1e308, -33.0, "2.0", True])
+def test_dem_calibrate_refuses_bad_normalised_forces(tmp_path, bad):
+    docs = [_dem_result(30, 0.2), _dem_result(33, 0.4), _dem_result(36, 0.6)]
+    docs[1]["F_pillar_normalised"] = bad
+    dirs = _runs(tmp_path, docs)
+    o = run_cli(["dem", "calibrate", "--runs", *dirs, "--json"])
+    check_outcome(o, expect="refused")
+    assert "F_pillar_normalised" in o.err
