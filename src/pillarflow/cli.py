@@ -34,6 +34,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "simulate",
     "dem",
     "ensemble",
+    "explore",
 )
 """Sub-command modules under :mod:`pillarflow.commands`, in help order."""
 

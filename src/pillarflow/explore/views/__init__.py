@@ -1,0 +1,1 @@
+"""One module per view of ``pillarflow explore``; each exposes ``build(ctx) -> (title, layout)``."""
