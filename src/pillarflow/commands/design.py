@@ -117,8 +117,17 @@ def _run_with_posterior(args: argparse.Namespace, theta: float, h_m: float, use)
     if args.json:
         print_json(res.to_dict())
     else:
+        c = f"{100 * res.confidence:.3g}%"
+        lo, hi = res.chi_ci95_m2
+        c_lo, c_hi = res.chi_central95_m2
         print(f"chi_c = {res.chi_m2:.4g} m^-2 = {res.chi_per_cm2:.4g} cm^-2 reaches "
-              f"Q(chi)/Q(0) <= {res.target_ratio:.4g} with {res.confidence:.0%} confidence "
-              f"(95% interval {res.chi_ci95_m2[0]:.4g}-{res.chi_ci95_m2[1]:.4g} m^-2 from "
-              f"{res.n_used} draws; best-fit value {res.chi_point_m2:.4g} m^-2)")
+              f"Q(chi)/Q(0) <= {res.target_ratio:.4g} with {c} confidence over the fit's "
+              f"posterior\n"
+              f"  {res.chi_m2:.4g} m^-2: the {c} quantile of chi_c over {res.n_used} "
+              f"posterior draws (the design density)\n"
+              f"  {lo:.4g}-{hi:.4g} m^-2: where that quantile lies given {res.n_used} draws "
+              f"(95% Monte-Carlo interval; more --draws narrow it)\n"
+              f"  {res.chi_point_m2:.4g} m^-2: chi_c at the fit's best-fit parameters\n"
+              f"  {c_lo:.4g}-{c_hi:.4g} m^-2: central 95% interval of chi_c over the "
+              f"posterior (its own uncertainty)")
     return 0

@@ -14,6 +14,17 @@ confidence") is its c-quantile; from n draws we take the order statistic
 χ_(⌈c n⌉) (at least a fraction c of the draws reach the target), and give a
 distribution-free 95 % interval for the quantile from the binomial distribution of the
 number of draws below it (e.g. Hahn & Meeker 1991, *Statistical Intervals*, Sec. 5.2).
+
+Four numbers, four meanings (issue 21: a reader took the second for an interval of χ_c):
+
+* the **c-quantile** of χ_c (``chi_c_quantile_per_m2``): the design density;
+* its **Monte-Carlo interval** (``chi_c_quantile_mc_interval_per_m2``): where the
+  c-quantile itself lies given the finite number of draws — a sampling error of the
+  computation that shrinks as 1/√n, not the spread of χ_c;
+* the **best-fit** χ_c (``chi_c_best_fit_per_m2``): at the fit's mean parameters;
+* the **central 95 % interval** of χ_c (``chi_c_central_interval_per_m2``): its 2.5 % and
+  97.5 % quantiles over the posterior — the uncertainty of χ_c itself, which holds the
+  best-fit value whenever the posterior is not far from symmetric.
 Draws for which the model has no steady bare-incline flow or no valid parameters are
 counted and left out; draws that no non-overlapping forest can bring to r count as
 χ_c = ∞ (never reached).
@@ -54,19 +65,37 @@ class ConfidentDensity:
     n_unreachable: int
     seed: int
     posterior: str
+    #: 2.5 % and 97.5 % quantiles of χ_c over the posterior draws [m⁻²]
+    chi_central95_m2: tuple[float, float] = (math.nan, math.nan)
 
     @property
     def chi_per_cm2(self) -> float:
         return self.chi_m2 / PER_CM2
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON keys (module docstring for what each number is).
+
+        ``chi_c_m2``, ``chi_c_per_cm2``, ``chi_c_stems_per_ha`` and ``spacing_m`` are the
+        design density as every ``design`` output gives it (here the c-quantile);
+        ``chi_c_point_m2``, ``chi_c_point_per_cm2`` and ``chi_c_ci95_m2`` are the former
+        names of the best fit and of the Monte-Carlo interval, kept as deprecated aliases.
+        """
+        lo, hi = self.chi_ci95_m2
         return {"chi_c_m2": self.chi_m2, "chi_c_per_cm2": self.chi_per_cm2,
                 "chi_c_stems_per_ha": self.chi_m2 * 1e4,
                 "spacing_m": self.chi_m2 ** -0.5 if self.chi_m2 > 0 else math.inf,
                 "confidence": self.confidence, "target_ratio": self.target_ratio,
+                "chi_c_quantile_per_m2": self.chi_m2,
+                "chi_c_quantile_per_cm2": self.chi_per_cm2,
+                "chi_c_quantile_mc_interval_per_m2": [lo, hi],
+                "chi_c_quantile_mc_interval_level": 0.95,
+                "chi_c_best_fit_per_m2": self.chi_point_m2,
+                "chi_c_best_fit_per_cm2": self.chi_point_m2 / PER_CM2,
+                "chi_c_central_interval_per_m2": list(self.chi_central95_m2),
+                "chi_c_central_interval_level": 0.95,
                 "chi_c_point_m2": self.chi_point_m2,
                 "chi_c_point_per_cm2": self.chi_point_m2 / PER_CM2,
-                "chi_c_ci95_m2": list(self.chi_ci95_m2),
+                "chi_c_ci95_m2": [lo, hi],
                 "theta_deg": self.theta_deg, "h_m": self.h_m, "n_draws": self.n_draws,
                 "n_used": self.n_used, "n_invalid": self.n_invalid,
                 "n_unreachable": self.n_unreachable, "seed": self.seed,
@@ -145,9 +174,13 @@ def design_with_confidence(theta_rad: float, h_m: float, target_ratio: float,
     lo_k = int(stats.binom.ppf(0.025, n, c))
     hi_k = int(stats.binom.ppf(0.975, n, c)) + 1
     ci = (float(srt[max(lo_k, 1) - 1]), float(srt[min(hi_k, n) - 1]))
+    # the spread of chi_c itself: its 2.5 % and 97.5 % quantiles (order statistics as above)
+    central = (float(srt[max(math.ceil(0.025 * n), 1) - 1]),
+               float(srt[min(math.ceil(0.975 * n), n) - 1]))
     return ConfidentDensity(value, c, float(target_ratio), math.degrees(theta_rad),
                             float(h_m), point.chi_m2, ci, int(n_draws), int(n), invalid,
-                            int(np.sum(~np.isfinite(chi))), int(seed), posterior.source)
+                            int(np.sum(~np.isfinite(chi))), int(seed), posterior.source,
+                            central)
 
 
 __all__ = ["ConfidentDensity", "critical_density_samples", "design_with_confidence"]
