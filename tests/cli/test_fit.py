@@ -129,10 +129,13 @@ def test_cli_and_api_give_the_same_estimate_and_error(files, capsys):
         assert doc[f"{n}_ci95"] == list(res[n].ci95)
 
 
-def test_fit_flow_warns_and_refuses_inconsistent_weights(tmp_path, capsys):
+@pytest.mark.parametrize("power, state", [(1, "rescaled"), (2, "refused")])
+def test_fit_flow_warns_and_refuses_inconsistent_weights(tmp_path, capsys, power, state):
     """Issue 11: Q_tilde_std far below the scatter gave redchi2 = 5.6e7 and beta ± 3e-5 with
-    warnings = []. Now the weights are refused, said in warnings, and σ matches the
-    bootstrap spread."""
+    warnings = []. Issue 20: σ ∝ Q̃ (the shape of the true 4 % noise) but 10⁵ times too small
+    is kept as relative weights with the covariance scaled by the reduced χ² ("rescaled");
+    σ ∝ Q̃² (wrong relative sizes, caught by the Breusch-Pagan test on the weighted
+    residuals) is refused. Both say so in warnings, and σ matches the bootstrap spread."""
     data = synthetic_flow(seed=2)
     path = tmp_path / "flow.csv"
     with open(path, "w", newline="") as fh:
@@ -140,18 +143,26 @@ def test_fit_flow_warns_and_refuses_inconsistent_weights(tmp_path, capsys):
         w.writerow(["chi_per_cm2", "theta_deg", "h_over_d", "Q_tilde", "Q_tilde_std"])
         for row in zip(data.chi_per_cm2, data.theta_deg, data.h_over_d, data.Q_tilde,
                        strict=True):
-            w.writerow([*row, 1e-5 * row[3]])
+            w.writerow([*row, 1e-5 * row[3] ** power])
     doc = _json(capsys, ["fit", "flow", str(path), "--json", "--n-boot", "100",
                          "--theta1-std-deg", "0.1", "--theta2-std-deg", "0.5"])
-    assert doc["weights"] == "refused" and doc["weighted"] is False
-    assert any("refused" in w for w in doc["warnings"])
-    assert doc["redchi2"] < 10
+    assert doc["weights"] == state
+    assert doc["weighted"] is (state == "rescaled")
+    assert any(("refused" if state == "refused" else "off in scale") in w
+               for w in doc["warnings"])
+    # per stage: the χ = 0 stage (I0, 18 points) may keep its weights rescaled
+    assert ("hc3" in doc["covariance_method"]) is (state == "refused")
+    assert doc["diagnostics"]["weights_scale_p"] < 1e-3
+    # refused: the unweighted fit's reduced chi2; rescaled: the weighted one (the scale)
+    red = doc["stages"]["drag"]["redchi2"]
+    assert red < 10 if state == "refused" else red > 1e6
     lo, hi = doc["beta_ci95"]
     assert lo < doc["beta"] < hi
     # the interval and ±1.96 σ agree (same error sources) to within 35 %
     assert (hi - lo) / (2 * 1.96 * doc["beta_std"]) == pytest.approx(1.0, abs=0.35)
     sc = _json(capsys, ["fit", "scaling", str(path), "--json", "--n-boot", "100"])
-    assert sc["weights"] == "refused" and any("refused" in w for w in sc["warnings"])
+    assert sc["weights"] in ("refused", "rescaled")
+    assert any("refused" in w or "off in scale" in w for w in sc["warnings"])
 
 
 def test_fit_flow_stopping_conflicts_with_angle_flags(files, capsys):

@@ -156,6 +156,23 @@ class Backend:
                 self.cluster.close()
 
 
+def _ignore_sigint() -> Any:
+    """Ignore SIGINT (main thread only); returns the handler to restore, or None."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _restore_sigint(handler: Any) -> None:
+    import signal
+
+    if handler is not None:
+        signal.signal(signal.SIGINT, handler)
+
+
 def open_backend(*, workers: int | None = None, scheduler: str | None = None,
                  client: Any = None, processes: bool = True,
                  connect_timeout_s: float = 5.0) -> Backend:
@@ -223,12 +240,18 @@ def open_backend(*, workers: int | None = None, scheduler: str | None = None,
     # different value once the threads have been launched"). The caps go to the workers
     # only (``env`` above), and the caller's environment is left as it was.
     saved = dict(os.environ)
+    # Ctrl-C belongs to this process only: the worker processes, spawned with SIGINT
+    # ignored, inherit that (Python keeps an ignored SIGINT), so a Ctrl-C at the terminal
+    # no longer prints a KeyboardInterrupt traceback from every worker; this process stops
+    # with one line and closes the cluster, which ends the workers
+    sigint = _ignore_sigint()
     try:
         with dask.config.set({"distributed.nanny.pre-spawn-environ": {}}):
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
                                    dashboard_address=None, silence_logs=logging.ERROR,
                                    **extra)
     finally:
+        _restore_sigint(sigint)
         if dict(os.environ) != saved:
             os.environ.clear()
             os.environ.update(saved)

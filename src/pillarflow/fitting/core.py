@@ -31,6 +31,7 @@ Source: Davison & Hinkley, *Bootstrap Methods and their Application* (1997), Sec
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -241,3 +242,326 @@ def failed_fraction(samples: np.ndarray) -> float:
     if samples.shape[0] == 0:
         return 0.0
     return float(np.mean(~np.all(np.isfinite(samples), axis=1)))
+
+
+# --------------------------------------------------------------------------------------
+# Issue 20: uncertainties that do not assume the error model (docs/fitting.md, "Rule").
+# --------------------------------------------------------------------------------------
+
+MIN_DOF_PER_PARAM = 1.0
+"""Smallest (n − p)/p at which given weights are tested (below it: ``unverified``)."""
+
+BP_P_VALUE = 0.01
+"""Level of the Koenker–Breusch–Pagan test: constant variance rejected when p < 0.01."""
+
+COOKS_WARN = 1.0
+"""Cook's distance above which one point is said to move the fit on its own."""
+
+HC_POWER = float(__import__("os").environ.get("PF_HC_POWER", "2"))
+"""Exponent of (1 − hᵢ) in the sandwich: 2 is HC3 (1: HC2)."""
+
+SHARE_WARN = 0.8
+"""Share of one point in a parameter's sandwich variance above which it "carries" it."""
+
+
+def weights_scale_p(chi2: float, dof: int) -> float:
+    """Two-sided p-value of the weighted χ² against χ²(dof): 2 min(F, 1 − F) (NaN if dof ≤ 0)."""
+    if dof <= 0 or not np.isfinite(chi2):
+        return float("nan")
+    return float(min(1.0, 2.0 * min(stats.chi2.cdf(chi2, dof), stats.chi2.sf(chi2, dof))))
+
+
+def leverages(jac: np.ndarray) -> np.ndarray:
+    """Diagonal hᵢ of the hat matrix J (JᵀJ)⁺ Jᵀ (rows of U of the thin SVD, squared)."""
+    u, s, _ = np.linalg.svd(jac, full_matrices=False)
+    keep = s > 1e-10 * (s[0] if s.size else 1.0)
+    return np.sum(u[:, keep] ** 2, axis=1)
+
+
+def breusch_pagan(resid: np.ndarray, z: np.ndarray) -> tuple[float, float, int]:
+    r"""Koenker's studentized Breusch–Pagan test of constant variance.
+
+    Regress rᵢ² on [1, zᵢ]; under constant variance LM = n R² ~ χ²(k), k the rank of z
+    beyond the constant (Koenker 1981, J. Econometrics 17, 107; robust to non-normal
+    errors, unlike the original Breusch & Pagan 1979 statistic).
+
+    Returns (LM, p-value, k); (NaN, NaN, 0) when it cannot be computed.
+    """
+    r2 = np.asarray(resid, dtype=float) ** 2
+    n = r2.size
+    z = np.asarray(z, dtype=float).reshape(n, -1)
+    z = z[:, np.all(np.isfinite(z), axis=0)]
+    if z.shape[1]:
+        sd = z.std(axis=0)
+        z = (z[:, sd > 0] - z[:, sd > 0].mean(axis=0)) / np.where(sd[sd > 0] > 0, sd[sd > 0], 1)
+    design = np.column_stack([np.ones(n), z])
+    k = int(np.linalg.matrix_rank(design)) - 1
+    tss = float(np.sum((r2 - r2.mean()) ** 2))
+    if k < 1 or n <= k + 1 or tss <= 0:
+        return float("nan"), float("nan"), 0
+    coef = np.linalg.lstsq(design, r2, rcond=None)[0]
+    rss = float(np.sum((r2 - design @ coef) ** 2))
+    lm = n * (1.0 - rss / tss)
+    return float(lm), float(stats.chi2.sf(lm, k)), k
+
+
+def hc3_covariance(jac: np.ndarray, resid: np.ndarray, lev: np.ndarray | None = None
+                   ) -> np.ndarray:
+    r"""HC3 sandwich covariance of a least-squares optimum.
+
+    .. math:: C = (J^TJ)^{-1}\,J^T\,\mathrm{diag}\!\left(\frac{r_i^2}{(1-h_i)^2}\right)J
+              \,(J^TJ)^{-1}
+
+    with J the Jacobian of the residuals at the optimum and hᵢ the leverages. Valid for any
+    variance pattern; the (1 − hᵢ)⁻² factor makes it the (approximate) jackknife, so a
+    high-leverage point counts with its leave-one-out residual instead of its near-zero
+    residual (MacKinnon & White 1985; Long & Ervin 2000 recommend it for n < 250). NaN
+    where J lacks full rank or a point has hᵢ = 1 (it alone determines a direction).
+    """
+    p = jac.shape[1]
+    u, s, vt = np.linalg.svd(jac, full_matrices=False)
+    if s.size < p or s[-1] <= 1e-10 * s[0]:
+        return np.full((p, p), np.nan)
+    h = np.sum(u**2, axis=1) if lev is None else lev
+    one_h = 1.0 - h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ut = np.where(one_h > 1e-8, resid / one_h ** (HC_POWER / 2), np.nan)
+    if not np.all(np.isfinite(ut)):
+        return np.full((p, p), np.nan)
+    bread = (vt.T / s**2) @ vt
+    meat = (jac * ut[:, None] ** 2).T @ jac
+    c = bread @ meat @ bread
+    return 0.5 * (c + c.T)
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """Covariance, its method, the residual diagnosis and the bootstrap errors of one fit.
+
+    ``method`` is ``weighted`` ((JᵀJ)⁻¹ with accepted σ), ``hc3`` (sandwich) or ``none``
+    (no σ: 0 degrees of freedom or a rank-deficient J). ``wild`` selects the bootstrap:
+    wild (Rademacher signs on the leverage-corrected residuals rᵢ/(1 − hᵢ)) for ``hc3``,
+    residual resampling (i.i.d. errors) for ``weighted``.
+    """
+
+    cov: np.ndarray
+    method: str
+    weights: str
+    redchi2: float
+    diagnostics: dict
+    warnings: tuple[str, ...]
+    resid: np.ndarray
+    lev: np.ndarray
+    loo: np.ndarray
+
+    @property
+    def wild(self) -> bool:
+        return self.method not in ("weighted", "rescaled")
+
+    def draws(self, n_boot: int, rng: np.random.Generator) -> np.ndarray:
+        """Bootstrap errors ε* (n_boot, n): the resample's residuals at the optimum."""
+        p = self.cov.shape[0]
+        if not self.wild:
+            return residual_draws(self.resid, p, n_boot, rng, self.method == "weighted")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ut = np.where(1.0 - self.lev > 1e-8,
+                          self.resid / (1.0 - self.lev) ** (HC_POWER / 2), 0.0)
+        signs = rng.integers(0, 2, size=(n_boot, ut.size)) * 2.0 - 1.0   # Rademacher
+        return signs * ut
+
+
+def assess(jac: np.ndarray, resid: np.ndarray, *, weights: str, what: str,
+           fitted: np.ndarray | None = None, rows: Sequence[int] | None = None,
+           weights_p: float = float("nan"), weights_redchi2: float = float("nan"),
+           names: Sequence[str] | None = None) -> Assessment:
+    """The covariance rule of every fit (docs/fitting.md, "Rule"), with its diagnosis.
+
+    Parameters
+    ----------
+    jac, resid : ndarray
+        Jacobian (n, p) and residuals (n,) at the optimum of the fit actually reported.
+    weights : str
+        ``none`` (no σ given), ``used`` (σ given, passed the χ² scale test) or ``refused``.
+    what : str
+        Name of the fit, for the warnings.
+    fitted : ndarray, optional
+        Fitted values (the Breusch–Pagan regressor; default: the columns of J).
+    rows : sequence of int, optional
+        Table rows of the residuals (for the leverage warning).
+    weights_p, weights_redchi2 : float
+        p-value and reduced χ² of the weights' scale test (before a refusal).
+    names : sequence of str, optional
+        Parameter names, for the leave-one-out entry.
+
+    Rule: accepted weights whose weighted residuals pass the constant-variance test give
+    the weighted covariance (JᵀJ)⁻¹ and the residual bootstrap; otherwise (no weights,
+    refused weights, or weights whose relative sizes the test contradicts) the HC3
+    sandwich and the wild bootstrap. Fewer than ``MIN_DOF_PER_PARAM`` dof per parameter:
+    weights ``unverified`` (they cannot be tested) with a warning; 0 dof: no σ (NaN).
+    """
+    jac = np.asarray(jac, dtype=float)
+    r = np.asarray(resid, dtype=float)
+    n, p = jac.shape
+    dof = n - p
+    rows = list(range(n)) if rows is None else [int(i) for i in rows]
+    names = [f"p{j}" for j in range(p)] if names is None else list(names)
+    warns: list[str] = []
+    chi2 = float(r @ r)
+    redchi2 = chi2 / dof if dof > 0 else float("nan")
+    lev = leverages(jac) if n else np.zeros(0)
+    bp_stat, bp_p, bp_k = (breusch_pagan(r, bp_regressors(jac, fitted)) if dof > 0
+                           else (float("nan"), float("nan"), 0))
+    hetero = bool(np.isfinite(bp_p) and bp_p < BP_P_VALUE)
+    few = dof < MIN_DOF_PER_PARAM * p
+    state = weights
+    if dof <= 0:
+        cov = np.full((p, p), np.nan)
+        method = "none"
+        warns.append(f"{what}: {n} points for {p} free parameters (0 degrees of freedom): "
+                     "the residuals cannot estimate an error; no standard error or interval "
+                     "is reported")
+        if weights == "used":
+            state = "unverified"
+    elif weights in ("used", "rescaled") and not hetero:
+        cov, _, _ = covariance(jac, chi2, n, weights == "used")
+        method = "weighted" if weights == "used" else "rescaled"
+        if weights == "rescaled":
+            warns.append(f"{what}: the given standard deviations are off in scale (weighted "
+                         f"reduced chi2 = {weights_redchi2:.3g}, scale test p = "
+                         f"{weights_p:.2g}) but not in their relative sizes "
+                         f"(Koenker-Breusch-Pagan p = {bp_p:.2g}): they are kept as relative "
+                         f"weights and the covariance is scaled by the reduced chi2 "
+                         f"(sigma x {math.sqrt(weights_redchi2):.3g})")
+        if few and weights == "used":
+            state = "unverified"
+            warns.append(f"{what}: {dof} degrees of freedom for {p} parameters (below "
+                         f"{MIN_DOF_PER_PARAM:g} per parameter): the given standard "
+                         "deviations cannot be tested against the scatter; the errors rest "
+                         "on them unverified")
+    else:
+        cov = hc3_covariance(jac, r, lev)
+        method = "hc3"
+        if weights == "used":
+            warns.append(f"{what}: the weighted residuals' variance is not constant "
+                         f"(Koenker-Breusch-Pagan p = {bp_p:.2g}): the relative sizes of the "
+                         "given standard deviations are contradicted; the covariance is the "
+                         "HC3 sandwich and the interval a wild bootstrap")
+        elif hetero:
+            warns.append(f"{what}: the residuals' variance is not constant "
+                         f"(Koenker-Breusch-Pagan p = {bp_p:.2g}, n R2 = {bp_stat:.3g} on "
+                         f"{bp_k} regressor(s)); the covariance is the HC3 sandwich and the "
+                         "interval a wild bootstrap, which do not assume it")
+        if few:
+            warns.append(f"{what}: {dof} degrees of freedom for {p} parameters (below "
+                         f"{MIN_DOF_PER_PARAM:g} per parameter): the sandwich standard "
+                         "errors rest on very few residuals and are themselves uncertain")
+    # leverage: Cook's distance and the one-step leave-one-out change of every parameter
+    s2 = redchi2 if np.isfinite(redchi2) and redchi2 > 0 else float("nan")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        one_h = np.maximum(1.0 - lev, 1e-300)
+        cook = r**2 * lev / (p * s2 * one_h**2) if n else np.zeros(0)
+        u, s, vt = np.linalg.svd(jac, full_matrices=False)
+        keep = s > 1e-10 * (s[0] if s.size else 1.0)
+        pinv = (vt[keep].T / s[keep]) @ u[:, keep].T           # (JᵀJ)⁺ Jᵀ, (p, n)
+        loo = (pinv * (r / one_h)[None, :]).T                   # Δx when row i is left out
+        sd = np.sqrt(np.where(np.diag(cov) > 0, np.diag(cov), np.nan))
+        loo_sigma = np.nanmax(np.abs(loo) / sd, axis=0) if n and np.any(np.isfinite(sd)) \
+            else np.full(p, np.nan)
+    cook_f = np.where(np.isfinite(cook), cook, -np.inf)
+    i_max = int(np.argmax(cook_f)) if n else 0
+    max_cook = float(cook[i_max]) if n and np.isfinite(cook[i_max]) else float("nan")
+    i_lev = int(np.argmax(lev)) if n else 0
+    # share of each point in the sandwich variance Σᵢ Δᵢ Δᵢᵀ of every parameter
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        share = loo**2 / np.sum(loo**2, axis=0) if n else np.zeros((0, p))
+    share = np.where(np.isfinite(share), share, 0.0)
+    i_sh, j_sh = np.unravel_index(int(np.argmax(share)), share.shape) if share.size \
+        else (0, 0)
+    max_share = float(share[i_sh, j_sh]) if share.size else float("nan")
+    treated = ("its effect is in the HC3 covariance" if method == "hc3" else
+               "the weighted covariance assumes the stated sigma hold there")
+    # with dof < 2 p every point is influential by construction: reported, not warned
+    flag = dof >= 2 * p
+    if flag and np.isfinite(max_cook) and max_cook > COOKS_WARN:
+        shift = ", ".join(f"{nm} by {abs(loo[i_max, j]):.3g}" for j, nm in enumerate(names))
+        warns.append(f"{what}: row {rows[i_max]} has Cook's distance {max_cook:.3g} "
+                     f"(> {COOKS_WARN:g}, leverage {lev[i_max]:.3g}): leaving it out moves "
+                     f"{shift}; {treated}; check the point")
+    if flag and np.isfinite(max_share) and max_share > SHARE_WARN:
+        warns.append(f"{what}: row {rows[i_sh]} carries {100 * max_share:.0f} % of the "
+                     f"variance of {names[j_sh]} (leave-one-out change "
+                     f"{abs(loo[i_sh, j_sh]):.3g}, leverage {lev[i_sh]:.3g}): that parameter "
+                     f"rests on one point; {treated}")
+    diag = {
+        "covariance_method": method,
+        "breusch_pagan_stat": _f(bp_stat), "breusch_pagan_df": int(bp_k),
+        "breusch_pagan_p": _f(bp_p),
+        "constant_variance": None if not np.isfinite(bp_p) else not hetero,
+        "reduced_chi2": _f(redchi2), "dof": int(dof),
+        "dof_per_param": _f(dof / p) if p else None,
+        "weights_scale_p": _f(weights_p), "weights_reduced_chi2": _f(weights_redchi2),
+        "max_cooks_distance": _f(max_cook), "max_cooks_row": rows[i_max] if n else None,
+        "max_leverage": _f(float(lev[i_lev])) if n else None,
+        "max_leverage_row": rows[i_lev] if n else None,
+        "max_point_share": _f(max_share), "max_point_share_row": rows[i_sh] if n else None,
+        "max_point_share_param": names[j_sh] if n else None,
+        "loo_max_shift_sigma": {nm: _f(float(v)) for nm, v in zip(names, loo_sigma,
+                                                                   strict=True)},
+    }
+    return Assessment(cov, method, state, redchi2, diag, tuple(warns), r, lev, loo)
+
+
+def _f(v: float) -> float | None:
+    return float(v) if v is not None and np.isfinite(v) else None
+
+
+def weights_test(chi2: float, dof: int) -> tuple[str | None, float, float]:
+    """(reason to refuse or None, two-sided p, reduced χ²) of given weights."""
+    return (weights_inconsistency(chi2, dof), weights_scale_p(chi2, dof),
+            chi2 / dof if dof > 0 else float("nan"))
+
+
+def bp_regressors(jac: np.ndarray, fitted: np.ndarray | None) -> np.ndarray:
+    """Regressor of the variance test: the fitted values (variance as a function of the
+    mean, one degree of freedom: the most power against relative noise, a noise floor or
+    σ ∝ Q̃^k), else the columns of J."""
+    return np.asarray(jac, dtype=float) if fitted is None else np.asarray(fitted, float)
+
+
+def weights_decision(jac: np.ndarray, resid: np.ndarray, fitted: np.ndarray | None
+                     ) -> tuple[str, str | None, float, float]:
+    """What to do with given σ at the weighted optimum: ``used``, ``rescaled``, ``refused``.
+
+    ``used`` when the weighted χ² passes the scale test (:func:`weights_inconsistency`);
+    otherwise ``rescaled`` when the weighted residuals pass the constant-variance test
+    (the σ are right in their relative sizes, wrong in scale: kept as relative weights,
+    covariance × reduced χ²), else ``refused`` (wrong relative sizes: unweighted refit).
+    Returns (state, reason of the scale test or None, its two-sided p, reduced χ²).
+    """
+    r = np.asarray(resid, dtype=float)
+    dof = r.size - np.asarray(jac).shape[1]
+    reason, wp, wred = weights_test(float(r @ r), dof)
+    if reason is None:
+        return "used", None, wp, wred
+    _, bp_p, _ = breusch_pagan(r, bp_regressors(jac, fitted))
+    if np.isfinite(bp_p) and bp_p >= BP_P_VALUE and dof >= MIN_DOF_PER_PARAM * \
+            np.asarray(jac).shape[1]:
+        return "rescaled", reason, wp, wred
+    return "refused", reason, wp, wred
+
+
+def bootstrap_assessed(fun: ResidualFn, unc: Assessment, x_opt: np.ndarray,
+                       lower: Sequence[float], upper: Sequence[float],
+                       x_scale: Sequence[float], n_boot: int, seed: int | None
+                       ) -> np.ndarray:
+    """Bootstrap of one fit with the errors of its assessment (wild or residual)."""
+    rng = np.random.default_rng(check_seed("seed", seed))
+    draws = unc.draws(n_boot, rng)
+    samples = np.full((n_boot, x_opt.size), np.nan)
+    for b in range(n_boot):
+        try:
+            samples[b] = solve(perturbed(fun, unc.resid, draws[b]), x_opt, lower, upper,
+                               x_scale, fast=True).x
+        except (ConvergenceError, ParameterError, ValueError, np.linalg.LinAlgError):
+            continue
+    return samples

@@ -28,6 +28,7 @@ accelerating are excluded and listed in the result's warnings (``excluded``).
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -170,12 +171,16 @@ class _Stage:
     excluded: tuple[int, ...]
     warnings: tuple[str, ...]
     weights: str = "none"
+    unc: core.Assessment | None = None
 
     @property
     def dof(self) -> int:
         return int(self.prob.q.size - len(self.keys))
 
     def cov(self) -> tuple[np.ndarray, float]:
+        """Covariance of the stage (the rule of :func:`core.assess`) and its reduced χ²."""
+        if self.unc is not None:
+            return self.unc.cov, self.unc.redchi2
         c, r, _ = core.covariance(self.out.jac, self.out.chi2, self.prob.q.size,
                                   self.prob.weighted)
         return c, r
@@ -228,20 +233,33 @@ def _fit_stage(prob: _Problem, keys: tuple[str, ...], base: ModelParams, what: s
     return _Stage(keys, prob, out, lo, hi, sc, base, tuple(excluded), tuple(warns))
 
 
+def _log_fitted(st: _Stage) -> np.ndarray:
+    """ln Q̃ of the model at a stage's optimum (the regressor of the variance test)."""
+    q_model = st.prob.solve(st.params).Q_tilde
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fitted = np.log(np.where(q_model > 0, q_model, np.nan))
+    return np.where(np.isfinite(fitted), fitted, np.log(st.prob.q))
+
+
 def _fit_stage_checked(prob: _Problem, keys: tuple[str, ...], base: ModelParams,
                        what: str) -> _Stage:
-    """:func:`_fit_stage` with the weights test of :func:`core.weights_inconsistency`."""
+    """:func:`_fit_stage` with the weights test and the covariance rule of :mod:`.core`."""
     st = _fit_stage(prob, keys, base, what)
-    if not prob.weighted:
-        return st
-    reason = core.weights_inconsistency(st.out.chi2, st.dof)
-    if reason is None:
-        return _Stage(*(getattr(st, f) for f in _STAGE_FIELDS), weights="used")
-    un = _fit_stage(prob.unweighted(), keys, base, what)
-    _, red = un.cov()
-    w = core.refused_weights_warning(what, "Q_tilde_std", reason, red)
-    return _Stage(*(getattr(un, f) for f in _STAGE_FIELDS[:-1]), un.warnings + (w,),
-                  weights="refused")
+    wstate, wp, wred = "none", float("nan"), float("nan")
+    more: tuple[str, ...] = ()
+    if prob.weighted:
+        wstate, reason, wp, wred = core.weights_decision(
+            st.out.jac, st.out.residuals, _log_fitted(st))
+        if wstate == "refused":
+            un = _fit_stage(prob.unweighted(), keys, base, what)
+            red = un.out.chi2 / un.dof if un.dof > 0 else float("nan")
+            more = (core.refused_weights_warning(what, "Q_tilde_std", reason, red),)
+            st, wstate = un, "refused"
+    unc = core.assess(st.out.jac, st.out.residuals, weights=wstate, what=what,
+                      fitted=_log_fitted(st), rows=st.prob.rows, weights_p=wp, weights_redchi2=wred,
+                      names=[FLOW_PARAMETERS[k][0] for k in keys])
+    return dataclasses.replace(st, warnings=st.warnings + more + unc.warnings,
+                               weights=unc.weights, unc=unc)
 
 
 _STAGE_FIELDS = ("keys", "prob", "out", "lower", "upper", "scale", "base", "excluded",
@@ -351,8 +369,7 @@ def fit_flow(data: FlowData, *, free: Sequence[str] = ("beta", "cd"),
     samples = None
     if n_boot:
         rng = np.random.default_rng(seed)
-        draws = core.residual_draws(st.out.residuals, len(keys), n_boot, rng,
-                                    st.prob.weighted)
+        draws = st.unc.draws(n_boot, rng)
         th = None if sens is None else ang.draws(n_boot, rng)
         samples = np.full((n_boot, len(keys)), np.nan)
         for b in range(n_boot):
@@ -374,7 +391,8 @@ def fit_flow(data: FlowData, *, free: Sequence[str] = ("beta", "cd"),
     return FitResult("flow", ests + fixed, st.params, st.prob.q.size, st.out.chi2, redchi2,
                      st.prob.weighted, st.out.residuals, kind.value, st.excluded,
                      st.warnings + tuple(warns) + tuple(_angle_warning(ang, keys)),
-                     core.correlation(cov), n_boot, seed, samples, extra, cov, st.weights)
+                     core.correlation(cov), n_boot, seed, samples, extra, cov, st.weights,
+                     st.unc.method, st.unc.diagnostics)
 
 
 def _flow_extra(p: ModelParams, names: Sequence[str], cov: np.ndarray) -> dict:
@@ -455,7 +473,7 @@ def fit_flow_sequence(data: FlowData, *, inertial: bool = True, params: ModelPar
     if sens is not None:
         cov = cov + sens @ ang.cov_deg2 @ sens.T
     samples = None
-    if n_boot:
+    if n_boot and all(s.unc.method != "none" for s in stages):
         samples = _sequence_bootstrap(stage1, stage2, x, n_boot, seed,
                                       ang if propagate else None)
     names = [FLOW_PARAMETERS[k][0] for k in keys]
@@ -472,18 +490,27 @@ def fit_flow_sequence(data: FlowData, *, inertial: bool = True, params: ModelPar
     dof = n - len(keys)
     weighted = all(s.prob.weighted for s in stages)
     used = {s.weights for s in stages}
-    weights = "refused" if "refused" in used else ("used" if "used" in used else "none")
+    weights = next((w for w in ("refused", "rescaled", "unverified", "used") if w in used),
+                   "none")
+    methods = [s.unc.method for s in stages]
+    method = methods[0] if len(set(methods)) == 1 else "+".join(methods)
+    diag = _sequence_diagnostics(stages, ("i0" if stage1 is not None else "drag",
+                                          "drag"))
     excluded = tuple(i for s in stages for i in s.excluded)
     warns = [w for s in stages for w in s.warnings] + warns
     extra = _flow_extra(final, names, cov)
     extra.update({"stages": {"i0": None if stage1 is None else
                              {"n_points": int(stage1.prob.q.size),
                               "redchi2": _finite(redchis.get("i0")),
-                              "weights": stage1.weights},
+                              "weights": stage1.weights,
+                              "covariance_method": stage1.unc.method,
+                              "diagnostics": stage1.unc.diagnostics},
                              "drag": None if stage2 is None else
                              {"n_points": int(stage2.prob.q.size),
                               "redchi2": _finite(redchis.get("drag")),
-                              "free": list(keys2), "weights": stage2.weights}},
+                              "free": list(keys2), "weights": stage2.weights,
+                              "covariance_method": stage2.unc.method,
+                              "diagnostics": stage2.unc.diagnostics}},
                   "sequence": "I0 on chi = 0 points, then beta" +
                   (" and cd" if inertial else " (cd = 0)") + " on chi > 0 points",
                   "angles": None if ang is None else ang.to_dict(),
@@ -495,7 +522,38 @@ def fit_flow_sequence(data: FlowData, *, inertial: bool = True, params: ModelPar
         samples = samples[:, perm]
     return FitResult("flow", all_est, final, n, chi2, chi2 / dof if dof > 0 else np.nan,
                      weighted, resid, kind.value, excluded, tuple(warns),
-                     core.correlation(cov), n_boot, seed, samples, extra, cov, weights)
+                     core.correlation(cov), n_boot, seed, samples, extra, cov, weights,
+                     method, diag)
+
+
+def _sequence_diagnostics(stages: Sequence[_Stage], labels: Sequence[str]) -> dict:
+    """The stages' diagnoses combined: the smallest p-values, the largest Cook's D."""
+    ds = [s.unc.diagnostics for s in stages]
+
+    def pick(key: str, fn):
+        vals = [d[key] for d in ds if d.get(key) is not None]
+        return fn(vals) if vals else None
+    i_cook = int(np.argmax([d["max_cooks_distance"] if d["max_cooks_distance"] is not None
+                            else -1.0 for d in ds]))
+    i_lev = int(np.argmax([d["max_leverage"] if d["max_leverage"] is not None else -1.0
+                           for d in ds]))
+    loo: dict = {}
+    for d in ds:
+        loo.update(d["loo_max_shift_sigma"])
+    n = sum(s.prob.q.size for s in stages)
+    chi2 = sum(s.out.chi2 for s in stages)
+    dof = n - sum(len(s.keys) for s in stages)
+    return {"covariance_method": "+".join(d["covariance_method"] for d in ds),
+            "breusch_pagan_p": pick("breusch_pagan_p", min),
+            "constant_variance": pick("constant_variance", all),
+            "reduced_chi2": _finite(chi2 / dof) if dof > 0 else None, "dof": int(dof),
+            "weights_scale_p": pick("weights_scale_p", min),
+            "max_cooks_distance": ds[i_cook]["max_cooks_distance"],
+            "max_cooks_row": ds[i_cook]["max_cooks_row"],
+            "max_leverage": ds[i_lev]["max_leverage"],
+            "max_leverage_row": ds[i_lev]["max_leverage_row"],
+            "loo_max_shift_sigma": loo,
+            "stages": {lab: d for lab, d in zip(labels, ds, strict=False)}}
 
 
 def _joint(ang: FrictionAngles | None, sens: np.ndarray | None, cov: np.ndarray,
@@ -554,10 +612,8 @@ def _sequence_bootstrap(stage1: _Stage | None, stage2: _Stage | None, x: np.ndar
     """Residual bootstrap of the sequence: per resample, (θ1, θ2) drawn, I0 refitted on
     the resampled χ = 0 points, then β (, C_d) on the resampled χ > 0 points."""
     rng = np.random.default_rng(seed)
-    e1 = None if stage1 is None else core.residual_draws(
-        stage1.out.residuals, 1, n_boot, rng, stage1.prob.weighted)
-    e2 = None if stage2 is None else core.residual_draws(
-        stage2.out.residuals, len(stage2.keys), n_boot, rng, stage2.prob.weighted)
+    e1 = None if stage1 is None else stage1.unc.draws(n_boot, rng)
+    e2 = None if stage2 is None else stage2.unc.draws(n_boot, rng)
     th = None if angles is None else angles.draws(n_boot, rng)
     out = np.full((n_boot, x.size), np.nan)
     for b in range(n_boot):

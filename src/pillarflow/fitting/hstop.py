@@ -50,23 +50,36 @@ def _unweighted(data: StoppingData) -> StoppingData:
 
 
 def _solve_checked(make_fun, data: StoppingData, n_free: int, x0, lower, upper, scale,
-                   what: str) -> tuple[core.LsqOutcome, StoppingData, str, list[str]]:
+                   what: str) -> tuple[core.LsqOutcome, StoppingData, str, list[str],
+                                       float, float]:
     """Solve; if the σ are inconsistent with the scatter, refuse them (:mod:`.core`).
 
     ``make_fun(data)`` builds the residual function of a table. Returns the optimum, the
-    table actually fitted, the weights state (``none``/``used``/``refused``) and warnings.
+    table actually fitted, the weights state (``none``/``used``/``refused``), warnings and
+    the weights' scale test (two-sided p, weighted reduced χ²; NaN without σ).
     """
     out = core.solve(make_fun(data), x0, lower, upper, scale, what=what)
     if data.hstop_std_over_d is None:
-        return out, data, "none", []
-    reason = core.weights_inconsistency(out.chi2, len(data) - n_free)
-    if reason is None:
-        return out, data, "used", []
+        return out, data, "none", [], float("nan"), float("nan")
+    w, _ = _weights(data)
+    state, reason, wp, wred = core.weights_decision(out.jac, out.residuals,
+                                                    out.residuals / w + data.hstop_over_d)
+    if state != "refused":
+        return out, data, state, [], wp, wred
     plain = _unweighted(data)
     out = core.solve(make_fun(plain), out.x, lower, upper, scale, what=what)
     red = out.chi2 / (len(data) - n_free)
     return out, plain, "refused", [core.refused_weights_warning(what, "hstop_std_over_d",
-                                                                reason, red)]
+                                                                reason, red)], wp, wred
+
+
+def _assess(out: core.LsqOutcome, data: StoppingData, wstate: str, what: str,
+            names, wp: float, wred: float) -> core.Assessment:
+    """The covariance rule of :func:`core.assess` on a stopping fit (BP on fitted h_stop/d)."""
+    w, _ = _weights(data)
+    fitted = out.residuals / w + data.hstop_over_d
+    return core.assess(out.jac, out.residuals, weights=wstate, what=what, fitted=fitted,
+                       weights_p=wp, weights_redchi2=wred, names=names)
 
 
 def _cap(data: StoppingData) -> float:
@@ -141,18 +154,20 @@ def fit_hstop_per_density(data: StoppingData, *, params: ModelParams = PAPER,
             return (np.minimum(model, cap) - sub.hstop_over_d) * w
         return fun
 
-    out, data, wstate, wwarn = _solve_checked(make_fun, data, 2 + k, x0, lower, upper,
-                                              x_scale, "fit_hstop_per_density")
+    out, data, wstate, wwarn, wp, wred = _solve_checked(make_fun, data, 2 + k, x0, lower,
+                                                        upper, x_scale,
+                                                        "fit_hstop_per_density")
     _, weighted = _weights(data)
-    cov, redchi2, _ = core.covariance(out.jac, out.chi2, len(data), weighted)
-    samples = None
-    if n_boot:
-        samples = core.bootstrap(make_fun(data), out.residuals, out.x, lower, upper, x_scale,
-                                 n_boot, seed, weighted=weighted)
     names = ["theta2_deg", "lambda"] + [theta1_name(c) for c in chis]
+    unc = _assess(out, data, wstate, "fit_hstop_per_density", names, wp, wred)
+    cov, redchi2 = unc.cov, unc.redchi2
+    samples = None
+    if n_boot and unc.method != "none":
+        samples = core.bootstrap_assessed(make_fun(data), unc, out.x, lower, upper, x_scale,
+                                          n_boot, seed)
     units = ["deg", ""] + ["deg"] * k
     ests, warns = estimates(names, out.x, cov, out.at_bound, samples, units)
-    warns = wwarn + warns
+    warns = wwarn + list(unc.warnings) + warns
     counts = np.bincount(group, minlength=k)
     for c, m in zip(chis, counts, strict=True):
         if m < 3:
@@ -165,7 +180,8 @@ def fit_hstop_per_density(data: StoppingData, *, params: ModelParams = PAPER,
                      correlation=core.correlation(cov), n_boot=n_boot, seed=seed,
                      boot_samples=samples,
                      extra={"chi_per_cm2": [float(c) for c in chis]}, covariance=cov,
-                     weights=wstate)
+                     weights=unc.weights, covariance_method=unc.method,
+                     diagnostics=unc.diagnostics)
 
 
 def _chi_dd(chi_per_cm2: np.ndarray, params: ModelParams) -> np.ndarray:
@@ -265,9 +281,11 @@ def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
     resid = whiten @ (design @ p_hat - y)
     chi2 = float(resid @ resid)
     dof = n - 2
+    wp = wred = float("nan")
     if weights == "used":
-        reason = core.weights_inconsistency(chi2, dof)
-        if reason is not None:
+        weights, reason, wp, wred = core.weights_decision(whiten @ design, resid,
+                                                          design @ p_hat)
+        if weights == "refused":
             whiten = np.eye(n)
             weights = "refused"
             p_hat = design_fit(whiten, y)
@@ -276,17 +294,22 @@ def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
             warns.append(core.refused_weights_warning(
                 "fit_linear_law", "theta1 covariance", reason,
                 chi2 / dof if dof > 0 else float("nan")))
-    weighted = weights == "used"
     jac = whiten @ design
-    cov, redchi2, _ = core.covariance(jac, chi2, n, weighted)
+    unc = core.assess(jac, resid, weights=weights, what="fit_linear_law",
+                      fitted=design @ p_hat, weights_p=wp, weights_redchi2=wred,
+                      names=["tan_theta1_0", "alpha"])
+    warns += list(unc.warnings)
+    weights = unc.weights
+    weighted = weights in ("used", "unverified", "rescaled")
+    cov, redchi2 = unc.cov, unc.redchi2
     samples = None
-    if weighted and theta1_samples_deg is not None:
+    if unc.method in ("weighted", "rescaled") and theta1_samples_deg is not None:
         ts = np.tan(np.radians(np.asarray(theta1_samples_deg, dtype=float)))
         ts = ts[np.all(np.isfinite(ts), axis=1)]
         samples = design_fit(whiten, ts)
-    elif n_boot and dof > 0:
+    elif n_boot and unc.method != "none":
         rng = np.random.default_rng(seed)
-        e = core.residual_draws(resid, 2, n_boot, rng, weighted)
+        e = unc.draws(n_boot, rng)
         # y* = model + Σ^{1/2} e*, refitted in closed form
         chol_w = np.linalg.inv(whiten)
         ys = (design @ p_hat)[None, :] - e @ chol_w.T
@@ -294,9 +317,9 @@ def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
     at_bound = np.zeros(2, dtype=bool)
     ests, more = estimates(["tan_theta1_0", "alpha"], p_hat, cov, at_bound, samples)
     warns += more
-    if samples is None:
+    if samples is None and unc.method != "none":
         tq = stats.t.ppf(0.975, dof) if dof > 0 else np.nan
-        if weighted:
+        if unc.method == "weighted":
             tq = 1.959963984540054
         ests = tuple(Estimate(e.name, e.value, e.std,
                               (e.value - tq * e.std, e.value + tq * e.std), True, e.at_bound)
@@ -311,7 +334,8 @@ def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
                      resid, "absolute", warnings=tuple(warns),
                      correlation=core.correlation(cov), n_boot=0 if samples is None
                      else samples.shape[0], seed=seed, boot_samples=samples, extra=extra,
-                     covariance=cov, weights=weights)
+                     covariance=cov, weights=weights, covariance_method=unc.method,
+                     diagnostics=unc.diagnostics)
 
 
 def fit_hstop_alpha(data: StoppingData, *, params: ModelParams = PAPER,
@@ -351,17 +375,18 @@ def fit_hstop_alpha(data: StoppingData, *, params: ModelParams = PAPER,
         return fun
 
     scale = [1.0, 1.0, 1.0, 0.1]
-    out, data, wstate, wwarn = _solve_checked(make_fun, data, 4, x0, lower, upper, scale,
-                                              "fit_hstop_alpha")
+    out, data, wstate, wwarn, wp, wred = _solve_checked(make_fun, data, 4, x0, lower, upper,
+                                                        scale, "fit_hstop_alpha")
     _, weighted = _weights(data)
-    cov, redchi2, _ = core.covariance(out.jac, out.chi2, len(data), weighted)
+    names = ["theta1_0_deg", "alpha", "theta2_deg", "lambda"]
+    unc = _assess(out, data, wstate, "fit_hstop_alpha", names, wp, wred)
+    cov, redchi2 = unc.cov, unc.redchi2
     samples = None
-    if n_boot:
-        samples = core.bootstrap(make_fun(data), out.residuals, out.x, lower, upper, scale,
-                                 n_boot, seed, weighted=weighted)
-    ests, warns = estimates(["theta1_0_deg", "alpha", "theta2_deg", "lambda"], out.x, cov,
-                            out.at_bound, samples, ["deg", "", "deg", ""])
-    warns = wwarn + warns
+    if n_boot and unc.method != "none":
+        samples = core.bootstrap_assessed(make_fun(data), unc, out.x, lower, upper, scale,
+                                          n_boot, seed)
+    ests, warns = estimates(names, out.x, cov, out.at_bound, samples, ["deg", "", "deg", ""])
+    warns = wwarn + list(unc.warnings) + warns
     fitted = params.replace(theta1_deg=out.x[0], alpha=out.x[1], theta2_deg=out.x[2],
                             lambda_=out.x[3])
     return FitResult("hstop_alpha", ests, fitted, len(data), out.chi2, redchi2, weighted,
@@ -369,7 +394,8 @@ def fit_hstop_alpha(data: StoppingData, *, params: ModelParams = PAPER,
                      correlation=core.correlation(cov), n_boot=n_boot, seed=seed,
                      boot_samples=samples,
                      extra={"tan_theta1_0": math.tan(math.radians(out.x[0]))},
-                     covariance=cov, weights=wstate)
+                     covariance=cov, weights=unc.weights, covariance_method=unc.method,
+                     diagnostics=unc.diagnostics)
 
 
 def fit_hstop(data: StoppingData, *, params: ModelParams = PAPER, n_boot: int = 1000,

@@ -110,8 +110,17 @@ class FitResult:
         Covariance of the free parameters (order of :attr:`free_names`), every error
         source included (for the flow fits: the propagated θ1, θ2 and I0 terms).
     weights : str
-        ``none`` (no σ given), ``used`` (σ given and consistent with the scatter) or
-        ``refused`` (σ given but inconsistent: the fit is unweighted; see ``warnings``).
+        ``none`` (no σ given), ``used`` (σ given and consistent with the scatter),
+        ``refused`` (σ given but inconsistent: the fit is unweighted; see ``warnings``) or
+        ``unverified`` (σ given and applied, but too few degrees of freedom to test them).
+    covariance_method : str
+        ``weighted`` ((JᵀJ)⁻¹ with accepted σ), ``hc3`` (heteroscedasticity-consistent
+        sandwich, with a wild bootstrap), ``none`` (no σ available) or a combination for a
+        sequence of stages (``docs/fitting.md``, "Rule").
+    diagnostics : mapping
+        Residual diagnosis: Koenker–Breusch–Pagan ``breusch_pagan_p``, ``reduced_chi2``,
+        the weights' ``weights_scale_p``, ``max_cooks_distance``, ``max_leverage``,
+        ``loo_max_shift_sigma`` per parameter, ...
     """
 
     kind: str
@@ -132,6 +141,8 @@ class FitResult:
     extra: Mapping[str, Any] = field(default_factory=dict)
     covariance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     weights: str = "none"
+    covariance_method: str = "weighted"
+    diagnostics: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         p = sum(1 for e in self.estimates if e.free)
@@ -193,6 +204,8 @@ class FitResult:
                      for e in free],
             "covariance": [[_num(v) for v in row] for row in np.asarray(self.covariance)],
             "weights": self.weights,
+            "covariance_method": self.covariance_method,
+            "diagnostics": to_jsonable(dict(self.diagnostics)),
         })
         out.update({
             "redchi2": _num(self.redchi2), "chi2": _num(self.chi2),
@@ -232,6 +245,8 @@ class FitResult:
         if self.n_boot:
             head += f", bootstrap {self.n_boot} (seed {self.seed})"
         parts = [head, self.table()]
+        if self.diagnostics:
+            parts.append("  " + diagnostics_line(self.covariance_method, self.diagnostics))
         names = self.free_names
         if len(names) > 1 and np.all(np.isfinite(self.correlation)):
             pairs = [f"{names[i]}–{names[j]}: {self.correlation[i, j]:+.3f}"
@@ -304,7 +319,8 @@ class StoppingFitResult:
         out["n_points"] = pd.n_points
         out["weighted"] = pd.weighted
         pdd = pd.to_dict()
-        for key in ("param_names", "units", "values", "std", "ci95", "covariance", "weights"):
+        for key in ("param_names", "units", "values", "std", "ci95", "covariance", "weights",
+                    "covariance_method", "diagnostics"):
             out[key] = pdd[key]
         out["warnings"] = list(self.warnings)
         out["per_density"] = pd.to_dict()
@@ -321,6 +337,16 @@ class StoppingFitResult:
             parts.append(str(self.global_alpha))
         parts += [f"warning: {w}" for w in self.warnings]
         return "\n\n".join(parts)
+
+
+def diagnostics_line(method: str, d: Mapping[str, Any]) -> str:
+    """One text line of the residual diagnosis (covariance method, tests, leverage)."""
+    def g(key: str) -> str:
+        v = d.get(key)
+        return "—" if v is None else f"{v:.3g}"
+    return (f"errors: {method} covariance; Breusch-Pagan p = {g('breusch_pagan_p')}, "
+            f"reduced chi2 = {g('reduced_chi2')}, weights scale p = {g('weights_scale_p')}, "
+            f"max Cook's D = {g('max_cooks_distance')}, max leverage = {g('max_leverage')}")
 
 
 def theta1_name(chi_per_cm2: float) -> str:

@@ -137,15 +137,20 @@ def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
     s = None if data.Q_tilde_std is None else data.Q_tilde_std[rows]
     b, r, jac, chi2 = _solve(x, q, s, kind)
     weights = "none" if s is None else "used"
+    wp = wred = float("nan")
     if s is not None:
-        reason = core.weights_inconsistency(chi2, rows.size - 1)
-        if reason is not None:
+        weights, reason, wp, wred = core.weights_decision(jac[:, None], r, np.log(b * x))
+        if weights == "refused":
             s = None
             weights = "refused"
             b, r, jac, chi2 = _solve(x, q, s, kind)
             warns.append(core.refused_weights_warning("fit_scaling", "Q_tilde_std", reason,
                                                       chi2 / (rows.size - 1)))
-    cov, redchi2, _ = core.covariance(jac[:, None], chi2, rows.size, s is not None)
+    unc = core.assess(jac[:, None], r, weights=weights, what="fit_scaling",
+                      fitted=np.log(b * x), rows=rows, weights_p=wp, weights_redchi2=wred,
+                      names=["b"])
+    warns += list(unc.warnings)
+    cov, redchi2 = unc.cov, unc.redchi2
     if law is not None:
         grad = _law_gradient(data, rows, q, s, kind, params)
         cov = cov + grad @ law[1] @ grad[:, None]
@@ -158,9 +163,9 @@ def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
                      "--stopping to propagate it)")
     ci = None
     samples = None
-    if n_boot:
+    if n_boot and unc.method != "none":
         rng = np.random.default_rng(seed)
-        e = core.residual_draws(r, 1, n_boot, rng, s is not None)
+        e = unc.draws(n_boot, rng)
         q_star = _resampled(b, x, q, s, kind, e)
         if law is None:
             samples = _estimate_rows(x, q_star, s, kind)[:, None]
@@ -173,7 +178,8 @@ def fit_scaling(data: FlowData, *, params: ModelParams = PAPER,
              "rows": rows.tolist()}
     return FitResult("scaling", (est,), params, rows.size, chi2, redchi2, s is not None, r,
                      kind.value, tuple(int(i) for i in bad), tuple(warns),
-                     np.ones((1, 1)), n_boot, seed, samples, extra, cov, weights)
+                     np.ones((1, 1)), n_boot, seed, samples, extra, cov, unc.weights,
+                     unc.method, unc.diagnostics)
 
 
 def _law_of(stopping: StoppingFitResult | FitResult | None

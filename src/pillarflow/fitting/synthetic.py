@@ -34,23 +34,36 @@ def synthetic_stopping(params: ModelParams = PAPER, *,
                        chi_per_cm2: Sequence[float] = PAPER_DENSITIES,
                        n_per_density: int = 10, hstop_range_over_d: tuple[float, float]
                        = (1.5, 14.0), noise_over_d: float = 0.7,
-                       seed: int | None = 0) -> StoppingData:
-    """Stopping points h_stop/d(θ) with Gaussian noise of ``noise_over_d`` (also the
-    ``hstop_std_over_d`` column); the slopes are those whose true h_stop/d spans
-    ``hstop_range_over_d`` evenly."""
+                       seed: int | None = 0, rel_noise: float = 0.0,
+                       with_std: bool = True, std_factor: float = 1.0,
+                       tan_theta1: Sequence[float] | None = None) -> StoppingData:
+    """Stopping points h_stop/d(θ) with Gaussian noise; the slopes are those whose true
+    h_stop/d spans ``hstop_range_over_d`` evenly.
+
+    The noise of a point is σᵢ = √(``noise_over_d``² + (``rel_noise`` h_trueᵢ)²)
+    (default: absolute 0.7, constant; ``noise_over_d=0, rel_noise=0.03``: 3 % relative).
+    ``with_std`` writes the ``hstop_std_over_d`` column as ``std_factor`` σᵢ (a factor
+    ≠ 1: misstated weights). ``tan_theta1`` gives tan θ1 per density instead of the
+    linear law of ``params`` (e.g. a slightly curved θ1(χ)).
+    """
     rng = np.random.default_rng(seed)
     d = params.grains.diameter_m
     chi = np.repeat(np.asarray(chi_per_cm2, dtype=float), n_per_density)
     h_true = np.tile(np.linspace(*hstop_range_over_d, n_per_density), len(chi_per_cm2))
-    tan_t = tan_theta_stop(h_true * d, tan_theta1=_tan1(chi, params),
+    tan1 = (_tan1(chi, params) if tan_theta1 is None
+            else np.repeat(np.asarray(tan_theta1, dtype=float), n_per_density))
+    tan_t = tan_theta_stop(h_true * d, tan_theta1=tan1,
                            tan_theta2=params.friction.mu2, lambda_=params.stopping.lambda_,
                            grain_diameter_m=d)
     theta = np.degrees(np.arctan(tan_t))
-    h = h_true + noise_over_d * rng.standard_normal(h_true.size)
+    sigma = (np.full(h_true.size, noise_over_d) if rel_noise == 0.0
+             else np.hypot(noise_over_d, rel_noise * h_true))
+    h = h_true + sigma * rng.standard_normal(h_true.size)
     h = np.maximum(h, 0.05)
-    return StoppingData.from_columns({"chi_per_cm2": chi, "theta_deg": np.round(theta, 6),
-                                      "hstop_over_d": h,
-                                      "hstop_std_over_d": np.full(h.size, noise_over_d)})
+    cols = {"chi_per_cm2": chi, "theta_deg": np.round(theta, 6), "hstop_over_d": h}
+    if with_std:
+        cols["hstop_std_over_d"] = std_factor * sigma
+    return StoppingData.from_columns(cols)
 
 
 def synthetic_flow(params: ModelParams = PAPER, *,
@@ -59,8 +72,15 @@ def synthetic_flow(params: ModelParams = PAPER, *,
                    h_scan_theta_deg: float = 29.5,
                    theta_scan_deg: Sequence[float] = tuple(np.arange(27.0, 33.6, 0.5)),
                    theta_scan_h_over_d: float = 10.0, rel_noise: float = 0.04,
-                   with_std: bool = True, seed: int | None = 0) -> FlowData:
+                   with_std: bool = True, seed: int | None = 0, abs_noise: float = 0.0,
+                   std_factor: float = 1.0) -> FlowData:
     """Steady flow rates Q̃ with log-normal relative noise ``rel_noise``.
+
+    With ``abs_noise`` > 0 the noise is additive Gaussian instead, of standard deviation
+    σᵢ = √((``rel_noise`` Q̃ᵢ)² + ``abs_noise``²) (heteroscedastic in ln Q̃: a floor that
+    dominates the slow, near-arrest points; a draw ≤ 0 is set to 1 % of the true Q̃).
+    ``with_std`` writes ``Q_tilde_std`` = ``std_factor`` σᵢ (σᵢ = ``rel_noise`` Q̃ for the
+    log-normal noise); a factor ≠ 1 gives misstated weights.
 
     A thickness scan at ``h_scan_theta_deg`` and a slope scan at ``theta_scan_h_over_d``
     for every density; points the model predicts arrested or accelerating are dropped
@@ -77,9 +97,17 @@ def synthetic_flow(params: ModelParams = PAPER, *,
     sol = solve_steady(np.radians(theta), hd * params.grains.diameter_m, chi * PER_CM2,
                        params=params)
     keep = (sol.state_code == 0) & (sol.Q_tilde > 0.05)
-    q = sol.Q_tilde[keep] * np.exp(rel_noise * rng.standard_normal(int(keep.sum())))
+    q_true = sol.Q_tilde[keep]
+    eps = rng.standard_normal(int(keep.sum()))
+    if abs_noise > 0:
+        sigma = np.hypot(rel_noise * q_true, abs_noise)
+        q = q_true + sigma * eps
+        q = np.where(q > 0, q, 0.01 * q_true)
+    else:
+        q = q_true * np.exp(rel_noise * eps)
+        sigma = rel_noise * q
     cols = {"chi_per_cm2": chi[keep], "theta_deg": theta[keep], "h_over_d": hd[keep],
             "Q_tilde": q}
     if with_std:
-        cols["Q_tilde_std"] = rel_noise * q
+        cols["Q_tilde_std"] = std_factor * sigma
     return FlowData.from_columns(cols)
