@@ -63,8 +63,21 @@ _JIT = {"cache": cache_option(__file__), "error_model": "numpy", "fastmath": _FM
 
 # slots of the float parameter vector
 (F_DT, F_DX, F_G, F_HDRY, F_BETA, F_CD, F_HCAP, F_RHO, F_MOR, F_KDET, F_HARR, F_T,
- F_CFL, F_HTHIN) = range(14)
-N_FPAR = 14
+ F_CFL, F_HTHIN, F_KEP, F_SKEP, F_CRATE, F_CURV) = range(18)
+N_FPAR = 18
+"""Slots F_KEP: earth-pressure coefficient K (the pressure is K ½ g c³ H²); F_SKEP: √K
+(celerities); F_CRATE: max(1, √K), the celerity factor of the CFL rate (so that K = 0 still
+takes the time step of K = 1); F_CURV: 1 with the centripetal part of the normal stress, 0
+without (``curvature = "none"``)."""
+
+N_FLUX = 5
+"""Components of the face arrays FX, FY: mass, x- and y-momentum (normal and tangential in
+:func:`_hll`), and the two slope-transport terms G_L, G_R of :func:`_face_row` from which
+the cell update builds the centripetal impulse."""
+
+G_FLOOR = 1e-9
+"""The normal acceleration handed to the friction laws is at least ``G_FLOOR`` g (a
+detached layer has none; the laws' prefactors divide by it)."""
 
 H_THIN_M = 0.01
 """Cells thinner than this before a step get the front-speed cap (:func:`_front_speed_cap`):
@@ -131,15 +144,17 @@ def _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_t
     g = fp[F_G]
     h_dry = fp[F_HDRY]
     beta = fp[F_BETA]
+    hk = 0.5 * fp[F_KEP]
+    skep = fp[F_SKEP]
     k = dt / dx
     for r in prange(r0, r1):
         for i in range(plo[r], phi[r]):
             hh = H[r, i]
             mx0 = MX[r, i]
             my0 = MY[r, i]
-            pc = 0.5 * gc3[r, i] * hh * hh
+            pc = hk * gc3[r, i] * hh * hh
             P[r, i] = pc
-            sh = math.sqrt(hh)
+            sh = skep * math.sqrt(hh)
             CX[r, i] = sgx[r, i] * sh
             CY[r, i] = sgy[r, i] * sh
             if hh <= h_dry:
@@ -158,13 +173,13 @@ def _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_t
             pn = pc
             ps = pc
             if i > 0:
-                pw = 0.5 * (0.5 * gc3[r, i - 1] * H[r, i - 1] ** 2 + pc)
+                pw = 0.5 * (hk * gc3[r, i - 1] * H[r, i - 1] ** 2 + pc)
             if i < nx - 1:
-                pe = 0.5 * (0.5 * gc3[r, i + 1] * H[r, i + 1] ** 2 + pc)
+                pe = 0.5 * (hk * gc3[r, i + 1] * H[r, i + 1] ** 2 + pc)
             if r > 0:
-                pn = 0.5 * (0.5 * gc3[r - 1, i] * H[r - 1, i] ** 2 + pc)
+                pn = 0.5 * (hk * gc3[r - 1, i] * H[r - 1, i] ** 2 + pc)
             if r < ny - 1:
-                ps = 0.5 * (0.5 * gc3[r + 1, i] * H[r + 1, i] ** 2 + pc)
+                ps = 0.5 * (hk * gc3[r + 1, i] * H[r + 1, i] ** 2 + pc)
             c = geo_c[r, i]
             gc2h = g * c * c * hh
             mx = -k * ((fx_txx[r, i + 1] * pe - fx_txx[r, i] * pw)
@@ -181,24 +196,52 @@ def _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_t
             INERT[r, i] = 1 if held else 0
 
 
+@njit(inline="always", **_JIT)
+def _slope_transport(hl, ul, vl, hr, ur, vr, cl, cr, dpn, dpt):
+    """The slope-transport terms of a face (``docs/terrain.md``, curvature): with the HLL
+    speeds s_L, s_R of the face and Δp = p_R − p_L (normal, tangential components),
+
+    G_L = h_R (Δp·u_R) s_L (s_R − u_R)/(s_R − s_L),
+    G_R = −h_L (Δp·u_L) s_R (u_L − s_L)/(s_R − s_L),
+
+    the HLL flux of the vertical momentum H w (w = p·u_H, the bed-tangent vertical velocity of
+    each side) minus p_L (for G_L) or p_R (for G_R) dotted into the HLL flux of the advected
+    horizontal momentum. Summed over a cell's faces they give how far the momentum brought
+    in is from the cell's tangent plane (0 on a plane, or at rest)."""
+    sl = min(min(ul - cl, ur - cr), 0.0)
+    sr = max(max(ul + cl, ur + cr), 0.0)
+    den = sr - sl
+    inv = 1.0 / den if den > 0.0 else 0.0
+    gl = hr * (dpn * ur + dpt * vr) * sl * (sr - ur) * inv
+    gr = -hl * (dpn * ul + dpt * vl) * sr * (ul - sl) * inv
+    return gl, gr
+
+
 @njit(**_JIT)
-def _face_row(hl, ul, vl, pl, cl, il, hr, ur, vr, pr, cr, ir, tnn, ttn, f0, f1, f2, n):
-    """Fluxes (mass, normal, tangential momentum) of n interior faces from 1-D views of
-    the cells on their two sides: HLL, or locked (no mass flux, the centred pressure)
-    between two inert cells. Branch-free, so that LLVM can vectorise the loop."""
+def _face_row(hl, ul, vl, pl, cl, il, hr, ur, vr, pr, cr, ir, tnn, ttn, pnl, ptl, pnr, ptr,
+              f0, f1, f2, f3, f4, n):
+    """Fluxes (mass, normal, tangential momentum) and slope-transport terms
+    (:func:`_slope_transport`) of n interior faces from 1-D views of the cells on their two
+    sides: HLL, or locked (no mass flux, the centred pressure, no slope transport) between
+    two inert cells. ``pn*``, ``pt*``: the bed slopes normal and tangential to the faces.
+    Branch-free, so that LLVM can vectorise the loop."""
     for k in range(n):
         a0, a1, a2 = _hll(hl[k], ul[k], vl[k], pl[k], cl[k], hr[k], ur[k], vr[k], pr[k],
                           cr[k], tnn[k], ttn[k])
+        g3, g4 = _slope_transport(hl[k], ul[k], vl[k], hr[k], ur[k], vr[k], cl[k], cr[k],
+                                  pnr[k] - pnl[k], ptr[k] - ptl[k])
         locked = (il[k] == 1) & (ir[k] == 1)
         pm = 0.5 * (pl[k] + pr[k])
         f0[k] = 0.0 if locked else a0
         f1[k] = tnn[k] * pm if locked else a1
         f2[k] = ttn[k] * pm if locked else a2
+        f3[k] = 0.0 if locked else g3
+        f4[k] = 0.0 if locked else g4
 
 
 @njit(parallel=True, **_JIT)
-def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
-            rowred):
+def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, px, py, FX, FY, lo, hi,
+            r0, r1, rowred):
     """x-faces of rows r0..r1−1 (faces lo[r]..hi[r]) and y-faces r0..r1 (face j between
     rows j−1 and j over the union of both rows' bounds); edge outflow into rowred[R_OUT]."""
     ny, nx = H.shape
@@ -215,6 +258,8 @@ def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, l
                     FX[0, r, 0] = f0
                     FX[1, r, 0] = f1
                     FX[2, r, 0] = f2
+                    FX[3, r, 0] = 0.0
+                    FX[4, r, 0] = 0.0
                     out -= f0
                 if b == nx:
                     i = nx - 1
@@ -223,6 +268,8 @@ def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, l
                     FX[0, r, nx] = f0
                     FX[1, r, nx] = f1
                     FX[2, r, nx] = f2
+                    FX[3, r, nx] = 0.0
+                    FX[4, r, nx] = 0.0
                     out += f0
                 fa = max(a, 1)
                 fb = min(b, nx - 1) + 1  # interior faces fa..fb-1
@@ -232,8 +279,10 @@ def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, l
                     _face_row(H[r, la:lb], U[r, la:lb], V[r, la:lb], P[r, la:lb],
                               CX[r, la:lb], INERT[r, la:lb], H[r, fa:fb], U[r, fa:fb],
                               V[r, fa:fb], P[r, fa:fb], CX[r, fa:fb], INERT[r, fa:fb],
-                              fx_txx[r, fa:fb], fx_txy[r, fa:fb], FX[0, r, fa:fb],
-                              FX[1, r, fa:fb], FX[2, r, fa:fb], fb - fa)
+                              fx_txx[r, fa:fb], fx_txy[r, fa:fb], px[r, la:lb],
+                              py[r, la:lb], px[r, fa:fb], py[r, fa:fb], FX[0, r, fa:fb],
+                              FX[1, r, fa:fb], FX[2, r, fa:fb], FX[3, r, fa:fb],
+                              FX[4, r, fa:fb], fb - fa)
         # y-faces of row j: between rows j-1 (north) and j (south)
         a = nx
         b = 0
@@ -255,13 +304,16 @@ def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, l
                 FY[0, j, i] = f0
                 FY[1, j, i] = f1
                 FY[2, j, i] = f2
+                FY[3, j, i] = 0.0
+                FY[4, j, i] = 0.0
                 out += sgn * f0
         else:
             n = j - 1
             _face_row(H[n, a:b], V[n, a:b], U[n, a:b], P[n, a:b], CY[n, a:b], INERT[n, a:b],
                       H[j, a:b], V[j, a:b], U[j, a:b], P[j, a:b], CY[j, a:b], INERT[j, a:b],
-                      fy_tyy[j, a:b], fy_txy[j, a:b], FY[0, j, a:b], FY[2, j, a:b],
-                      FY[1, j, a:b], b - a)
+                      fy_tyy[j, a:b], fy_txy[j, a:b], py[n, a:b], px[n, a:b], py[j, a:b],
+                      px[j, a:b], FY[0, j, a:b], FY[2, j, a:b], FY[1, j, a:b], FY[3, j, a:b],
+                      FY[4, j, a:b], b - a)
         rowred[R_OUT, j] = out
 
 
@@ -303,26 +355,37 @@ def _slopes(H, U, V, SX, SY, r0, r1, plo, phi, h_dry):
 
 @njit(**_JIT)
 def _face_row2(hl, ul, vl, pl, il, shl, sul, svl, gl, cgl, hr, ur, vr, pr, ir, shr, sur, svr,
-               gr, cgr, tnn, ttn, f0, f1, f2, n):
+               gr, cgr, tnn, ttn, pnl, ptl, pnr, ptr, kep, skep, f0, f1, f2, f3, f4, n):
     """As :func:`_face_row` with MUSCL states: h ± ½ slope, u ± ½ slope (normal and
-    tangential), P = ½ g c³ h², c = √(g c³ T_nn h) of the reconstructed h (``g``: g c³,
-    ``cg``: √(g c³ T_nn) of each cell); locked faces keep the cells' centred pressure."""
+    tangential), P = K ½ g c³ h², c = √(K g c³ T_nn h) of the reconstructed h (``g``: g c³,
+    ``cg``: √(g c³ T_nn) of each cell, ``kep``: K, ``skep``: √K); locked faces keep the
+    cells' centred pressure."""
+    hk = 0.5 * kep
     for k in range(n):
         a = hl[k] + 0.5 * shl[k]
         b = hr[k] - 0.5 * shr[k]
-        a0, a1, a2 = _hll(a, ul[k] + 0.5 * sul[k], vl[k] + 0.5 * svl[k], 0.5 * gl[k] * a * a,
-                          cgl[k] * math.sqrt(a), b, ur[k] - 0.5 * sur[k], vr[k] - 0.5 * svr[k],
-                          0.5 * gr[k] * b * b, cgr[k] * math.sqrt(b), tnn[k], ttn[k])
+        ua = ul[k] + 0.5 * sul[k]
+        va = vl[k] + 0.5 * svl[k]
+        ub = ur[k] - 0.5 * sur[k]
+        vb = vr[k] - 0.5 * svr[k]
+        ca = skep * cgl[k] * math.sqrt(a)
+        cb = skep * cgr[k] * math.sqrt(b)
+        a0, a1, a2 = _hll(a, ua, va, hk * gl[k] * a * a, ca, b, ub, vb, hk * gr[k] * b * b, cb,
+                          tnn[k], ttn[k])
+        g3, g4 = _slope_transport(a, ua, va, b, ub, vb, ca, cb, pnr[k] - pnl[k],
+                                  ptr[k] - ptl[k])
         locked = (il[k] == 1) & (ir[k] == 1)
         pm = 0.5 * (pl[k] + pr[k])
         f0[k] = 0.0 if locked else a0
         f1[k] = tnn[k] * pm if locked else a1
         f2[k] = ttn[k] * pm if locked else a2
+        f3[k] = 0.0 if locked else g3
+        f4[k] = 0.0 if locked else g4
 
 
 @njit(parallel=True, **_JIT)
 def _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, fy_tyy,
-             fy_txy, FX, FY, lo, hi, r0, r1, rowred):
+             fy_txy, px, py, FX, FY, lo, hi, r0, r1, rowred, kep, skep):
     """:func:`_fluxes` with the MUSCL states of order 2 at interior faces (the domain edge
     takes the cell's own state)."""
     ny, nx = H.shape
@@ -339,6 +402,8 @@ def _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, f
                     FX[0, r, 0] = f0
                     FX[1, r, 0] = f1
                     FX[2, r, 0] = f2
+                    FX[3, r, 0] = 0.0
+                    FX[4, r, 0] = 0.0
                     out -= f0
                 if b == nx:
                     i = nx - 1
@@ -347,6 +412,8 @@ def _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, f
                     FX[0, r, nx] = f0
                     FX[1, r, nx] = f1
                     FX[2, r, nx] = f2
+                    FX[3, r, nx] = 0.0
+                    FX[4, r, nx] = 0.0
                     out += f0
                 fa = max(a, 1)
                 fb = min(b, nx - 1) + 1
@@ -359,8 +426,10 @@ def _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, f
                                H[r, fa:fb], U[r, fa:fb], V[r, fa:fb], P[r, fa:fb],
                                INERT[r, fa:fb], SX[0, r, fa:fb], SX[1, r, fa:fb],
                                SX[2, r, fa:fb], gc3[r, fa:fb], sgx[r, fa:fb],
-                               fx_txx[r, fa:fb], fx_txy[r, fa:fb], FX[0, r, fa:fb],
-                               FX[1, r, fa:fb], FX[2, r, fa:fb], fb - fa)
+                               fx_txx[r, fa:fb], fx_txy[r, fa:fb], px[r, la:lb],
+                               py[r, la:lb], px[r, fa:fb], py[r, fa:fb], kep, skep,
+                               FX[0, r, fa:fb], FX[1, r, fa:fb], FX[2, r, fa:fb],
+                               FX[3, r, fa:fb], FX[4, r, fa:fb], fb - fa)
         a = nx
         b = 0
         if j > r0 and hi[j - 1] > lo[j - 1]:
@@ -381,6 +450,8 @@ def _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, f
                 FY[0, j, i] = f0
                 FY[1, j, i] = f1
                 FY[2, j, i] = f2
+                FY[3, j, i] = 0.0
+                FY[4, j, i] = 0.0
                 out += sgn * f0
         else:
             n = j - 1
@@ -388,8 +459,9 @@ def _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, f
                        SY[0, n, a:b], SY[2, n, a:b], SY[1, n, a:b], gc3[n, a:b], sgy[n, a:b],
                        H[j, a:b], V[j, a:b], U[j, a:b], P[j, a:b], INERT[j, a:b],
                        SY[0, j, a:b], SY[2, j, a:b], SY[1, j, a:b], gc3[j, a:b], sgy[j, a:b],
-                       fy_tyy[j, a:b], fy_txy[j, a:b], FY[0, j, a:b], FY[2, j, a:b],
-                       FY[1, j, a:b], b - a)
+                       fy_tyy[j, a:b], fy_txy[j, a:b], py[n, a:b], px[n, a:b], py[j, a:b],
+                       px[j, a:b], kep, skep, FY[0, j, a:b], FY[2, j, a:b], FY[1, j, a:b],
+                       FY[3, j, a:b], FY[4, j, a:b], b - a)
         rowred[R_OUT, j] = out
 
 
@@ -411,6 +483,7 @@ def _heun_book(H, MX, MY, H0, MX0, MY0, geo_c, px, py, sgx, sgy, hmax, smax, tar
     dx = fp[F_DX]
     h_dry = fp[F_HDRY]
     harr = fp[F_HARR]
+    crate = fp[F_CRATE]
     t_new = fp[F_T] + fp[F_DT]
     for r in prange(r0, r1):
         rate = 0.0
@@ -442,7 +515,7 @@ def _heun_book(H, MX, MY, H0, MX0, MY0, geo_c, px, py, sgx, sgy, hmax, smax, tar
                 if h > harr and math.isnan(tarr[r, i]):
                     tarr[r, i] = t_new
                 rate = max(rate, (abs(mx) + abs(my)) / hn
-                           + math.sqrt(hn) * (sgx[r, i] + sgy[r, i]))
+                           + crate * math.sqrt(hn) * (sgx[r, i] + sgy[r, i]))
         rowred[R_RATE, r] = rate / dx
         rowred[R_KE, r] = ke
         rowred[R_WLO, r] = wlo
@@ -459,27 +532,6 @@ def _raster_voellmy_speed(h, m, dt, gc, g, mu_c, xi_c, chid, beta, cde):
         return 0.0
     q = g / xi_c + cde * chid * h
     return 2.0 * r / (h + math.sqrt(h * h + 4.0 * dt * q * r))
-
-
-@njit(inline="always", **_JIT)
-def _bed_curvature(px, py, r, i, ny, nx, dx, a, b):
-    """(a, b)·(∇∇z)·(a, b) with the Hessian of z from differences of the slopes p = ∇z
-    (centred, one-sided on the domain edge). With (a, b) = u_H it is the vertical
-    acceleration u_H·(∇∇z)·u_H that the bed imposes on a flow following it: a point mass
-    on z(x, y) obeys du_H/dt = −c² (g + u_H·(∇∇z)·u_H) ∇z (normal reaction only), which
-    conserves ½|u|² + g z."""
-    il = max(i - 1, 0)
-    ih = min(i + 1, nx - 1)
-    rl = max(r - 1, 0)
-    rh = min(r + 1, ny - 1)
-    zxx = (px[r, ih] - px[r, il]) / ((ih - il) * dx) if ih > il else 0.0
-    zyy = (py[rh, i] - py[rl, i]) / ((rh - rl) * dx) if rh > rl else 0.0
-    zxy = 0.0
-    if ih > il:
-        zxy += 0.5 * (py[r, ih] - py[r, il]) / ((ih - il) * dx)
-    if rh > rl:
-        zxy += 0.5 * (px[rh, i] - px[rl, i]) / ((rh - rl) * dx)
-    return a * a * zxx + 2.0 * a * b * zxy + b * b * zyy
 
 
 @njit(inline="always", **_JIT)
@@ -518,6 +570,8 @@ def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd
     kdet = fp[F_KDET]
     harr = fp[F_HARR]
     h_thin = fp[F_HTHIN]
+    curv = fp[F_CURV]
+    crate = fp[F_CRATE]
     t_new = fp[F_T] + dt
     k = dt / dx
     area0 = dx * dx
@@ -540,7 +594,7 @@ def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd
                     if book and hh > h_dry:
                         wlo = min(wlo, i)
                         whi = i + 1
-                        rate = max(rate, math.sqrt(hh) * (sgx[r, i] + sgy[r, i]))
+                        rate = max(rate, crate * math.sqrt(hh) * (sgx[r, i] + sgy[r, i]))
                     continue
             c = geo_c[r, i]
             ho = H[r, i]
@@ -575,16 +629,33 @@ def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd
                 if book and c * hn > hmax[r, i]:
                     hmax[r, i] = c * hn
                 continue
-            # bed reaction: hydrostatic g plus the centripetal u_H·(∇∇z)·u_H that keeps the
-            # flow on a curved bed (without it a frictionless flow lost ~23 % of its energy
-            # through a 30°→0° bend); never a pull (a flow leaving a crest keeps 0)
-            lam = g + _bed_curvature(px, py, r, i, ny, nx, dx, mx, my) / (hn * hn)
-            gc2h = c * c * hn * lam if lam > 0.0 else 0.0
-            mx -= dt * gc2h * px[r, i]
-            my -= dt * gc2h * py[r, i]
+            # bed reaction (docs/terrain.md, "Curvature"): the 3-D momentum (M*, W*) brought
+            # in, W* = p·M* + D − dt g H with D the slope transport of the faces, loses its
+            # component along the bed normal n = c(−p, 1): M = M* − dt c² H λ p with the
+            # normal acceleration λ = g − D/(dt H) (hydrostatic plus centripetal). The
+            # projection can only lower |(M, W)|. λ < 0: the layer leaves the bed (no pull,
+            # no friction); its tangent momentum is capped at the 3-D one it brought in
+            dcur = -k * curv * ((FX[3, r, i + 1] - FX[4, r, i])
+                                + (FY[3, r + 1, i] - FY[4, r, i]))
+            wn = dcur - dt * g * hn  # (W* − p·M*): −dt H λ
+            if wn < 0.0:
+                gc2 = c * c * wn
+                mx += gc2 * px[r, i]
+                my += gc2 * py[r, i]
+                gcn = -c * wn / (dt * hn)  # c λ: normal stress / (ρ h)
+            else:
+                pmo = px[r, i] * mx + py[r, i] * my
+                et = mx * mx + my * my + pmo * pmo
+                e3 = mx * mx + my * my + (pmo + wn) * (pmo + wn)
+                if et > e3:
+                    fac = math.sqrt(e3 / et)
+                    mx *= fac
+                    my *= fac
+                gcn = 0.0
+            gcn = max(gcn, G_FLOOR * g)
             q2 = mx * mx + my * my
             h = c * hn
-            gc = g * c
+            gc = gcn
             chid = nbd[r, i]
             s = 0.0
             vel = 0.0
@@ -659,7 +730,7 @@ def _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd
                     smax[r, i] = s
                 if h > harr and math.isnan(tarr[r, i]):
                     tarr[r, i] = t_new
-                rate = max(rate, vel + math.sqrt(hn) * (sgx[r, i] + sgy[r, i]))
+                rate = max(rate, vel + crate * math.sqrt(hn) * (sgx[r, i] + sgy[r, i]))
         rowred[R_EBED, r] = wgt * ebed * area0
         rowred[R_EFOR, r] = wgt * efor * area0
         rowred[R_DET, r] = wgt * vdet * area0
@@ -839,8 +910,8 @@ def _euler_step(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, fx_txx
     ny, nx = H.shape
     _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_txx, fx_txy,
            fy_tyy, fy_txy, nbd, mu_r, p0, p1, plo, phi, fp, mu_static, p, use_raster)
-    _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, FX, FY, lo, hi, r0, r1,
-            rowred)
+    _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, px, py, FX, FY, lo, hi,
+            r0, r1, rowred)
     vout = 0.0
     for j in range(r0, r1 + 1):
         vout += rowred[R_OUT, j]
@@ -873,7 +944,7 @@ def _heun_step(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, fx_txx,
                use_raster)
         _slopes(H, U, V, SX, SY, p0, p1, plo, phi, fp[F_HDRY])
         _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, fy_tyy,
-                 fy_txy, FX, FY, lo, hi, r0, r1, rowred)
+                 fy_txy, px, py, FX, FY, lo, hi, r0, r1, rowred, fp[F_KEP], fp[F_SKEP])
         for j in range(r0, r1 + 1):
             vout += 0.5 * rowred[R_OUT, j]
         _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam,
@@ -902,7 +973,7 @@ def work_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
         "U": np.zeros(shape), "V": np.zeros(shape), "P": np.zeros(shape),
         "CX": np.zeros(shape), "CY": np.zeros(shape),
         "INERT": np.ones(shape, dtype=np.int8),
-        "FX": np.zeros((3, ny, nx + 1)), "FY": np.zeros((3, ny + 1, nx)),
+        "FX": np.zeros((N_FLUX, ny, nx + 1)), "FY": np.zeros((N_FLUX, ny + 1, nx)),
         "lo": np.zeros(ny, dtype=np.int64), "hi": np.zeros(ny, dtype=np.int64),
         "plo": np.zeros(ny, dtype=np.int64), "phi": np.zeros(ny, dtype=np.int64),
         "rowred": np.zeros((N_ROWRED, ny + 1)),

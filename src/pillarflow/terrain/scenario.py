@@ -51,6 +51,8 @@ class TerrainScenario:
     MX: np.ndarray
     MY: np.ndarray
     released_volume_m3: float
+    curvature: str = "full"
+    earth_pressure_coefficient: float = 1.0
     hmax: np.ndarray = field(init=False)
     smax: np.ndarray = field(init=False)
     tarr: np.ndarray = field(init=False)
@@ -82,10 +84,16 @@ class TerrainScenario:
         fp[kn.F_HARR] = self.arrival_thickness_m
         fp[kn.F_CFL] = self.cfl
         fp[kn.F_HTHIN] = kn.H_THIN_M
+        kep = self.earth_pressure_coefficient
+        fp[kn.F_KEP] = kep
+        fp[kn.F_SKEP] = np.sqrt(kep)
+        fp[kn.F_CRATE] = max(1.0, float(np.sqrt(kep)))
+        fp[kn.F_CURV] = 1.0 if self.curvature == "full" else 0.0
         self.fp = fp
         self.acc = np.zeros(8)
-        self.acc[1] = kn.initial_rate(self.H, self.MX, self.MY, self.geo.sgx, self.geo.sgy,
-                                      self.geo.dx, self.h_dry_m)
+        cr = fp[kn.F_CRATE]
+        self.acc[1] = kn.initial_rate(self.H, self.MX, self.MY, cr * self.geo.sgx,
+                                      cr * self.geo.sgy, self.geo.dx, self.h_dry_m)
         kn.wet_bounds(self.H, self.h_dry_m, self.work["rowred"])
 
     # -- the time loop's interface ---------------------------------------------------
@@ -162,8 +170,14 @@ class TerrainScenario:
 def build_scenario(elevation_m, cell_size_m, release_thickness_m, *, friction, forest_nd_per_m,
                    forest_stems_per_m2, tree_diameter_m, drag, density_kg_m3, breakage,
                    detrainment, mu_raster, xi_raster, g_m_s2, h_dry_m, cfl,
-                   arrival_thickness_m, order=1) -> TerrainScenario:
+                   arrival_thickness_m, order=1, curvature="full",
+                   earth_pressure_coefficient=1.0) -> TerrainScenario:
     """Check the inputs and build the scenario (see ``run_terrain`` for the parameters)."""
+    if curvature not in ("full", "none"):
+        raise ParameterError(f"curvature = {curvature!r}; valid choices: full, none")
+    kep = float(check_range("earth_pressure_coefficient",
+                            scalar("earth_pressure_coefficient", earth_pressure_coefficient),
+                            0.0, 10.0, low_inclusive=True, high_inclusive=True))
     geo = bed_geometry(elevation_m, cell_size_m, g_m_s2)
     shape = geo.z.shape
     rho = float(check_range("density_kg_m3", scalar("density_kg_m3", density_kg_m3), 0.0))
@@ -213,7 +227,8 @@ def build_scenario(elevation_m, cell_size_m, release_thickness_m, *, friction, f
         breakage=breakage, detrainment=detrainment, use_raster=use_raster, mu_r=mu_r, xi_r=xi_r,
         diam=np.ascontiguousarray(np.zeros(shape) if diam is None else diam),
         nbd=np.ascontiguousarray(nd_map * c), H=H, MX=np.zeros(shape), MY=np.zeros(shape),
-        released_volume_m3=float(np.sum(H)) * geo.dx ** 2)
+        released_volume_m3=float(np.sum(H)) * geo.dx ** 2, curvature=curvature,
+        earth_pressure_coefficient=kep)
 
 
 def _raster(name, value, default, shape, low):

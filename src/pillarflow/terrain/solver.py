@@ -83,6 +83,8 @@ def run_terrain(
     h_dry_m: float = 1e-6,
     arrival_thickness_m: float = 0.01,
     g_m_s2: float = 9.81,
+    curvature: str = "full",
+    earth_pressure_coefficient: float = 1.0,
 ) -> TerrainResult:
     """Run a granular flow (avalanche) over a terrain raster.
 
@@ -141,6 +143,15 @@ def run_terrain(
         h [m] above which a cell counts as reached (``travel_time_s``).
     g_m_s2 : float
         Gravity [m/s²].
+    curvature : {"full", "none"}
+        ``full``: the bed-normal stress includes the centripetal part ρ h c u·(∇∇z)·u
+        (friction rises in concave gullies, falls on convex crests, the layer leaves the bed
+        where the normal stress would be negative); ``none``: the hydrostatic ρ g h cos θ
+        only, as in codes without curvature (``docs/terrain.md``, "Curvature").
+    earth_pressure_coefficient : float
+        K of the depth-averaged pressure K ½ ρ g cos θ h² (1: hydrostatic, isotropic; 0:
+        no pressure gradient, as some codes run; 0 ≤ K ≤ 10). The time step stays that of
+        K = 1 when K < 1.
 
     Returns
     -------
@@ -164,9 +175,11 @@ def run_terrain(
         tree_diameter_m=tree_diameter_m, drag=drag, density_kg_m3=density_kg_m3,
         breakage=breakage, detrainment=detrainment, mu_raster=mu_raster, xi_raster=xi_raster,
         g_m_s2=g_m_s2, h_dry_m=h_dry_m, cfl=cfl, arrival_thickness_m=arrival_thickness_m,
-        order=order)
+        order=order, curvature=curvature, earth_pressure_coefficient=earth_pressure_coefficient)
     dx = sc.geo.dx
     ke_scale = 0.5 * sc.density_kg_m3 * dx * dx
+    e_start = total_energy_J(sc)
+    z_top = release_top_m(sc)
     report = _progress_fn(progress)
     fprint = fingerprint(sc, (t_end, ke_frac, snap_dt, ck_dt, order))
 
@@ -267,4 +280,35 @@ def run_terrain(
                     "drag": sc.drag.name, "beta": sc.drag.beta, "cd": sc.drag.cd,
                     "h_cap_m": sc.drag.h_cap_m, "density_kg_m3": sc.density_kg_m3,
                     "t_end_s": t_end, "ke_stop_fraction": ke_frac, "cfl": sc.cfl,
-                    "h_dry_m": sc.h_dry_m, "g_m_s2": sc.g_m_s2, "order": order})
+                    "h_dry_m": sc.h_dry_m, "g_m_s2": sc.g_m_s2, "order": order,
+                    "curvature": sc.curvature,
+                    "earth_pressure_coefficient": sc.earth_pressure_coefficient,
+                    "energy_total_J": [e_start, total_energy_J(sc)],
+                    "release_top_elevation_m": z_top})
+
+
+def total_energy_J(sc) -> float:
+    """Total energy of a scenario's state [J]: kinetic plus potential,
+
+    .. math:: E = \\rho\\,\\Delta x^2 \\sum_{cells} \\big(\\tfrac12 H |u|^2 + g H z
+              + \\tfrac12 K g \\cos^2\\theta\\, H^2\\big)
+
+    (H = h/cos θ the volume per map area, |u| the tangent speed, z the bed; the last term is
+    the potential energy of the layer above its bed, ½ g h² per map area, times the
+    earth-pressure coefficient K: the energy the pressure work draws on; ``docs/terrain.md``,
+    "Curvature"). The density is the run's ``density_kg_m3`` (default 200 kg/m³).
+    """
+    g = sc.g_m_s2
+    H = sc.H
+    c = sc.geo.cos
+    s = sc.speed_m_s()
+    e = (0.5 * H * s * s + g * H * sc.geo.z
+         + 0.5 * sc.earth_pressure_coefficient * g * (c * H) ** 2)
+    return float(sc.density_kg_m3 * sc.geo.dx ** 2 * np.sum(e))
+
+
+def release_top_m(sc) -> float:
+    """Highest released surface z + h0/cos θ [m] (the top of the release, vertically) of a
+    scenario at its start: the reference of the frictionless bound √(2 g (z_top − z))."""
+    wet = sc.H > sc.h_dry_m
+    return float(np.max((sc.geo.z + sc.H)[wet]))
