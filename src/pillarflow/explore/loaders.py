@@ -108,6 +108,8 @@ class Ensemble:
     maps: dict[str, np.ndarray]
     cdfs: dict[str, np.ndarray]
     summary: dict[str, Any]
+    member_fields: dict[str, np.ndarray] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -331,4 +333,38 @@ def load_ensemble(path: Path) -> Ensemble:
             summary = json.loads(sj.read_text())
         except ValueError:
             summary = {}
-    return Ensemble(path.name, x, y, maps, cdfs, summary)
+    ens = Ensemble(path.name, x, y, maps, cdfs, summary)
+    _member_fields(ens, path / "members")
+    return ens
+
+
+MAX_MEMBER_BYTES = 512 * 2**20
+"""Most bytes of member fields read for the threshold control (beyond: fixed thresholds)."""
+
+
+def _member_fields(ens: Ensemble, folder: Path) -> None:
+    """Every done member's stored fields (``members/chunk_*/<field>.npy``), stacked."""
+    if not folder.is_dir():
+        return
+    chunks = sorted(folder.glob("chunk_*"))
+    parts: dict[str, list[np.ndarray]] = {}
+    total = 0
+    for d in chunks:
+        try:
+            records = json.loads((d / "records.json").read_text())
+        except (OSError, ValueError):
+            continue
+        done = np.asarray([r.get("status") == "done" for r in records], bool)
+        for f in sorted(d.glob("*.npy")):
+            arr = np.load(f, mmap_mode="r", allow_pickle=False)
+            if arr.ndim != 3 or arr.shape[0] != done.size:
+                continue
+            total += int(arr[done].nbytes)
+            if total > MAX_MEMBER_BYTES:
+                ens.notes.append("member fields larger than 512 MiB: the threshold control "
+                                 "offers the ensemble's own thresholds only")
+                ens.member_fields = {}
+                return
+            parts.setdefault(f.stem, []).append(np.asarray(arr[done], np.float32))
+    ens.member_fields = {k: np.concatenate(v) for k, v in parts.items()
+                         if sum(a.shape[0] for a in v) > 0}
