@@ -40,8 +40,13 @@ def _north_up(values: np.ndarray, grid: FieldGrid) -> tuple[np.ndarray, Any]:
     return v, Affine(grid.dx_m, 0.0, grid.x0_m, 0.0, grid.dy_m, grid.y0_m)
 
 
-def write_raster(path: Path, values: np.ndarray, grid: FieldGrid) -> Path:
-    """Write one band (GeoTIFF for ``.tif``, ESRI ASCII grid for ``.asc``), atomically."""
+def write_raster(path: Path, values: np.ndarray, grid: FieldGrid, *,
+                 description: str | None = None, units: str | None = None) -> Path:
+    """Write one band (GeoTIFF for ``.tif``, ESRI ASCII grid for ``.asc``), atomically.
+
+    The GeoTIFF band gets ``description`` and ``units`` (band unit type and ``units`` tag)
+    when given; an ESRI ASCII grid has no place for them.
+    """
     import rasterio
 
     v, transform = _north_up(values, grid)
@@ -54,6 +59,12 @@ def write_raster(path: Path, values: np.ndarray, grid: FieldGrid) -> Path:
                            count=1, dtype="float32", transform=transform, nodata=NODATA,
                            crs=grid.crs) as dst:
             dst.write(v, 1)
+            if driver == "GTiff":
+                if description:
+                    dst.set_band_description(1, description)
+                if units:
+                    dst.set_band_unit(1, units)
+                    dst.update_tags(1, units=units)
         for extra in tmp.parent.glob(tmp.name + ".aux.xml"):
             extra.unlink()
         prj = tmp.with_suffix(".prj")
@@ -102,16 +113,32 @@ def write_members_csv(path: Path, rows: list[dict[str, Any]], input_names: list[
 
 
 def distributions_figure(path: Path, values: dict[str, list[float]]) -> Path | None:
-    """Histogram (top) and empirical CDF (bottom) of each scalar."""
+    """Histogram (top) and empirical CDF (bottom) of each scalar, saved as PNG."""
+    import matplotlib.pyplot as plt
+
+    fig = distributions_fig(values)
+    if fig is None:
+        return None
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=90, format="png")
+    plt.close(fig)
+    return path
+
+
+def distributions_fig(values: dict[str, list[float]]) -> Any:
+    """The figure of :func:`distributions_figure` (None when no scalar is finite)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..viz.labels import label
+
     names = [k for k, v in values.items() if np.isfinite(np.asarray(v, float)).any()]
     if not names:
         return None
-    fig, axes = plt.subplots(2, len(names), figsize=(3.2 * len(names), 5.5), squeeze=False)
+    fig, axes = plt.subplots(2, len(names), figsize=(3.2 * len(names), 5.5), squeeze=False,
+                             layout="constrained")
     for j, k in enumerate(names):
         v = np.asarray(values[k], float)
         v = np.sort(v[np.isfinite(v)])
@@ -119,42 +146,91 @@ def distributions_figure(path: Path, values: dict[str, list[float]]) -> Path | N
         bins = min(40, max(5, v.size // 5)) if span > 1e-9 * max(abs(float(v[-1])), 1e-300) \
             else 1  # a constant output: one bar
         axes[0, j].hist(v, bins=bins, color="#4477aa")
-        axes[0, j].set_title(k, fontsize=9)
+        axes[0, j].set_title(label(k), fontsize=9)
+        axes[0, j].set_xlabel(label(k), fontsize=8)
+        axes[0, j].set_ylabel("members", fontsize=8)
         axes[1, j].step(v, np.arange(1, v.size + 1) / v.size, where="post", color="#cc6677")
-        axes[1, j].set_xlabel(k, fontsize=8)
+        axes[1, j].set_xlabel(label(k), fontsize=8)
+        axes[1, j].set_ylabel("empirical CDF", fontsize=8)
         axes[1, j].set_ylim(0, 1)
-    axes[0, 0].set_ylabel("members")
-    axes[1, 0].set_ylabel("CDF")
-    fig.tight_layout()
+        for ax in axes[:, j]:
+            ax.ticklabel_format(axis="x", useOffset=False)
+    return fig
+
+
+def probability_figure(path: Path, prob: dict[str, np.ndarray], grid: FieldGrid,
+                       background: dict[str, Any] | None = None) -> Path:
+    """:func:`probability_fig` saved as PNG."""
+    import matplotlib.pyplot as plt
+
+    fig = probability_fig(prob, grid, background)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=90, format="png")
     plt.close(fig)
     return path
 
 
-def probability_figure(path: Path, prob: dict[str, np.ndarray], grid: FieldGrid) -> Path:
-    """Probability maps side by side (colour 0–1)."""
+def probability_fig(prob: dict[str, np.ndarray], grid: FieldGrid,
+                    background: dict[str, Any] | None = None) -> Any:
+    """Probability maps (colour 0–1; with a background, cells no member reached are clear).
+
+    ``background`` (a terrain scenario's :meth:`map_background`: ``elevation_m``, its
+    ``grid``, ``forest_mask``, ``path_xy``) puts each map on the terrain's hillshade with
+    contours, the forest (hatched outline), the path, scale bar, north arrow and CRS, as the
+    maps of one terrain run.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(prob), figsize=(4.2 * len(prob), 3.6), squeeze=False)
+    from ..viz.labels import probability_title
+
+    aspect = grid.ny / max(grid.nx, 1)
+    n = len(prob)
+    if aspect < 0.6:   # wide maps one above the other, each the figure's width
+        fig, axes = plt.subplots(n, 1, squeeze=False, layout="constrained",
+                                 figsize=(8.0, n * float(np.clip(7.0 * aspect + 0.9, 1.8, 5))
+                                          + 0.5))
+        axes = axes.T
+    else:
+        width = 4.6 if background is not None else 4.2
+        fig, axes = plt.subplots(1, n, squeeze=False, layout="constrained",
+                                 figsize=(width * n, float(np.clip(width * aspect + 1.4, 2.8,
+                                                                   7.0))))
     y1 = grid.y0_m + grid.ny * grid.dy_m
     ext = [grid.x0_m, grid.x0_m + grid.nx * grid.dx_m, min(grid.y0_m, y1), max(grid.y0_m, y1)]
     origin = "upper" if grid.dy_m < 0 else "lower"
+    legend: list[Any] = []
     for ax, (lab, p) in zip(axes[0], prob.items(), strict=True):
-        im = ax.imshow(p, vmin=0, vmax=1, cmap="magma_r", extent=ext, aspect="auto",
-                       origin=origin, interpolation="nearest")
-        ax.set_title(f"P({lab.replace('_gt_', ' > ')})", fontsize=9)
-        ax.set_xlabel("x [m]")
-        fig.colorbar(im, ax=ax, shrink=0.8)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=90, format="png")
-    plt.close(fig)
-    return path
+        p = np.asarray(p, float)
+        if background is not None:
+            from ..terrain.maps import base_map, forest_overlay
+
+            base_map(ax, background["elevation_m"], background["grid"],
+                     path_xy=background.get("path_xy"))
+            shown = np.ma.masked_where(~np.isfinite(p) | (p <= 0), p)
+        else:
+            shown = np.ma.masked_invalid(p)
+        im = ax.imshow(shown, vmin=0, vmax=1, cmap="plasma", extent=ext, origin=origin,
+                       interpolation="nearest", alpha=0.9 if background is not None else 1,
+                       aspect="equal", zorder=2)
+        if background is not None:
+            handles = forest_overlay(ax, background["grid"], background.get("forest_mask"))
+            h0, _ = ax.get_legend_handles_labels()
+            legend = h0 + handles
+        else:
+            ax.set_xlabel("x (m)")
+            ax.set_ylabel("y (m)")
+            ax.ticklabel_format(useOffset=False, style="plain")
+        ax.set_title(probability_title(lab), fontsize=9)
+        fig.colorbar(im, ax=ax, shrink=0.9, label="probability")
+    if background is not None and legend:
+        fig.legend(handles=legend, loc="outside lower center", ncol=len(legend), fontsize=8,
+                   frameon=False)
+    return fig
 
 
-__all__ = ["distributions_figure", "probability_figure", "write_cdf_csv", "write_json",
-           "write_maps_netcdf", "write_members_csv", "write_raster"]
+__all__ = ["distributions_fig", "distributions_figure", "probability_fig", "probability_figure",
+           "write_cdf_csv", "write_json", "write_maps_netcdf", "write_members_csv",
+           "write_raster"]

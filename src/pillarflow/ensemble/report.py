@@ -39,16 +39,37 @@ def _fmt(v: Any) -> str:
     return html.escape(str(v))
 
 
+def _log_members_axis(ax: Any) -> None:
+    """A log axis of member counts labelled 1, 2, 5, 10, 20, 50 … in plain numbers (no
+    minor labels that crowd into each other)."""
+    from matplotlib.ticker import LogLocator, NullFormatter, StrMethodFormatter
+
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(StrMethodFormatter("{x:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel("members N")
+
+
 def _inputs_figure(values: dict[str, np.ndarray]) -> str:
+    fig = inputs_figure(values)
+    return "" if fig is None else _png(fig)
+
+
+def inputs_figure(values: dict[str, np.ndarray]) -> Any:
+    """Histograms of the drawn inputs, axes labelled (None without inputs)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..viz.labels import label
+
     names = list(values)
     if not names:
-        return ""
-    fig, axes = plt.subplots(1, len(names), figsize=(3 * len(names), 2.6), squeeze=False)
+        return None
+    fig, axes = plt.subplots(1, len(names), figsize=(3 * len(names), 2.8), squeeze=False,
+                             layout="constrained")
     for ax, k in zip(axes[0], names, strict=True):
         v = values[k]
         if v.dtype == object:
@@ -56,73 +77,93 @@ def _inputs_figure(values: dict[str, np.ndarray]) -> str:
             ax.bar(labels, counts, color="#88ccee")
         else:
             ax.hist(v.astype(float), bins=30, color="#88ccee")
-        ax.set_title(k, fontsize=9)
-    fig.tight_layout()
-    return _png(fig)
+            ax.ticklabel_format(axis="x", useOffset=False)
+        ax.set_xlabel(label(k), fontsize=8)
+        ax.set_ylabel("members")
+        ax.set_title(label(k), fontsize=9)
+    return fig
+
+
+QUANTILE_STYLE = {"p05": ("#0072b2", "--"), "p50": ("#117733", "-"), "p95": ("#d55e00", ":")}
+"""Colour and line style of the running quantiles (p05 and p95 apart, each labelled)."""
 
 
 def _convergence_figure(result: Any, names: list[str]) -> str:
+    fig = convergence_figure(result, names)
+    return "" if fig is None else _png(fig)
+
+
+def convergence_figure(result: Any, names: list[str]) -> Any:
+    """Running p05/p50/p95 and mean ± 2 s.e. of each scalar against N (None if none)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..viz.labels import label
     from .reduce import scalar_summary
 
     names = [k for k in names if np.isfinite(np.asarray(result.values.get(k, []), float)).any()]
     if not names:
-        return ""
-    fig, axes = plt.subplots(1, len(names), figsize=(3.4 * len(names), 2.8), squeeze=False)
+        return None
+    fig, axes = plt.subplots(1, len(names), figsize=(3.4 * len(names), 3.0), squeeze=False,
+                             layout="constrained")
     for ax, k in zip(axes[0], names, strict=True):
         v = np.asarray(result.values[k], float)
         ns = np.unique(np.linspace(2, v.size, min(60, max(2, v.size - 1))).round().astype(int))
         rows = [scalar_summary(v[:n]) for n in ns]
-        for q, c in (("p05", "#999933"), ("p50", "#117733"), ("p95", "#999933")):
-            ax.plot(ns, [r[q] for r in rows], color=c, lw=1, label=q if q != "p95" else None)
+        for q, (c, ls) in QUANTILE_STYLE.items():
+            ax.plot(ns, [r[q] for r in rows], color=c, ls=ls, lw=1.2, label=q)
         mean = np.array([r["mean"] for r in rows], float)
         se = np.array([r["se_mean"] for r in rows], float)
         ax.fill_between(ns, mean - 2 * se, mean + 2 * se, color="#cc6677", alpha=0.3,
                         label="mean ± 2 s.e.")
-        ax.set_xscale("log")
-        ax.set_xlabel("members N")
-        ax.set_title(k, fontsize=9)
+        _log_members_axis(ax)
+        ax.ticklabel_format(axis="y", useOffset=False)
+        ax.set_ylabel(label(k), fontsize=8)
+        ax.set_title(label(k), fontsize=9)
     axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
-    return _png(fig)
+    return fig
 
 
 def _history_figure(history: list[dict[str, Any]]) -> str:
+    fig = history_figure(history)
+    return "" if fig is None else _png(fig)
+
+
+def history_figure(history: list[dict[str, Any]]) -> Any:
+    """Convergence of the probability maps against N (None without records)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     if not history:
-        return ""
+        return None
     labels = [k.removeprefix("expected_area_").removesuffix("_m2") for k in history[0]
               if k.startswith("expected_area_")]
     if not labels:
-        return ""
+        return None
     n = [h["n"] for h in history]
-    fig, axes = plt.subplots(1, 3, figsize=(11, 2.9))
+    from ..viz.labels import probability_title
+
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.1), layout="constrained")
     for lab in labels:
-        axes[0].plot(n, [h[f"expected_area_{lab}_m2"] for h in history], label=lab)
+        name = probability_title(lab)
+        axes[0].plot(n, [h[f"expected_area_{lab}_m2"] for h in history], label=name)
         axes[1].plot(n, [np.nan if h[f"max_change_{lab}"] is None else h[f"max_change_{lab}"]
-                         for h in history], label=lab)
-        axes[2].plot(n, [h[f"max_se_{lab}"] for h in history], label=lab)
-    axes[0].set_ylabel("expected area Σ p ΔA [m²]")
+                         for h in history], label=name)
+        axes[2].plot(n, [h[f"max_se_{lab}"] for h in history], label=name)
+    axes[0].set_ylabel("expected area Σ p ΔA (m²)")
     axes[1].set_ylabel("max |Δp| since last record")
     axes[2].set_ylabel("max s.e. of p")
-    from matplotlib.ticker import NullFormatter
-
     for ax in axes:
-        ax.set_xlabel("members N")
-        ax.set_xscale("log")
-        ax.xaxis.set_minor_formatter(NullFormatter())
+        _log_members_axis(ax)
+    axes[0].ticklabel_format(axis="y", useOffset=False)
+    axes[0].legend(fontsize=7)
     axes[2].plot(n, 0.5 / np.sqrt(np.asarray(n, float)), "k:", lw=1, label="0.5/√N bound")
     axes[2].legend(fontsize=7)
-    fig.tight_layout()
-    return _png(fig)
+    return fig
 
 
 def _table(rows: list[list[Any]], head: list[str]) -> str:
@@ -152,7 +193,9 @@ def write_report(path: Path, scenario: Any, space: Any, result: Any) -> Path:
     if result.run is not None:
         parts.append(_inputs_figure(dict(result.run.sample.values)))
     parts.append("<h2>Outputs</h2>")
-    srows = [[k, s["n"], s["mean"], s["se_mean"], s["p05"], s["p50"], s["p95"]]
+    from ..viz.labels import label
+
+    srows = [[label(k), s["n"], s["mean"], s["se_mean"], s["p05"], s["p50"], s["p95"]]
              for k, s in result.scalars.items()]
     parts.append(_table(srows, ["output", "n", "mean", "MC s.e. of mean", "p05", "p50",
                                 "p95"]))
@@ -180,7 +223,8 @@ def write_report(path: Path, scenario: Any, space: Any, result: Any) -> Path:
         parts.append(f"<h2>Failed members ({len(result.failures)})</h2>")
         parts.append(_table([[f["index"], f["inputs"], f["error"]]
                              for f in result.failures[:50]], ["member", "inputs", "error"]))
-    style = ("body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:"
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:auto}img{max-width:100%}"
+             "table{border-collapse:"
              "collapse}td,th{border:1px solid #ccc;padding:2px 6px;font-size:90%}")
     doc = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>ensemble</title>"
            f"<style>{style}</style></head><body>{''.join(parts)}</body></html>")
