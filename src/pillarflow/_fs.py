@@ -336,6 +336,117 @@ def check_regular_input(path: str | os.PathLike, what: str = "input") -> Path:
     raise DataFormatError(f"{str(path)!r} is {kind}, not a {what} file; give a regular file")
 
 
+RUN_KIND_FILE = ".pillarflow-run"
+"""Marker of the kind of run a directory holds (``simulate terrain``, ``design map``,
+``ensemble``, ``reproduce``), written when a run starts."""
+
+#: files by which a directory of each kind is known when it has no marker (older runs)
+RUN_SIGNATURES: dict[str, tuple[str, ...]] = {
+    "reproduce": ("pillarflow_reproduce.json",),
+    "ensemble": ("manifest.json", "members"),
+    "simulate terrain": ("case.toml", "terrain_run.nc"),
+    "design map": ("flux_ratio.asc", "regime.asc"),
+}
+
+
+def run_kind_of(directory: str | os.PathLike) -> str | None:
+    """The kind of pillarflow run ``directory`` holds: its marker, else its files."""
+    d = Path(directory)
+    marker = d / RUN_KIND_FILE
+    try:
+        if marker.is_file() and not marker.is_symlink():
+            text = marker.read_text(encoding="utf-8", errors="replace").strip()
+            if text:
+                return text.splitlines()[0][:60]
+    except OSError:
+        pass
+    for kind, names in RUN_SIGNATURES.items():
+        if all((d / n).exists() for n in names):
+            return kind
+    return None
+
+
+def check_run_directory(out: str | os.PathLike, kind: str, *,
+                        outputs: Sequence[str] = (),
+                        inputs: Sequence[tuple[str, str | os.PathLike | None]] = (),
+                        inputs_anywhere: bool = False, what: str = "--out") -> Path:
+    """Check a directory a run writes into, before any work; ``--force`` never overrides it.
+
+    Refused: ``out`` a symbolic link (the run would write into the link's target); a
+    directory holding another kind of run (:func:`run_kind_of`); an output name that
+    exists as a link, a directory or another non-regular file (found at the start, not
+    after the work); an input that is one of the outputs (``inputs_anywhere``: any input
+    inside ``out``), compared by resolved path and by device and inode.
+
+    Parameters
+    ----------
+    out : path
+        The directory (it may not exist yet).
+    kind : str
+        This run's kind (the marker's text).
+    outputs : names
+        The files the run writes in ``out``.
+    inputs : (flag, path) pairs
+        The files the run reads (``None`` skipped).
+
+    Raises
+    ------
+    OutputError
+        The first rule broken, naming the flag and the path.
+    """
+    out = Path(out)
+    shown = f"{_flag(what)} = {str(out)!r}"
+    if out.is_symlink():
+        raise OutputError(f"{shown} is a symbolic link; give the directory it points to "
+                          "(a run never writes through a link)")
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{shown} exists and is not a directory")
+    if out.is_dir():
+        other = run_kind_of(out)
+        if other is not None and other != kind:
+            raise OutputError(f"{shown} holds a `pillarflow {other}` run; a {kind} run does "
+                              "not write into it, even with --force; choose another directory")
+        for name in outputs:
+            p = out / name
+            if p.is_symlink():
+                raise OutputError(f"{shown}: {name!r} there is a symbolic link; the run "
+                                  "writes that file and never through a link; remove it")
+            if p.exists() and not p.is_file():
+                raise OutputError(f"{shown}: {name!r} there is not a regular file (a "
+                                  "directory?); the run writes that file; remove it")
+    real_out = Path(os.path.realpath(out))
+    targets = {os.path.realpath(out / n): n for n in outputs}
+    for flag, raw in inputs:
+        if raw is None or not isinstance(raw, (str, os.PathLike)):
+            continue
+        src = Path(raw)
+        try:
+            if not src.exists():
+                continue
+        except (OSError, ValueError):
+            continue
+        real = os.path.realpath(src)
+        hit = targets.get(real)
+        if hit is None:
+            for t, n in targets.items():
+                if _same_file(Path(t), src):
+                    hit = n
+                    break
+        if hit is not None:
+            raise OutputError(f"{_flag(flag)} = {str(raw)!r} is {hit!r} of {shown}, a file "
+                              "the run writes; move the input or choose another directory")
+        if inputs_anywhere and (Path(real) == real_out or real_out in Path(real).parents):
+            raise OutputError(f"{_flag(flag)} = {str(raw)!r} lies inside {shown}, which the "
+                              "run owns and may replace; move the input or choose another "
+                              "directory")
+    return out
+
+
+def mark_run_directory(out: str | os.PathLike, kind: str) -> None:
+    """Write the run-kind marker into ``out`` (atomically; see :func:`run_kind_of`)."""
+    atomic_write_text(Path(out) / RUN_KIND_FILE, kind + "\n")
+
+
 def save_figure(fig: Any, path: str | os.PathLike, *, what: str = "--plot",
                 **savefig_kw: Any) -> Path:
     """``fig.savefig`` to the path matplotlib would write (:func:`figure_path`), atomically."""

@@ -366,3 +366,72 @@ def test_case_file_types_and_ranges_are_strict(tmp_path, capsys, line, needle):
     err = capsys.readouterr().err
     assert needle in err and len(err.strip().splitlines()) == 1, err
     assert not out.exists()
+
+
+# --- issue 22: --force replaces only the files the run writes ------------------------------
+
+def test_force_never_writes_through_a_link_over_an_input_or_into_another_run(tmp_path, capsys):
+    f = _grid_files(tmp_path)
+    args = ["simulate", "terrain", "--dem", f["dem"], "--release", f["rel"], "--force",
+            "--no-maps"]
+    target = tmp_path / "target"
+    target.mkdir()
+    (target / "peak_pressure_kPa.asc").write_text("mine")
+    link = tmp_path / "link"
+    link.symlink_to(target)
+    assert main([*args, "--out", str(link)]) == 2
+    err = capsys.readouterr().err
+    assert "symbolic link" in err and len(err.strip().splitlines()) == 1
+    assert (target / "peak_pressure_kPa.asc").read_text() == "mine"
+    # an input that is a file the run writes
+    out = tmp_path / "out"
+    out.mkdir()
+    rel = out / "final_thickness_m.asc"
+    rel.write_bytes(open(f["rel"], "rb").read())
+    before = rel.read_bytes()
+    assert main(["simulate", "terrain", "--dem", f["dem"], "--release", str(rel), "--force",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "a file the run writes" in err and rel.read_bytes() == before
+    # a directory named like an output: refused before the work, nothing written
+    (out / "summary.json").mkdir()
+    assert main([*args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "summary.json" in err and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in out.iterdir()) == ["final_thickness_m.asc", "summary.json"]
+    # another kind of run
+    rep = tmp_path / "rep"
+    rep.mkdir()
+    (rep / "pillarflow_reproduce.json").write_text("{}")
+    assert main([*args, "--out", str(rep)]) == 2
+    assert "pillarflow reproduce" in capsys.readouterr().err
+    assert sorted(p.name for p in rep.iterdir()) == ["pillarflow_reproduce.json"]
+
+
+def test_design_map_refusals_before_work(tmp_path, capsys):
+    f = _grid_files(tmp_path)
+    base = ["design", "map", "--dem", f["dem"], "--forest-stems-per-ha", "500",
+            "--tree-diameter-m", "0.3", "--target-ratio", "0.667"]
+    for extra, needle in ((["--h-m", "1e-308"], "--h-m = 1e-308"),
+                          (["--h-m", "1e308"], "--h-m = 1e+308"),
+                          (["--h-m", "1", "--beta", "0"], "--beta = 0")):
+        assert main([*base, *extra, "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert needle in err and len(err.strip().splitlines()) == 1, err
+    one = tmp_path / "one.asc"
+    one.write_text("ncols 1\nnrows 1\nxllcorner 0\nyllcorner 0\ncellsize 10\n"
+                   "NODATA_value -9999\n100\n")
+    assert main(["design", "map", "--dem", str(one), "--forest-stems-per-ha", "500",
+                 "--tree-diameter-m", "0.3", "--target-ratio", "0.667", "--h-m", "1",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "2 x 2" in capsys.readouterr().err
+    # --force over its own DEM inside --out: refused, the DEM kept
+    out = tmp_path / "dm"
+    out.mkdir()
+    dem = out / "slope_deg.asc"
+    dem.write_bytes(open(f["dem"], "rb").read())
+    before = dem.read_bytes()
+    assert main(["design", "map", "--dem", str(dem), "--forest-stems-per-ha", "500",
+                 "--tree-diameter-m", "0.3", "--target-ratio", "0.667", "--h-m", "1",
+                 "--out", str(out), "--force", "--no-maps"]) == 2
+    assert "a file the run writes" in capsys.readouterr().err and dem.read_bytes() == before

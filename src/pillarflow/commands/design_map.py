@@ -64,9 +64,11 @@ def add_design_map_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentP
 
 
 def run(args: argparse.Namespace) -> int:
+    from .._fs import mark_run_directory
     from ..terrain.case import TerrainCase, _check_terrain
+    from ..terrain.design_map import RASTER_META as DM_RASTERS
     from ..terrain.design_map import design_map, write_design_map
-    from ..terrain.pipeline import check_out_dir
+    from ..terrain.pipeline import case_input_paths, check_out_dir
     from ..terrain.rasters import read_raster
 
     case = TerrainCase(dem=str(args.dem), release="-", resample=args.resample,
@@ -75,8 +77,16 @@ def run(args: argparse.Namespace) -> int:
                        tree_diameter_m=args.tree_diameter_m,
                        tree_diameter_cm=args.tree_diameter_cm, forest_mask=args.forest_mask,
                        stems_per_ha=args.stems_per_ha).with_absolute_paths()
+    _check_numbers(args)
     dem = read_raster(case.dem, "--dem")
+    if min(dem.grid.shape) < 2:
+        raise ParameterError(f"--dem = {str(args.dem)!r} has {dem.grid.nrows} x "
+                             f"{dem.grid.ncols} cells; a slope needs at least 2 x 2")
     _check_terrain(dem)
+    outputs = (*(f"{n}{e}" for n in DM_RASTERS for e in (".asc", ".tif")), "regime.asc",
+               "design_map.png", "summary.json")
+    check_out_dir(args.out, force=args.force, resume=False, kind=RUN_KIND, outputs=outputs,
+                  inputs=case_input_paths(case))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", PillarflowWarning)
         forest, notes = case.load_forest(dem)
@@ -89,8 +99,10 @@ def run(args: argparse.Namespace) -> int:
                     h_m=args.h_m, target_ratio=args.target_ratio,
                     design_diameter_m=args.design_diameter_m, theta1_deg=args.theta1_deg,
                     theta2_deg=args.theta2_deg, beta=args.beta)
-    check_out_dir(args.out, force=args.force, resume=False)
+    check_out_dir(args.out, force=args.force, resume=False, kind=RUN_KIND, outputs=outputs,
+                  inputs=case_input_paths(case))
     args.out.mkdir(parents=True, exist_ok=True)
+    mark_run_directory(args.out, RUN_KIND)
     files = write_design_map(args.out, dm, dem.values, maps=not args.no_maps)
     for note in notes:
         print(f"pillarflow design map: {note}", file=sys.stderr)
@@ -101,6 +113,30 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{dm.summary_text()}; wrote {args.out}")
     return 0
+
+
+RUN_KIND = "design map"
+
+#: (flag, low, high) of design map's numbers: finite and physical (``--h-m 1e-308`` gave
+#: NaN maps with exit 0)
+NUMBER_RANGES = (("h_m", 1e-3, 1e4), ("target_ratio", 0.0, 1.0), ("theta1_deg", 0.0, 90.0),
+                 ("theta2_deg", 0.0, 90.0), ("beta", 0.0, 1e3), ("stems_per_ha", 0.0, 1e6),
+                 ("design_diameter_m", 0.0, 3.0))
+
+
+def _check_numbers(args: argparse.Namespace) -> None:
+    for name, low, high in NUMBER_RANGES:
+        v = getattr(args, name, None)
+        if v is None:
+            continue
+        top_open = name == "target_ratio"
+        if not (low < v < high if top_open else low < v <= high):
+            raise ParameterError(f"--{name.replace('_', '-')} = {v!r} is out of range; valid "
+                                 f"range: {low:g} < {name} {'<' if top_open else '<='} "
+                                 f"{high:g}")
+    if args.theta1_deg >= args.theta2_deg:
+        raise ParameterError(f"--theta1-deg = {args.theta1_deg!r} must be below --theta2-deg "
+                             f"= {args.theta2_deg!r}")
 
 
 class _MapSubcommand(argparse._SubParsersAction):

@@ -70,7 +70,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..ensemble.posterior import load_posterior
     from ..ensemble.run import run_ensemble
+    from ..errors import ParameterError
 
+    if args.posterior is None and (args.posterior_params or args.posterior_fit):
+        flag = "--posterior-params" if args.posterior_params else "--posterior-fit"
+        raise ParameterError(f"{flag} goes with --posterior FILE (the fit whose parameters "
+                             "are drawn); give --posterior or drop it")
+    _check_out(args)
     post = (load_posterior(args.posterior, args.posterior_fit)
             if args.posterior is not None else None)
     if post is not None and args.posterior_params:
@@ -93,3 +99,26 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{k}: p05 = {doc[k]['p05']:.4g}, p50 = {doc[k]['p50']:.4g}, "
                       f"p95 = {doc[k]['p95']:.4g}")
     return 0
+
+
+def _check_out(args: argparse.Namespace) -> None:
+    """``--out`` before any work: not a link, not another kind of run, no input inside it."""
+    from .._fs import check_run_directory
+    from ..ensemble.cache import MANIFEST, RUN_KIND
+
+    inputs: list[tuple[str, str]] = [("--posterior", args.posterior), ("--case", args.case)]
+    if args.case is not None and args.scenario == "terrain":
+        from pathlib import Path
+
+        from ..errors import PillarflowError
+
+        if Path(args.case).is_file():
+            try:
+                from ..terrain.case import read_case
+                from ..terrain.pipeline import case_input_paths
+
+                inputs += case_input_paths(read_case(args.case))
+            except PillarflowError:
+                pass  # refused with its own message when the scenario is built
+    check_run_directory(args.out, RUN_KIND, inputs=inputs, inputs_anywhere=True,
+                        outputs=(MANIFEST, "summary.json", "members.csv", "report.html"))

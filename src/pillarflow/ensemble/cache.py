@@ -30,13 +30,15 @@ from typing import Any
 
 import numpy as np
 
-from .._fs import DirectoryLock
+from .._fs import RUN_KIND_FILE, DirectoryLock
 from .._jsonio import to_plain
 from ..errors import OutputError
 from .members import FIELD_DTYPE
 
 MANIFEST = "manifest.json"
 MEMBERS = "members"
+RUN_KIND = "ensemble"
+"""The run-kind marker of an ensemble directory (:func:`pillarflow._fs.run_kind_of`)."""
 
 
 @dataclass
@@ -116,7 +118,7 @@ class MemberCache:
                 raise OutputError(f"--out = {str(out)!r} holds another ensemble (other "
                                   "scenario, inputs, members, seed or sampling); pass --force "
                                   "to discard its cached members, or choose another directory")
-        elif any(p.name != DirectoryLock.NAME for p in out.iterdir()):
+        elif any(p.name not in (DirectoryLock.NAME, RUN_KIND_FILE) for p in out.iterdir()):
             raise OutputError(f"--out = {str(out)!r} is not empty and is not an ensemble "
                               "directory; choose an empty or new directory (or --force)")
 
@@ -131,7 +133,8 @@ class MemberCache:
                               ) from None
         self._lock = DirectoryLock(out).acquire()
         man = out / MANIFEST
-        others = [p for p in out.iterdir() if p.name != DirectoryLock.NAME]
+        others = [p for p in out.iterdir() if p.name not in (DirectoryLock.NAME,
+                                                              RUN_KIND_FILE)]
         if man.exists():
             try:
                 old = json.loads(man.read_text())
@@ -150,9 +153,11 @@ class MemberCache:
             raise OutputError(f"--out = {str(out)!r} is not empty and is not an ensemble "
                               "directory; choose an empty or new directory (or --force)")
         self.members_dir.mkdir(exist_ok=True)
+        from .._fs import mark_run_directory
         from .._jsonio import write_json
 
         write_json(man, {"hash": self.hash, "spec": self.spec})
+        mark_run_directory(out, RUN_KIND)
 
     def close(self) -> None:
         if self._lock is not None:
@@ -164,6 +169,36 @@ class MemberCache:
 
     def has(self, chunk: int) -> bool:
         return (self.chunk_dir(chunk) / "records.json").exists()
+
+    def intact(self, chunk: int, field_names: tuple[str, ...], indices: list[int],
+               shape: tuple[int, int] | None, progress: Any = None) -> bool:
+        """Whether a cached chunk is whole: its records those of ``indices`` and each field
+        array of shape (members, ny, nx). A damaged chunk (cut, emptied, edited) is removed,
+        with a line on ``progress``, and runs again."""
+        d = self.chunk_dir(chunk)
+        problem = None
+        try:
+            raw = json.loads((d / "records.json").read_text())
+            if not (isinstance(raw, list) and [r.get("index") for r in raw] == list(indices)
+                    and all(isinstance(r.get("scalars"), dict) and "status" in r
+                            and "inputs" in r for r in raw)):
+                problem = "its records do not match its members"
+            else:
+                for name in field_names:
+                    arr = np.load(d / f"{name}.npy", mmap_mode="r", allow_pickle=False)
+                    want = (len(indices), *(shape or arr.shape[1:]))
+                    if arr.shape != want or arr.dtype != FIELD_DTYPE:
+                        problem = f"{name}.npy has shape {arr.shape}, not {want}"
+                        break
+        except (OSError, ValueError, EOFError, AttributeError, TypeError) as exc:
+            problem = f"{type(exc).__name__}: {' '.join(str(exc).split())[:60]}"
+        if problem is None:
+            return True
+        shutil.rmtree(d, ignore_errors=True)
+        if progress is not None:
+            print(f"ensemble: cached chunk {chunk} is damaged ({problem}); its members run "
+                  "again", file=progress)
+        return False
 
     def has_failures(self, chunk: int) -> bool:
         raw = json.loads((self.chunk_dir(chunk) / "records.json").read_text())

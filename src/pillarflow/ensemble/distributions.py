@@ -408,10 +408,21 @@ def parse_vary(text: str) -> Uniform | Choice:
     return Choice(name, vals)
 
 
+TEXT_INPUTS = ("friction", "forest_drag")
+"""Inputs whose values are names (a friction law, a drag preset); every other is a number."""
+
+
 def build_space(vary: Sequence[str | Component] = (), posterior: Posterior | None = None
                 ) -> InputSpace:
     """An :class:`InputSpace` from ``--vary`` texts (or components) and a posterior."""
     comps: list[Component] = [parse_vary(v) if isinstance(v, str) else v for v in vary]
+    for c in comps:
+        if isinstance(c, Choice) and c.name not in TEXT_INPUTS:
+            bad = next((v for v in c.values if isinstance(v, str)), None)
+            if bad is not None:
+                raise ParameterError(f"--vary {c.name}=...: {bad!r} is not a number; "
+                                     f"{c.name} takes numbers (names only for "
+                                     f"{', '.join(TEXT_INPUTS)})")
     if posterior is not None:
         comps.append(posterior)
     return InputSpace(tuple(comps))

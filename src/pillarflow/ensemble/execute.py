@@ -31,7 +31,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..errors import ParameterError
+from .._validate import human_bytes
+from ..errors import DataFormatError, ParameterError
 from .cache import MemberCache, MemberRecord
 from .distributions import InputSpace, Sample, Sampling, check_members
 from .members import FIELD_DTYPE, Scenario, check_names
@@ -47,6 +48,57 @@ TASK_TARGET_S = 0.2
 #: thread-pool sizes capped at 1 in each worker process (one core per worker)
 WORKER_THREAD_CAPS = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                       "MKL_NUM_THREADS")
+
+
+MAX_CONNECT_TIMEOUT_S = 600.0
+"""Longest wait for a scheduler [s] (ten minutes; 1e308 s waited for ever)."""
+
+WORKERS_PER_CORE = 4
+"""Most local workers per core (more only queue for the cores)."""
+
+WORKER_BYTES = 250 * 2**20
+"""Memory of one local worker process (Python, NumPy, numba, dask) [bytes], measured ~200 MB."""
+
+SCHEDULER_PROTOCOLS = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+"""Address schemes of dask.distributed's comms (``http://`` is its dashboard, not these)."""
+
+
+def max_local_workers() -> int:
+    """Most local workers this machine takes: per core and by memory (at least 1)."""
+    from .._validate import available_memory_bytes
+
+    by_memory = int(0.5 * available_memory_bytes() // WORKER_BYTES)
+    return max(1, min(WORKERS_PER_CORE * available_cores(), by_memory))
+
+
+def check_scheduler_address(addr: str, what: str) -> str:
+    """A dask comm address ``scheme://host:port`` with a scheme of dask's comms."""
+    scheme = addr.split("://", 1)[0].lower()
+    if scheme not in SCHEDULER_PROTOCOLS:
+        raise ParameterError(f"{what} = {addr!r}: {scheme}:// is not a dask scheduler "
+                             f"address; valid schemes: {', '.join(SCHEDULER_PROTOCOLS)} "
+                             "(e.g. tcp://host:8786; http:// is the dashboard)")
+    return addr
+
+
+def read_scheduler_file(path: str) -> str:
+    """The address in a dask scheduler file (JSON with ``address``), checked."""
+    import json
+
+    from .._fs import read_text
+
+    try:
+        text = read_text(path, "scheduler file", max_bytes=2**20)
+        doc = json.loads(text)
+    except (DataFormatError, ValueError, RecursionError) as exc:
+        msg = str(exc) if isinstance(exc, DataFormatError) else "not JSON"
+        raise ParameterError(f"--scheduler = {path!r} is not a dask scheduler file ({msg})"
+                             ) from None
+    addr = doc.get("address") if isinstance(doc, dict) else None
+    if not isinstance(addr, str) or "://" not in addr:
+        raise ParameterError(f"--scheduler = {path!r} is not a dask scheduler file: it has no "
+                             "'address' (tcp://host:port)")
+    return check_scheduler_address(addr, f"--scheduler = {path!r}: address")
 
 
 def available_cores() -> int:
@@ -189,10 +241,17 @@ def open_backend(*, workers: int | None = None, scheduler: str | None = None,
         return Backend(client, None, max(n, 1), owns=False)
     if workers is not None and scheduler is not None:
         raise ParameterError("give --workers or --scheduler, not both")
+    if isinstance(connect_timeout_s, bool) or not isinstance(connect_timeout_s, (int, float)) \
+            or not 0 < connect_timeout_s <= MAX_CONNECT_TIMEOUT_S:
+        raise ParameterError(f"connect_timeout_s = {connect_timeout_s!r} is out of range; "
+                             f"valid range: 0 < connect_timeout_s <= {MAX_CONNECT_TIMEOUT_S:g}")
     if workers is not None:
-        if int(workers) != workers or workers < 0:
+        top = max_local_workers()
+        if isinstance(workers, bool) or int(workers) != workers or not 0 <= workers <= top:
             raise ParameterError(f"workers = {workers!r} is out of range; valid range: "
-                                 "workers >= 0 (0: serially, without dask)")
+                                 f"0 <= workers <= {top} (0: serially, without dask; at most "
+                                 f"{WORKERS_PER_CORE} per core and {human_bytes(WORKER_BYTES)} "
+                                 "of memory each on this machine)")
         if workers == 0:
             return Backend(None, None, 0)
     try:
@@ -207,8 +266,10 @@ def open_backend(*, workers: int | None = None, scheduler: str | None = None,
         if re.fullmatch(r"[A-Za-z0-9_.\-]+:\d+", addr) and not Path(addr).is_file():
             addr = f"tcp://{addr}"  # host:port, as dask writes it
         if "://" in addr:
+            check_scheduler_address(addr, "--scheduler")
             kw = {"address": addr}
         elif Path(addr).is_file():
+            read_scheduler_file(addr)
             kw = {"scheduler_file": addr}
         else:
             raise ParameterError(f"--scheduler = {addr!r} is neither an address "
@@ -346,6 +407,8 @@ def execute(scenario: Scenario, sample: Sample, *, cache: MemberCache | None = N
             client_s[0] += time.perf_counter() - t
 
     cached = {c for c in range(len(chunks)) if cache is not None and cache.has(c)
+              and cache.intact(c, fields, list(range(c * size, min((c + 1) * size, sample.n))),
+                                  shape, progress)
               and not (retry_failed and cache.has_failures(c))}
     if cached and progress is not None:
         n_cached = sum(min(size, sample.n - c * size) for c in cached)

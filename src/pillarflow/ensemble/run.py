@@ -146,6 +146,7 @@ def run_ensemble(
     space = build_space(vary, posterior)
     check_names(scen, space.names)
     method = Sampling.parse(sampling)
+    check_size(scen, space, members, sensitivity=sensitivity, workers=workers)
     design = "saltelli" if sensitivity else "plain"
     if sensitivity:
         from .sensitivity import saltelli_sample
@@ -193,6 +194,45 @@ def run_ensemble(
         if cache is not None:
             cache.close()
     return result
+
+
+BYTES_PER_MEMBER = 600.0
+"""Memory of one member [bytes], an estimate (not measured): its uniform and input rows
+(Python floats in the chunks, NumPy rows in the sample), its reduced scalars and its row
+of ``members.csv``."""
+
+MAX_ENSEMBLE_S = 86_400.0
+"""Longest ensemble run accepted [s]: one day at the scenario's estimated member cost."""
+
+
+def check_size(scen: Scenario, space: Any, members: Any, *, sensitivity: bool,
+               workers: int | None) -> int:
+    """Refuse an ensemble whose members would not fit in memory or not finish in a day.
+
+    The count is N, or N (k + 2) with Saltelli's design of k inputs; memory
+    :data:`BYTES_PER_MEMBER` + 16 B per input per member; time the scenario's
+    ``member_cost_s`` per member over the workers (one per core by default).
+
+    Raises
+    ------
+    RequestTooLargeError
+        With the estimate.
+    """
+    from .._validate import check_memory, check_work
+    from .distributions import check_members
+    from .execute import available_cores
+
+    n = check_members(members)
+    total = n * (space.dim + 2) if sensitivity else n
+    per = BYTES_PER_MEMBER + 16.0 * max(1, len(space.names))
+    check_memory(f"an ensemble of {total:.3g} members", total * per,
+                 hint="give fewer --members")
+    n_workers = max(1, workers if workers else available_cores())
+    cost = float(getattr(scen, "member_cost_s", 1.0))
+    check_work(f"an ensemble of {total:.3g} members at ~{cost:.2g} s each on {n_workers} "
+               "workers", total * cost / n_workers, MAX_ENSEMBLE_S, "s",
+               hint="give fewer --members (or more workers)")
+    return total
 
 
 def _result(scen: Scenario, run: EnsembleRun, method: Sampling, seed: int) -> EnsembleResult:

@@ -59,6 +59,25 @@ def _loaded(case: Any) -> tuple[Any, Any]:
     return _LOADED[key]
 
 
+def input_digests(case: Any) -> dict[str, str]:
+    """SHA-256 of each file the case reads, by its key."""
+    import hashlib
+
+    from ..terrain.pipeline import case_input_paths
+
+    out = {}
+    for flag, path in case_input_paths(case):
+        h = hashlib.sha256()
+        try:
+            with open(path, "rb") as fh:
+                for block in iter(lambda: fh.read(2**20), b""):
+                    h.update(block)
+        except OSError:
+            continue
+        out[flag.lstrip("-")] = h.hexdigest()
+    return out
+
+
 @dataclass(frozen=True)
 class TerrainScenario:
     """A terrain case file run once per member (see the module docstring)."""
@@ -112,7 +131,10 @@ class TerrainScenario:
                 "path_xy": (track.x_m, track.y_m)}
 
     def describe(self) -> dict[str, Any]:
-        return {"scenario": self.name, "case_toml": self.case.to_toml()}
+        """The case and the SHA-256 of every file it reads: a resume after an input raster
+        changed is another ensemble (its cache is not mixed in)."""
+        return {"scenario": self.name, "case_toml": self.case.to_toml(),
+                "input_sha256": input_digests(self.case)}
 
     def member_case(self, inputs: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
         """The case of a member (its numbers and friction applied) and the changes the

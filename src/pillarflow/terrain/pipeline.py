@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import IO, Any
 
-from .._fs import DirectoryLock, atomic_write_text
+from .._fs import RUN_KIND_FILE, DirectoryLock, atomic_write_text
 from ..errors import OutputError, PillarflowWarning
 from .case import CaseInputs, TerrainCase
 
@@ -43,17 +43,55 @@ def load_checked(case: TerrainCase) -> tuple[CaseInputs, list[str]]:
     return inputs, notes
 
 
-def check_out_dir(out: Path, *, force: bool, resume: bool) -> None:
+RUN_KIND = "simulate terrain"
+"""The run-kind marker of a terrain run's folder (:func:`pillarflow._fs.run_kind_of`)."""
+
+
+def output_names() -> tuple[str, ...]:
+    """Every file a terrain run may write into its folder."""
+    from .maps import FIELDS
+    from .products import RASTER_PRODUCTS
+
+    rasters = tuple(f"{n}{e}" for n in RASTER_PRODUCTS for e in (".asc", ".tif"))
+    maps = tuple(f"map_{n}.png" for n in FIELDS)
+    return (*rasters, "broken_stems.asc", "terrain_run.nc", "front_position.csv",
+            "path.geojson", "summary.json", CASE_FILE, CHECKPOINT_FILE, "report.html", *maps,
+            "front_position.png", "path_profile.png", "mass_budget.png")
+
+
+def case_input_paths(case: TerrainCase) -> list[tuple[str, str]]:
+    """(flag, path) of the files a case reads (its numbers left out)."""
+    from .case import _PATH_KEYS, _is_number
+
+    out = []
+    for k in _PATH_KEYS:
+        v = getattr(case, k)
+        if isinstance(v, str) and not _is_number(v):
+            out.append(("--" + k.replace("_", "-"), v))
+    return out
+
+
+def check_out_dir(out: Path, *, force: bool, resume: bool, kind: str = RUN_KIND,
+                  outputs: tuple[str, ...] | None = None,
+                  inputs: list[tuple[str, str]] = ()) -> None:
     """Refuse an output folder that is a file, not writable, or not empty (without --force).
 
-    With ``resume`` a folder holding a run's ``case.toml`` is accepted as it is.
+    With ``resume`` a folder holding a run's ``case.toml`` is accepted as it is. With
+    ``--force`` too, never: a symbolic link, a folder of another kind of run, an output
+    name taken by a directory or a link, an input among the outputs
+    (:func:`pillarflow._fs.check_run_directory`).
     """
+    from .._fs import check_run_directory
+
     out = Path(out)
+    check_run_directory(out, kind, outputs=output_names() if outputs is None else outputs,
+                        inputs=inputs)
     shown = f"--out = {str(out)!r}"
     if out.exists() and not out.is_dir():
         raise OutputError(f"{shown} exists and is not a directory")
     if out.is_dir():
-        entries = [p for p in out.iterdir() if p.name != DirectoryLock.NAME]
+        entries = [p for p in out.iterdir() if p.name not in (DirectoryLock.NAME,
+                                                               RUN_KIND_FILE)]
         if entries and not (force or resume):
             raise OutputError(f"{shown} exists and is not empty; pass --force to write into "
                               "it (files of the same names are replaced) or --resume")
@@ -241,10 +279,11 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
         case = with_solver_defaults(case)
     track = (read_path_line(case.path_line) if case.path_line else
              thalweg(inputs.elevation_m, inputs.grid, inputs.release_thickness_m))
-    check_out_dir(out, force=force, resume=resume)
+    check_out_dir(out, force=force, resume=resume, inputs=case_input_paths(case))
     ckpt = out / CHECKPOINT_FILE
     if resume and not ckpt.exists() and not force and out.is_dir():
-        done = [p.name for p in out.iterdir() if p.name not in (CASE_FILE, DirectoryLock.NAME)]
+        done = [p.name for p in out.iterdir() if p.name not in (CASE_FILE, DirectoryLock.NAME,
+                                                                RUN_KIND_FILE)]
         if done:
             raise OutputError(f"--resume: {str(out)!r} holds no checkpoint (the run finished, "
                               "or never got to its first one); pass --force to run it again "
@@ -252,6 +291,9 @@ def run_case(case: TerrainCase, out: str | Path, *, force: bool = False, resume:
     out.mkdir(parents=True, exist_ok=True)
     lock = DirectoryLock(out).acquire()
     try:
+        from .._fs import mark_run_directory
+
+        mark_run_directory(out, RUN_KIND)
         case_toml = case.to_toml()
         atomic_write_text(out / CASE_FILE, case_toml)
         result = (solver or solve)(case, inputs, progress=progress, checkpoint_path=ckpt,
