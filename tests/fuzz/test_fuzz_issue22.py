@@ -53,3 +53,27 @@ def test_dem_calibrate_refuses_bad_normalised_forces(tmp_path, bad):
     o = run_cli(["dem", "calibrate", "--runs", *dirs, "--json"])
     check_outcome(o, expect="refused")
     assert "F_pillar_normalised" in o.err
+
+
+@pytest.mark.parametrize("extra", [["--jobs", "0"], ["--n-boot", "100000000"], ["--seed", "-1"]])
+def test_reproduce_refusals_are_one_line(tmp_path, extra):
+    o = run_cli(["reproduce", "--quick", "--out", str(tmp_path / "r"), *extra])
+    check_outcome(o, expect="refused")
+    assert len(o.err.strip().splitlines()) == 1, o.err
+
+
+def test_reproduce_never_writes_through_a_link_or_into_another_run(tmp_path):
+    target = tmp_path / "target"
+    target.mkdir()
+    (target / "mine.txt").write_text("mine")
+    (tmp_path / "link").symlink_to(target)
+    o = run_cli(["reproduce", "--quick", "--out", str(tmp_path / "link"), "--force"])
+    check_outcome(o, expect="refused")
+    assert "symbolic link" in o.err and len(o.err.strip().splitlines()) == 1
+    ens = tmp_path / "ens"
+    (ens / "members").mkdir(parents=True)
+    (ens / "manifest.json").write_text("{}")
+    o = run_cli(["reproduce", "--quick", "--out", str(ens), "--force"])
+    check_outcome(o, expect="refused")
+    assert "pillarflow ensemble" in o.err
+    assert sorted(p.name for p in ens.iterdir()) == ["manifest.json", "members"]

@@ -37,13 +37,36 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+class _Headed:
+    """A text stream that prints a header line before the first thing written to it, so
+    that a refusal before any progress stays one line."""
+
+    def __init__(self, stream, header: str) -> None:
+        self._stream = stream
+        self._header: str | None = header
+
+    def write(self, text: str) -> int:
+        if self._header is not None and text:
+            self._stream.write(self._header + "\n")
+            self._header = None
+        return self._stream.write(text)
+
+    def flush(self) -> None:
+        self._stream.flush()
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
 def run(args: argparse.Namespace) -> int:
-    print(f"pillarflow reproduce: {'quick' if args.quick else 'full'} campaign into "
-          f"{args.out} (progress below, on stderr)", file=sys.stderr, flush=True)
+    from .._fs import check_run_directory
     from ..reproduce.run import reproduce
 
+    check_run_directory(args.out, "reproduce")
+    progress = _Headed(sys.stderr, f"pillarflow reproduce: {'quick' if args.quick else 'full'} "
+                       f"campaign into {args.out} (progress below, on stderr)")
     doc = reproduce(args.out, quick=args.quick, jobs=args.jobs, force=args.force,
-                    n_boot=args.n_boot, seed=args.seed, progress=sys.stderr)
+                    n_boot=args.n_boot, seed=args.seed, progress=progress)
     if args.json:
         print_json(doc)
     else:
