@@ -41,7 +41,8 @@ _CASE_FLAGS = ("dem", "dem_nodata", "dem_nodata_outside", "release", "release_th
                "mu_raster", "xi_raster", "flow_density_kg_m3", "t_end_s", "ke_stop_fraction",
                "breakage_modulus_of_rupture_pa", "detrainment_k_pa", "resample", "path_line",
                "path_half_width_m",
-               "pressure_threshold_kPa", "snapshot_every_s", "order")
+               "pressure_threshold_kPa", "snapshot_every_s", "order", "curvature",
+               "earth_pressure_coefficient")
 
 
 def friction_laws() -> dict[str, tuple[tuple[str, str], ...]]:
@@ -158,6 +159,13 @@ def add_terrain_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentPars
                    help="order of the finite-volume scheme: 1 (HLL, forward Euler; the "
                    "default) or 2 (MUSCL minmod + Heun, about 3x the cost, less numerical "
                    "diffusion: docs/terrain_avaframe.md)")
+    r.add_argument("--curvature", choices=("full", "none"), default=None,
+                   help="normal stress of the bed: full (the default; hydrostatic plus the "
+                   "centripetal part, in the bed reaction and the friction) or none "
+                   "(hydrostatic only, as codes without curvature): docs/terrain.md")
+    r.add_argument("--earth-pressure-coefficient", type=float, default=None, metavar="K",
+                   help="K of the depth-averaged pressure K ½ ρ g cosθ h², 0 <= K <= 10 "
+                   "(default 1; some codes use 0: no pressure gradient)")
     r.add_argument("--ke-stop-fraction", type=float, default=None,
                    help="stop when the kinetic energy falls below this fraction of its peak "
                    "(default 0.01)")

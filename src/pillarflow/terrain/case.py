@@ -107,6 +107,8 @@ class TerrainCase:
     h_dry_m: float | None = None
     arrival_thickness_m: float | None = None
     g_m_s2: float | None = None
+    curvature: str = "full"
+    earth_pressure_coefficient: float = 1.0
 
     # ------------------------------------------------------------- validation
     def check(self) -> TerrainCase:
@@ -130,6 +132,13 @@ class TerrainCase:
                     f"over t_end_s = {self.t_end_s!r}; at most {MAX_SNAPSHOTS:g} (each is a "
                     "raster kept in memory): valid range: snapshot_every_s >= "
                     f"{self.t_end_s / MAX_SNAPSHOTS:g}")
+        if self.curvature not in ("full", "none"):
+            raise ParameterError(f"curvature = {self.curvature!r}; valid choices: full, none")
+        if not (math.isfinite(self.earth_pressure_coefficient)
+                and 0.0 <= self.earth_pressure_coefficient <= 10.0):
+            raise ParameterError(f"earth_pressure_coefficient = "
+                                 f"{self.earth_pressure_coefficient!r} is out of range; "
+                                 "valid range: 0 <= earth_pressure_coefficient <= 10")
         _positive("flow_density_kg_m3", self.flow_density_kg_m3)
         _positive("t_end_s", self.t_end_s)
         if not 0 <= self.ke_stop_fraction < 1:
@@ -369,7 +378,7 @@ BOOL_KEYS = ("dem_nodata_outside", "demo")
 """Case keys that are booleans (``true``/``false`` in TOML; text is refused)."""
 
 TEXT_KEYS = ("dem", "release", "forest_mask", "forest_drag", "friction", "mu_raster",
-             "xi_raster", "resample", "path_line")
+             "xi_raster", "resample", "path_line", "curvature")
 """Case keys that are text (paths and names; a number is refused)."""
 
 SPEC_KEYS = ("forest_nd_per_m", "forest_stems_per_ha", "forest_stems_per_m2",

@@ -149,7 +149,8 @@ def make_friction_law(name: str, params: dict[str, float]) -> Any:
     return make_friction(name, PAPER, **{mapping[k]: v for k, v in params.items()})
 
 
-SOLVER_KEYS = ("cfl", "order", "h_dry_m", "arrival_thickness_m", "g_m_s2")
+SOLVER_KEYS = ("cfl", "order", "h_dry_m", "arrival_thickness_m", "g_m_s2", "curvature",
+               "earth_pressure_coefficient")
 """Numerical parameters of :func:`run_terrain` a case records (None: the solver's default)."""
 
 

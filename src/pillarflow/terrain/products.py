@@ -297,6 +297,55 @@ def forest_braking(result: Any, forest: Any, grid: Grid) -> dict[str, float | No
     return doc
 
 
+ENERGY_BOUND_MIN_THICKNESS_M = 0.1
+"""Cells whose peak thickness exceeds this count for ``energy_bound_ratio_max``."""
+
+
+def energy_checks(result: Any) -> dict[str, Any]:
+    """The energy invariants of a run (issue #19), for the summary.
+
+    ``energy_bound_ratio_max``: the largest peak speed over its cell's frictionless free-fall
+    bound √(2 g (z_top − z)), z_top the highest released surface (bed plus release
+    thickness, vertically), over the cells whose peak thickness exceeds
+    :data:`ENERGY_BOUND_MIN_THICKNESS_M` and that lie below z_top (the bound is 0 above);
+    ``energy_bound_cells_above``: how many of those cells exceed their bound;
+    ``energy_total_J``: kinetic plus potential energy (ρ of the run, default 200 kg/m³) at
+    the start and the end (``pillarflow.terrain.solver.total_energy_J``). A ratio above 1
+    is reported in ``warnings``: a depth-averaged flow may pass the bound only near the top
+    of its release (a dam-break front carries the pressure energy of the pile, up to
+    2√(g h) against √(2 g h)); far below it is numerical energy.
+    """
+    import warnings
+
+    from ..errors import PillarflowWarning
+
+    par = getattr(result, "parameters", {}) or {}
+    e = par.get("energy_total_J")
+    doc: dict[str, Any] = {
+        "energy_total_J": ({"start": float(e[0]), "end": float(e[1])} if e else None)}
+    z_top = par.get("release_top_elevation_m")
+    if z_top is None:
+        doc.update(energy_bound_ratio_max=None, energy_bound_cells_above=None)
+        return doc
+    g = float(par.get("g_m_s2", 9.81))
+    z = np.asarray(result.elevation_m, float)
+    below = z < z_top
+    m = (np.asarray(result.peak_thickness_m) > ENERGY_BOUND_MIN_THICKNESS_M) & below
+    bound = np.sqrt(2.0 * g * np.where(below, z_top - z, 1.0))
+    ratio = np.where(m, np.asarray(result.peak_speed_m_s) / bound, 0.0)
+    r_max = float(ratio.max()) if np.any(m) else 0.0
+    doc["energy_bound_ratio_max"] = r_max
+    doc["energy_bound_cells_above"] = int(np.count_nonzero(ratio > 1.0))
+    if r_max > 1.0:
+        msg = (f"energy_bound_ratio_max = {r_max:.3g}: {doc['energy_bound_cells_above']} "
+               "cells faster than a frictionless fall from the top of the release, "
+               "√(2 g (z_top − z)) (near the release a dam-break front may be; far below it "
+               "is numerical: check the peak-speed map there)")
+        doc["warnings"] = [msg]
+        warnings.warn(msg, PillarflowWarning, stacklevel=2)
+    return doc
+
+
 def summary(result: Any, grid: Grid, path: Path2D, forest: Any = None, *,
             threshold_kPa: float = 1.0, half_width_m: float | None = None) -> dict[str, Any]:
     """The numbers of a run (the ``--json`` document), units in the keys."""
@@ -318,6 +367,7 @@ def summary(result: Any, grid: Grid, path: Path2D, forest: Any = None, *,
     doc["cell_updates_per_s"] = float(result.cell_updates_per_s)
     doc["n_steps"] = int(result.n_steps)
     doc["cell_updates"] = int(result.cell_updates)
+    doc.update(energy_checks(result))
     doc["pressure_threshold_kPa"] = float(threshold_kPa)
     doc["path_source"] = path.source
     doc["path_length_m"] = path.length_m
