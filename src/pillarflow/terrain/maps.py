@@ -289,6 +289,9 @@ def profile_figure(result: Any, grid: Grid, path: Any, threshold_kPa: float,
     ax.plot(s_path, z, color="0.3", label="terrain")
     ax.set_xlabel("distance along the path s (m)")
     ax.set_ylabel("elevation (m)")
+    if runout_m is not None:
+        ax.axvline(runout_m, color="#d32f2f", ls="--", lw=0.8,
+                   label=f"runout ({threshold_kPa:g} kPa)")
     if wet.any():
         x, y = np.meshgrid(grid.x_centres_m(), grid.y_centres_m())
         s_cell, _ = path.project(x[wet], y[wet])
@@ -304,12 +307,10 @@ def profile_figure(result: Any, grid: Grid, path: Any, threshold_kPa: float,
         ax2.plot(mid, h_max * 10, color="#1565c0", ls="--", label="max peak thickness × 10 (m)")
         ax2.axhline(threshold_kPa, color="#c62828", lw=0.6, ls=":",
                     label=f"threshold {threshold_kPa:g} kPa")
-        ax2.set_ylabel("kPa / (10 × m)")
+        ax2.set_ylabel("peak pressure (kPa); thickness × 10 (m)")
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
         ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper right")
-    if runout_m is not None:
-        ax.axvline(runout_m, color="#d32f2f", ls="--", lw=0.8, label="runout")
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig
