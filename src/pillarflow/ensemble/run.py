@@ -263,10 +263,13 @@ def _write(out: Path, scen: Scenario, space: InputSpace, run: EnsembleRun,
             for lab, thr in acc.thresholds:
                 p, s = acc.probability(lab), acc.standard_error(lab)
                 for suffix in (".tif", ".asc"):
-                    path = o.write_raster(out / f"probability_{lab}{suffix}", p, grid)
+                    path = o.write_raster(out / f"probability_{lab}{suffix}", p, grid,
+                                          description=f"P({fname} > {thr:g})", units="1")
                     if path.exists():
                         files[path.name] = str(path)
-                path = o.write_raster(out / f"probability_{lab}_se.tif", s, grid)
+                path = o.write_raster(out / f"probability_{lab}_se.tif", s, grid,
+                                      description="Monte-Carlo standard error of "
+                                      f"P({fname} > {thr:g})", units="1")
                 files[path.name] = str(path)
                 maps[f"probability_{lab}"] = (p, {"long_name": f"P({fname} > {thr:g})",
                                                   "units": "1", "threshold": f"{thr:g}"})
@@ -287,7 +290,9 @@ def _write(out: Path, scen: Scenario, space: InputSpace, run: EnsembleRun,
         files[path.name] = str(path)
         path = o.probability_figure(out / "probability_maps.png",
                                     {lab: acc.probability(lab) for acc in red.fields.values()
-                                     for lab, _ in acc.thresholds}, grid)
+                                     for lab, _ in acc.thresholds}, grid,
+                                    background=(scen.map_background()
+                                                if hasattr(scen, "map_background") else None))
         files[path.name] = str(path)
     for k, v in red.values.items():
         if np.isfinite(np.asarray(v, float)).any():
