@@ -77,3 +77,11 @@ def test_reproduce_never_writes_through_a_link_or_into_another_run(tmp_path):
     check_outcome(o, expect="refused")
     assert "pillarflow ensemble" in o.err
     assert sorted(p.name for p in ens.iterdir()) == ["manifest.json", "members"]
+
+
+@pytest.mark.parametrize("std", ["1e308", "11", "-1"])
+def test_fit_flow_angle_std_out_of_range_is_one_line(data_dir, std):
+    o = run_cli(["fit", "flow", str(data_dir / "flow.csv"), "--theta1-std-deg", std,
+                 "--n-boot", "0"])
+    check_outcome(o, expect="refused")
+    assert "theta1_std_deg" in o.err

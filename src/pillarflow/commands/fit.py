@@ -147,6 +147,11 @@ def run_flow(args: argparse.Namespace) -> int:
     return 0
 
 
+MAX_ANGLE_STD_DEG = 10.0
+"""Largest standard error of a friction angle [deg]: wider leaves no steady window
+θ1 < θ < θ2 in the draws (θ2 − θ1 is 14.4° in the paper)."""
+
+
 def _stopping_fit(args: argparse.Namespace, flags: tuple[str, ...]):
     """The stopping fit of ``--stopping`` (None without it); refuses conflicting flags."""
     from ..errors import ParameterError
@@ -169,6 +174,11 @@ def _flow_angles(args: argparse.Namespace):
                                 "--theta2-std-deg"))
     if stop is not None:
         return stop.params.replace(i0=args.i0), FrictionAngles.from_stopping_fit(stop)
+    from .._validate import check_range
+
+    for name in ("theta1_std_deg", "theta2_std_deg"):  # 1e308 overflowed inside the fit
+        check_range(name, getattr(args, name), 0.0, MAX_ANGLE_STD_DEG, low_inclusive=True,
+                    high_inclusive=True)
     params = PAPER.replace(theta1_deg=args.theta1_deg, theta2_deg=args.theta2_deg,
                            i0=args.i0)
     angles = FrictionAngles.from_std(params.friction.theta1_deg, params.friction.theta2_deg,
