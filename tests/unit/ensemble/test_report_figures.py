@@ -121,3 +121,17 @@ def test_probability_maps_on_the_terrain_plain_axes():
     fig.canvas.draw()
     a = fig.axes[0]
     assert a.xaxis.get_offset_text().get_text() == "" and a.get_xlabel() == "x (m)"
+
+
+def test_probability_geotiff_carries_description_and_unit(tmp_path):
+    rasterio = pytest.importorskip("rasterio")
+    from pillarflow.ensemble.outputs import write_raster
+
+    fg = FieldGrid(nx=4, ny=3, x0_m=0.0, y0_m=30.0, dx_m=10.0, dy_m=-10.0, crs="EPSG:25833")
+    p = write_raster(tmp_path / "p.tif", np.full((3, 4), 0.5), fg,
+                     description="P(peak_pressure_kPa > 1)", units="1")
+    with rasterio.open(p) as src:
+        assert src.descriptions == ("P(peak_pressure_kPa > 1)",)
+        assert src.units == ("1",) and src.tags(1)["units"] == "1"
+    a = write_raster(tmp_path / "p.asc", np.full((3, 4), 0.5), fg, description="x", units="1")
+    assert a.exists()                      # ASCII grids: written, the metadata has no place
