@@ -36,7 +36,9 @@ SUMMARY_ROWS: tuple[tuple[str, str, str], ...] = (
     ("t_stop_s", "simulated time at the stop", "s"),
     ("stop_reason", "why it stopped", ""),
     ("n_steps", "time steps", ""),
-    ("wall_s", "wall-clock time of the time loop", "s"),
+    ("wall_s", "solver wall-clock time (the time loop; compilation excluded)", "s"),
+    ("compile_s", "loading or compiling the numba kernels before the loop (cold cache: "
+     "up to a minute)", "s"),
     ("cell_updates_per_s", "cell updates per second", "1/s"),
 )
 
