@@ -93,8 +93,10 @@ def check_out_dir(out: Path, *, force: bool, resume: bool, kind: str = RUN_KIND,
         entries = [p for p in out.iterdir() if p.name not in (DirectoryLock.NAME,
                                                                RUN_KIND_FILE)]
         if entries and not (force or resume):
+            # --resume is an option of simulate terrain only (design map has none)
+            resume_hint = " or --resume" if kind == RUN_KIND else ""
             raise OutputError(f"{shown} exists and is not empty; pass --force to write into "
-                              "it (files of the same names are replaced) or --resume")
+                              f"it (files of the same names are replaced){resume_hint}")
         target = out
     else:
         target = out.parent if str(out.parent) else Path(".")
