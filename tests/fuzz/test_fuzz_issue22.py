@@ -85,3 +85,19 @@ def test_fit_flow_angle_std_out_of_range_is_one_line(data_dir, std):
                  "--n-boot", "0"])
     check_outcome(o, expect="refused")
     assert "theta1_std_deg" in o.err
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--cells", "100000"], "cells = 100000"),
+    (["--h-over-d", "1e6"], "h_over_d"),
+    (["--h-over-d", "200", "--cells", "40"], "needs"),
+    (["--max-steps", "10"], "max_steps = 10"),
+    (["--max-steps", "0"], "max_steps = 0"),
+])
+def test_dem_run_sizes_refused_before_the_cell_is_built(tmp_path, extra, needle):
+    base = ["dem", "run", "--theta-deg", "30", "--h-over-d", "10", "--chi-per-cm2", "0.51",
+            "--out", str(tmp_path / "run")]
+    o = run_cli([*base, *extra], timeout_s=60)
+    check_outcome(o, expect="refused")
+    assert needle in o.err.splitlines()[-1], o.err
+    assert not (tmp_path / "run").exists()

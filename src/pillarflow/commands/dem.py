@@ -216,10 +216,61 @@ def _campaign_points(args: argparse.Namespace) -> list[tuple]:
     return [(planned, _cell(_campaign_args(planned, args))) for planned in DEFAULT_CAMPAIGN]
 
 
+MAX_CELLS = 64
+"""Most lattice cells per side of one run (the campaign uses 1-2)."""
+
+BYTES_PER_GRAIN = 2048.0
+"""Memory of one grain in LAMMPS and the sampling arrays [bytes], an estimate."""
+
+MAX_RUN_S = 86_400.0
+"""Longest DEM run accepted [s]: a day at the fastest throughput measured."""
+
+
+def estimated_grains(args: argparse.Namespace) -> float:
+    """Free grains of the cell: side² × h × φ / (π d³ / 6), side = cells × lattice spacing
+    1/√χ (or the bare cell's side), φ ≈ 0.6 (a flowing layer of spheres)."""
+    import math
+
+    d = args.grain_diameter_m
+    chi_m2 = args.chi_per_cm2 * 1e4
+    spacing = 1.0 / math.sqrt(chi_m2) if chi_m2 > 0 else args.bare_cell_d * d
+    side = args.cells * spacing
+    return side * side * args.h_over_d * d * 0.6 / (math.pi * d**3 / 6.0)
+
+
+def check_run_size(args: argparse.Namespace) -> None:
+    """Refuse a ``dem run`` that would not fit in memory or not finish in a day (before the
+    cell is built: ``--cells 100000`` and ``--h-over-d 1e6`` grew to 21-24 GB)."""
+    from .._validate import check_memory, check_range, check_work
+    from ..dem.calibrate import MEASURED_ATOM_STEPS_PER_S, TYPICAL_STEPS
+
+    check_range("h_over_d", args.h_over_d, 0.0, 1000.0, high_inclusive=True)
+    check_range("chi_per_cm2", args.chi_per_cm2, 0.0, 1e4, low_inclusive=True)
+    check_range("theta_deg", args.theta_deg, 0.0, 90.0)
+    check_range("grain_diameter_m", args.grain_diameter_m, 0.0, 1.0, high_inclusive=True)
+    check_range("bare_cell_d", args.bare_cell_d, 0.0, 1e4, high_inclusive=True)
+    if not 1 <= args.cells <= MAX_CELLS:
+        raise ParameterError(f"cells = {args.cells!r} is out of range; valid range: 1 <= "
+                             f"cells <= {MAX_CELLS}")
+    n = estimated_grains(args)
+    check_memory(f"a DEM cell of ~{n:.3g} grains", n * BYTES_PER_GRAIN,
+                 hint="fewer --cells or a smaller --h-over-d")
+    fastest = max(v[2] for v in MEASURED_ATOM_STEPS_PER_S.values())
+    steps = min(int(args.max_steps), TYPICAL_STEPS)
+    check_work(f"a DEM run of ~{n:.3g} grains x {steps:.3g} steps at {fastest:.3g} "
+               "atom-steps/s", n * steps / fastest, MAX_RUN_S, "s",
+               hint="fewer --cells, a smaller --h-over-d or a lower --max-steps")
+
+
 def run(args: argparse.Namespace) -> int:
     from ..dem import launch
 
+    check_run_size(args)
     cfg, control, units = launch.cell_point(**_cell(args))
+    if args.max_steps < 2 * control.chunk_steps:
+        raise ParameterError(f"max_steps = {args.max_steps!r} is out of range; valid range: "
+                             f"max_steps >= {2 * control.chunk_steps} (a chunk to settle and "
+                             "one to measure)")
     out = args.out or launch.default_run_dir(
         theta_deg=args.theta_deg, h_over_d=args.h_over_d, chi_per_cm2=args.chi_per_cm2,
         arrangement=args.arrangement, seed=args.seed)
