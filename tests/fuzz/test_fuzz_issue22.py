@@ -101,3 +101,29 @@ def test_dem_run_sizes_refused_before_the_cell_is_built(tmp_path, extra, needle)
     check_outcome(o, expect="refused")
     assert needle in o.err.splitlines()[-1], o.err
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("meta", ["nan", "inf", "-inf", "NaN"])
+def test_process_refuses_non_finite_metadata(tmp_path, data_dir, meta):
+    text = (data_dir / "r0.csv").read_text()
+    lines = text.splitlines()
+    i = next(k for k, ln in enumerate(lines) if ln.startswith("# theta_deg"))
+    lines[i] = f"# theta_deg = {meta}"
+    p = tmp_path / "r.csv"
+    p.write_text("\n".join(lines) + "\n")
+    o = run_cli(["process", str(p), "--json"])
+    check_outcome(o, expect="refused")
+    assert "theta_deg" in o.err.splitlines()[-1]
+
+
+def test_process_and_posterior_refuse_a_fifo(tmp_path):
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    o = run_cli(["process", str(fifo)], timeout_s=20)
+    check_outcome(o, expect="refused")
+    assert "FIFO" in o.err
+    o = run_cli(["ensemble", "--scenario", "steady", "--members", "2", "--seed", "1",
+                 "--workers", "0", "--posterior", str(fifo), "--out", str(tmp_path / "o")],
+                timeout_s=20)
+    check_outcome(o, expect="refused")
+    assert "FIFO" in o.err

@@ -309,7 +309,12 @@ def read_scale_record(path: str | Path) -> ScaleRecord:
                         f"{src}:{lineno}: metadata {key!r} given twice with different "
                         f"values ({metadata[key]!r} and {value!r})"
                     )
-                metadata[key] = _parse_meta_value(value, key)
+                parsed = _parse_meta_value(value, key)
+                if isinstance(parsed, float) and not math.isfinite(parsed):
+                    raise DataFormatError(f"{src}:{lineno}: metadata {key} = {value.strip()} "
+                                          "is not a finite number; give its value or leave "
+                                          "the line out")
+                metadata[key] = parsed
             continue
         if header is None:
             delimiter = next((d for d in (",", ";", "\t") if d in line), ",")
