@@ -148,10 +148,42 @@ def execute(cfg: Any, control: Any, units: Any, out: Path, *, nprocs: int, resum
         raise PillarflowError("--np > 1 needs mpiexec (pip install pillarflow[dem])")
     cmd = [mpiexec, "-np", str(nprocs), sys.executable, "-m", "pillarflow.dem.worker",
            str(out)]
-    proc = subprocess.run(cmd, stdout=sys.stderr, env=dict(os.environ))
-    if proc.returncode != 0:
-        raise PillarflowError(f"the MPI run failed (exit {proc.returncode}): {' '.join(cmd)}")
+    returncode = run_child(cmd, stdout=sys.stderr, env=dict(os.environ))
+    if returncode != 0:
+        raise PillarflowError(f"the MPI run failed (exit {returncode}): {' '.join(cmd)}")
     return json.loads((out / "result.json").read_text())
+
+
+def run_child(cmd: Sequence[str], *, grace_s: float = 10.0, **popen_kw: Any) -> int:
+    """Run ``cmd`` to its end and return its exit status; on Ctrl-C stop it and reap it.
+
+    ``subprocess.run`` waits a quarter of a second for a child after a KeyboardInterrupt
+    and then leaves it running (``ResourceWarning: subprocess ... is still running``, and
+    ``mpiexec`` with its ranks outliving the command). Here the child gets SIGTERM
+    (``mpiexec`` passes it to its ranks, which also had the terminal's SIGINT), ``grace_s``
+    to end, then SIGKILL; it is waited for in every case, also on a second Ctrl-C.
+    """
+    proc = subprocess.Popen(list(cmd), **popen_kw)
+    try:
+        return proc.wait()
+    except BaseException:
+        try:
+            if proc.poll() is None:
+                proc.terminate()
+                try:
+                    proc.wait(timeout=grace_s)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+        except KeyboardInterrupt:  # a second Ctrl-C: no more grace
+            proc.kill()
+        finally:
+            while True:
+                try:
+                    proc.wait()
+                    break
+                except KeyboardInterrupt:
+                    proc.kill()
+        raise
 
 
 def resume_hint(out: Path, argv: Sequence[str]) -> str:
