@@ -435,3 +435,43 @@ def test_design_map_refusals_before_work(tmp_path, capsys):
                  "--tree-diameter-m", "0.3", "--target-ratio", "0.667", "--h-m", "1",
                  "--out", str(out), "--force", "--no-maps"]) == 2
     assert "a file the run writes" in capsys.readouterr().err and dem.read_bytes() == before
+
+
+def _ascii(path, header, values="1 2 3 4"):
+    path.write_text(header + values + "\n")
+    return str(path)
+
+
+@pytest.mark.parametrize("header, needle", [
+    ("ncols 2\nnrows 2\nxllcorner nan\nyllcorner 0\ncellsize 10\n", "xllcorner = nan"),
+    ("ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 10\ncellsize 20\n", "twice"),
+    ("ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\n", "lacks 'cellsize' or 'dx'"),
+    ("ncols 2\nnrows 2\nxllcorner 0\nyllcorner inf\ncellsize 10\n", "yllcorner = inf"),
+])
+def test_esri_headers_refused_naming_the_cause(tmp_path, capsys, header, needle):
+    f = _grid_files(tmp_path)
+    bad = _ascii(tmp_path / "bad.asc", header)
+    assert main(["simulate", "terrain", "--dem", bad, "--release", f["rel"], "--out",
+                 str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_two_band_geotiff_and_directory_and_fifo_dem_refused(tmp_path, capsys):
+    rasterio = pytest.importorskip("rasterio")
+    from rasterio.transform import from_origin
+
+    f = _grid_files(tmp_path)
+    tif = tmp_path / "two.tif"
+    with rasterio.open(tif, "w", driver="GTiff", height=12, width=16, count=2,
+                       dtype="float64", transform=from_origin(0, 120, 10, 10)) as dst:
+        dst.write(np.ones((2, 12, 16)))
+    d = tmp_path / "adir.asc"
+    d.mkdir()
+    fifo = tmp_path / "pipe.asc"
+    os.mkfifo(fifo)
+    for path, needle in ((tif, "2 bands"), (d, "a directory"), (fifo, "FIFO")):
+        assert main(["simulate", "terrain", "--dem", str(path), "--release", f["rel"],
+                     "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert needle in err and len(err.strip().splitlines()) == 1, err

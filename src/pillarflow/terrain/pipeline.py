@@ -190,6 +190,10 @@ def check_case_inputs(case: TerrainCase, inputs: CaseInputs) -> None:
     if inputs.mu is not None and case.friction not in ("voellmy", "coulomb"):
         raise ParameterError(f"--mu-raster goes with --friction voellmy or coulomb (μ = tan "
                              f"δ per cell); got --friction {case.friction}")
+    if inputs.mu is not None and case.friction == "coulomb":
+        warnings.warn("--mu-raster with --friction coulomb: each cell's μ replaces tan "
+                      "delta_deg there (NODATA cells keep delta_deg)", PillarflowWarning,
+                      stacklevel=2)
 
 
 def solver_arguments(case: TerrainCase, inputs: CaseInputs, *,

@@ -150,9 +150,15 @@ def read_raster(path: str | Path, what: str = "raster") -> Raster:
     DataFormatError
         The file is missing, not a raster, rotated, or its cells are not square.
     """
+    from .._fs import check_regular_input
+
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise DataFormatError(f"{what} = {str(path)!r}: no such file")
+    try:
+        check_regular_input(path, "raster")
+    except DataFormatError as exc:
+        raise DataFormatError(f"{what}: {exc}") from None
     if path.suffix.lower() in ASCII_SUFFIXES:
         return _read_ascii(path, what)
     return _read_rasterio(path, what)
@@ -170,10 +176,29 @@ def _read_ascii(path: Path, what: str) -> Raster:
     for line in lines[:10]:
         parts = line.split()
         if len(parts) == 2 and parts[0].lower() in _ASCII_KEYS:
-            header[parts[0].lower()] = parts[1]
+            key = parts[0].lower()
+            if key in header:
+                raise DataFormatError(f"{what} = {str(path)!r}: the ESRI ASCII header gives "
+                                      f"{key!r} twice (line {n_head + 1})")
+            header[key] = parts[1]
             n_head += 1
         else:
             break
+    needs = (("ncols",), ("nrows",), ("xllcorner", "xllcenter"), ("yllcorner", "yllcenter"),
+             ("cellsize", "dx"))
+    for alternatives in needs:
+        if not any(k in header for k in alternatives):
+            raise DataFormatError(f"{what} = {str(path)!r}: the ESRI ASCII header lacks "
+                                  f"{' or '.join(repr(k) for k in alternatives)} (needs ncols, "
+                                  "nrows, xllcorner|xllcenter, yllcorner|yllcenter, cellsize)")
+    for key, text in header.items():
+        try:
+            v = float(text)
+        except ValueError:
+            continue  # named below, with its parse error
+        if not math.isfinite(v) and key != "nodata_value":
+            raise DataFormatError(f"{what} = {str(path)!r}: the ESRI ASCII header gives "
+                                  f"{key} = {text}; it must be a finite number")
     try:
         ncols = int(header["ncols"])
         nrows = int(header["nrows"])
@@ -235,6 +260,10 @@ def _read_rasterio(path: Path, what: str) -> Raster:
             if not math.isclose(abs(t.a), abs(t.e), rel_tol=1e-9) or t.e >= 0 or t.a <= 0:
                 raise DataFormatError(f"{what} = {str(path)!r}: cells are not square north-up "
                                       f"({t.a:g} x {t.e:g}); regrid the file first")
+            if src.count != 1:
+                raise DataFormatError(f"{what} = {str(path)!r} has {src.count} bands; a "
+                                      "terrain or forest raster has one (extract the band "
+                                      "first, e.g. gdal_translate -b 1)")
             data = src.read(1, masked=True).astype(np.float64)
             values = np.ma.filled(data, np.nan)
             crs = src.crs.to_wkt() if src.crs else None
