@@ -16,7 +16,9 @@ C_d = 3, b = 0.14):
 * ``flow_stop`` — ``fit flow --stopping`` on such a stopping table (law not curved) and a
   flow table with 4 % log-normal noise and its std column;
 * ``flow_het`` — flow table with additive noise σᵢ = √((0.04 Q̃)² + 0.25²) and a std column
-  3 × too large (refused, refitted unweighted), θ1, θ2 at the truth;
+  3 × too large, θ1, θ2 at the truth (``fit flow`` with its defaults);
+* ``flow_het_rel`` — the same with ``--residuals relative`` ((Q̃_m − Q̃)/σ: the additive
+  noise's own scale);
 * ``tiny`` — stopping fit on 2 densities × 6 points, 3 % relative noise, no std column;
 * ``tiny_w`` — the same with a constant std column (the mean σ: right scale, wrong shape);
 * ``scaling`` — Pouliquen's b on 25 points Q̃ = 0.14 X + additive σᵢ as in ``flow_het``
@@ -68,6 +70,37 @@ def _stop_truth(chis, curved):
     return per, law, glob, tan1
 
 
+def _law_pseudo_truth(res, chis, tan1):
+    """What the linear law estimates when θ1(χ) is curved: the same (G)LS line, with the
+    seed's own weights, through the true tan θ1 (the truth of a misspecified fit)."""
+    law = res.linear_law
+    x = np.asarray(chis) * X_OF_CHI
+    design = np.column_stack([np.ones_like(x), x])
+    if law.covariance_method in ("weighted", "rescaled"):
+        th1 = np.array([res.per_density.value(n) for n in res.per_density.free_names[2:]])
+        jac = np.radians(1.0) / np.cos(np.radians(th1)) ** 2
+        w = np.linalg.inv(res.per_density.covariance[2:, 2:] * np.outer(jac, jac))
+    else:
+        w = np.eye(x.size)
+    a, b = np.linalg.solve(design.T @ w @ design, design.T @ w @ tan1)
+    return {"tan_theta1_0": float(a), "alpha": float(b)}
+
+
+_GLOBAL = {}
+
+
+def _global_pseudo_truth(row, chis, n_per, tan1):
+    """The global α fit on noise-free data (its truth when θ1(χ) is curved)."""
+    if row not in _GLOBAL:
+        from pillarflow.fitting import fit_hstop_alpha, synthetic_stopping
+        clean = synthetic_stopping(chi_per_cm2=chis, n_per_density=n_per, noise_over_d=0.0,
+                                   with_std=False, tan_theta1=tan1)
+        g = fit_hstop_alpha(clean, n_boot=0)
+        _GLOBAL[row] = {k: g.value(k) for k in ("theta1_0_deg", "alpha", "theta2_deg",
+                                                "lambda")}
+    return _GLOBAL[row]
+
+
 def _record(res, truth, prefix):
     out = {}
     for k, t in truth.items():
@@ -106,9 +139,10 @@ def one_seed(row: str, seed: int, n_boot: int) -> tuple[dict, list[str]]:
         res = fit_hstop(data, n_boot=n_boot, seed=seed)
         rec = _record(res.per_density, per_t, "")
         if res.linear_law is not None:
-            rec.update(_record(res.linear_law, law_t, "law:"))
+            rec.update(_record(res.linear_law, _law_pseudo_truth(res, chis, tan1), "law:"))
         if res.global_alpha is not None:
-            rec.update(_record(res.global_alpha, glob_t, "global:"))
+            rec.update(_record(res.global_alpha, _global_pseudo_truth(row, chis, n_per, tan1),
+                               "global:"))
         return rec, list(res.warnings)
     if row == "flow_stop":
         stop = synthetic_stopping(noise_over_d=0.0, rel_noise=0.03, with_std=False,
@@ -118,9 +152,10 @@ def one_seed(row: str, seed: int, n_boot: int) -> tuple[dict, list[str]]:
         res = fit_flow_sequence(flow, params=sf.params, angles=sf, n_boot=n_boot, seed=seed)
         return (_record(res, {"I0": 0.35, "beta": 1.5, "cd": 3.0}, ""),
                 _warns(res))
-    if row == "flow_het":
+    if row in ("flow_het", "flow_het_rel"):
         flow = synthetic_flow(seed=40_000 + seed, abs_noise=0.25, std_factor=3.0)
-        res = fit_flow_sequence(flow, params=PAPER, n_boot=n_boot, seed=seed)
+        res = fit_flow_sequence(flow, params=PAPER, n_boot=n_boot, seed=seed,
+                                residuals="log" if row == "flow_het" else "relative")
         return (_record(res, {"I0": 0.35, "beta": 1.5, "cd": 3.0}, ""), _warns(res))
     if row == "scaling":
         n = 25
@@ -191,7 +226,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=200)
     ap.add_argument("--n-boot", type=int, default=200)
-    ap.add_argument("--rows", default="stop_rel,flow_stop,flow_het,tiny,tiny_w,scaling")
+    ap.add_argument("--rows", default="stop_rel,flow_stop,flow_het,flow_het_rel,tiny,tiny_w,"
+                    "scaling")
     ap.add_argument("--workers", type=int, default=1)
     a = ap.parse_args(argv)
     print(f"# fit_coverage: seeds 0..{a.seeds - 1}, n_boot {a.n_boot}, command: "

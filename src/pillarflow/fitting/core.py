@@ -251,6 +251,10 @@ def failed_fraction(samples: np.ndarray) -> float:
 MIN_DOF_PER_PARAM = 1.0
 """Smallest (n − p)/p at which given weights are tested (below it: ``unverified``)."""
 
+HC_FEW_DOF_PER_PARAM = 3.0
+"""Below this (n − p)/p the sandwich errors are said to rest on few residuals (HC3 is then
+conservative: on 2 densities × 6 points its σ is ≈ 1.4 × the spread)."""
+
 BP_P_VALUE = 0.01
 """Level of the Koenker–Breusch–Pagan test: constant variance rejected when p < 0.01."""
 
@@ -451,10 +455,11 @@ def assess(jac: np.ndarray, resid: np.ndarray, *, weights: str, what: str,
                          f"(Koenker-Breusch-Pagan p = {bp_p:.2g}, n R2 = {bp_stat:.3g} on "
                          f"{bp_k} regressor(s)); the covariance is the HC3 sandwich and the "
                          "interval a wild bootstrap, which do not assume it")
-        if few:
+        if dof < HC_FEW_DOF_PER_PARAM * p:
             warns.append(f"{what}: {dof} degrees of freedom for {p} parameters (below "
-                         f"{MIN_DOF_PER_PARAM:g} per parameter): the sandwich standard "
-                         "errors rest on very few residuals and are themselves uncertain")
+                         f"{HC_FEW_DOF_PER_PARAM:g} per parameter): the HC3 standard errors "
+                         "rest on few residuals; they are conservative on average but "
+                         "themselves uncertain")
     # leverage: Cook's distance and the one-step leave-one-out change of every parameter
     s2 = redchi2 if np.isfinite(redchi2) and redchi2 > 0 else float("nan")
     with np.errstate(divide="ignore", invalid="ignore"):

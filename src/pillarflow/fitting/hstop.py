@@ -23,6 +23,7 @@ The bounds keep the model finite at the data: θ1 of a density below its smalles
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -206,7 +207,7 @@ def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
                    params: ModelParams = PAPER,
                    theta1_samples_deg: np.ndarray | None = None,
                    theta1_cov_deg2: np.ndarray | None = None, n_boot: int = 1000,
-                   seed: int | None = 0) -> FitResult:
+                   seed: int | None = 0, theta1_cov_estimated: bool = False) -> FitResult:
     """Fit tan θ1(χ) = tan θ1(0) + α χ D d (paper Fig. 2 inset).
 
     Parameters
@@ -226,6 +227,12 @@ def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
     n_boot, seed : int
         Residual bootstrap of the line when no samples are given or the weights are
         refused (closed form, vectorised).
+    theta1_cov_estimated : bool
+        The θ1 covariance was itself estimated from residuals (an HC3 sandwich, not stated
+        σ): it is then not used as GLS weights (a feasible GLS with weights estimated from
+        a few residuals is more variable than its formula says) but propagated through
+        the ordinary least-squares line, C = A Σ Aᵀ with A = (XᵀX)⁻¹Xᵀ
+        (``covariance_method`` ``propagated``); its χ² still tests the line.
 
     The fit is weighted by the θ1 covariance (tan θ1 errors through d tan θ/dθ = 1/cos²θ)
     when it is consistent with the scatter about the line (:mod:`.core`), else unweighted
@@ -302,11 +309,24 @@ def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
     weights = unc.weights
     weighted = weights in ("used", "unverified", "rescaled")
     cov, redchi2 = unc.cov, unc.redchi2
+    if theta1_cov_estimated and unc.method in ("weighted", "rescaled") and sigma_t is not None:
+        design_x = design
+        a_mat = np.linalg.solve(design_x.T @ design_x, design_x.T)
+        p_hat = a_mat @ y
+        cov = a_mat @ sigma_t @ a_mat.T * (1.0 if unc.method == "weighted" else wred)
+        whiten = np.eye(n)
+        resid = design @ p_hat - y
+        unc = dataclasses.replace(unc, method="propagated", cov=cov, diagnostics={
+            **unc.diagnostics, "covariance_method": "propagated"})
     samples = None
-    if unc.method in ("weighted", "rescaled") and theta1_samples_deg is not None:
+    if unc.method in ("weighted", "rescaled", "propagated") and theta1_samples_deg is not None:
         ts = np.tan(np.radians(np.asarray(theta1_samples_deg, dtype=float)))
         ts = ts[np.all(np.isfinite(ts), axis=1)]
         samples = design_fit(whiten, ts)
+    elif n_boot and unc.method == "propagated":
+        rng = np.random.default_rng(seed)
+        ys = y[None, :] + rng.standard_normal((n_boot, n)) @ np.linalg.cholesky(sigma_t).T
+        samples = design_fit(whiten, ys)
     elif n_boot and unc.method != "none":
         rng = np.random.default_rng(seed)
         e = unc.draws(n_boot, rng)
@@ -319,7 +339,7 @@ def fit_linear_law(chi_per_cm2: np.ndarray, theta1_deg: np.ndarray,
     warns += more
     if samples is None and unc.method != "none":
         tq = stats.t.ppf(0.975, dof) if dof > 0 else np.nan
-        if unc.method == "weighted":
+        if unc.method in ("weighted", "propagated"):
             tq = 1.959963984540054
         ests = tuple(Estimate(e.name, e.value, e.std,
                               (e.value - tq * e.std, e.value + tq * e.std), True, e.at_bound)
@@ -426,7 +446,8 @@ def fit_hstop(data: StoppingData, *, params: ModelParams = PAPER, n_boot: int = 
         law = fit_linear_law(np.array(chis), th1, sd, params=per.params,
                              theta1_samples_deg=samples,
                              theta1_cov_deg2=per.covariance[2:, 2:], n_boot=n_boot,
-                             seed=seed)
+                             seed=seed,
+                             theta1_cov_estimated=per.covariance_method != "weighted")
         fitted = law.params
         if global_alpha and len(data) > 4:
             glob = fit_hstop_alpha(data, params=params, start=law.params, n_boot=n_boot,

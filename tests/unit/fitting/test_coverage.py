@@ -10,6 +10,7 @@ The bootstrap intervals are tested the same way in ``test_coverage_bootstrap.py`
 import math
 
 import numpy as np
+import pytest
 
 from pillarflow import PAPER
 from pillarflow.fitting import (
@@ -144,9 +145,11 @@ def test_standard_error_coverage_linear_law_with_correlated_theta1():
         _assert_sigma_matches_scatter(vals[k], sds[k], k, tol=0.1)  # 1000 seeds: sd to 2 %
 
 
-def test_refused_weights_keep_coverage():
-    """Q_tilde_std 30 times too small: the fit refuses the weights (and says so); its σ,
-    now from the scatter, still covers. Accepting them gave σ 30 times too small."""
+def test_misscaled_weights_keep_coverage():
+    """Q_tilde_std 30 times too small but of the right shape (∝ Q̃): the scale test fails,
+    the variance test passes, so the weights are kept as relative weights and the
+    covariance scaled by the reduced χ² (issue 20; said in a warning). Accepting them as
+    stated gave σ 30 times too small."""
     th = np.linspace(25.0, 32.0, 25)
     hd = np.linspace(6.0, 14.0, 25)
     cols = {"chi_per_cm2": np.zeros(25), "theta_deg": th, "h_over_d": hd}
@@ -157,26 +160,30 @@ def test_refused_weights_keep_coverage():
         q = 0.14 * x * np.exp(0.04 * rng.standard_normal(25))
         data = FlowData.from_columns({**cols, "Q_tilde": q, "Q_tilde_std": 0.04 / 30 * q})
         res = fit_scaling(data, n_boot=0)
-        assert res.weights == "refused" and not res.weighted
-        assert any("refused" in w for w in res.warnings)
+        assert res.weights in ("rescaled", "refused")
+        assert any("off in scale" in w or "refused" in w for w in res.warnings)
         hits.append(abs(res.value("b") - 0.14) <= Z95 * res["b"].std)
     assert BAND[0] <= _rate(hits) <= BAND[1], _rate(hits)
 
 
-def test_flow_sequence_weights_refused_on_inconsistent_std(flow_data):
-    """A table whose Q_tilde_std is far below the scatter (reduced χ² ≫ 1, the reproduce
-    table's case): refused with a warning, the estimate is the unweighted one, σ matches."""
+def test_flow_sequence_weights_rescaled_on_misscaled_std(flow_data):
+    """A table whose Q_tilde_std is far below the scatter but ∝ Q̃ (reduced χ² ≫ 1):
+    rescaled with a warning; with log residuals weights ∝ 1/Q̃ do not change the optimum,
+    so the estimate is the unweighted one, and σ (classical, scaled) is that of the
+    scatter: within a factor 2 of the unweighted fit's HC3 σ (one table; accepted as
+    stated, the weights gave σ 10⁴ times smaller)."""
     cols = {"chi_per_cm2": flow_data.chi_per_cm2, "theta_deg": flow_data.theta_deg,
             "h_over_d": flow_data.h_over_d, "Q_tilde": flow_data.Q_tilde}
     tiny = FlowData.from_columns({**cols, "Q_tilde_std": 1e-4 * flow_data.Q_tilde})
     plain = FlowData.from_columns(cols)
     a = fit_flow_sequence(tiny, n_boot=0, params=PAPER)
     b = fit_flow_sequence(plain, n_boot=0, params=PAPER)
-    assert a.weights == "refused" and b.weights == "none"
-    assert sum("inconsistent with the scatter" in w for w in a.warnings) == 2
+    assert a.weights == "rescaled" and b.weights == "none"
+    assert a.covariance_method == "rescaled" and b.covariance_method == "hc3"
+    assert sum("off in scale" in w for w in a.warnings) == 2
     for k in ("I0", "beta", "cd"):
-        assert a.value(k) == b.value(k)
-        assert a[k].std == b[k].std
+        assert a.value(k) == pytest.approx(b.value(k), rel=1e-6)
+        assert 0.5 <= a[k].std / b[k].std <= 2.0, (k, a[k].std, b[k].std)
     # with its own (correct) std the weights are kept
     ok = fit_flow_sequence(flow_data, n_boot=0)
     assert ok.weights == "used"
