@@ -127,3 +127,33 @@ def test_process_and_posterior_refuse_a_fifo(tmp_path):
                 timeout_s=20)
     check_outcome(o, expect="refused")
     assert "FIFO" in o.err
+
+
+def test_run_id_with_a_newline_refused_before_the_run(tmp_path):
+    import time
+
+    t0 = time.perf_counter()
+    o = run_cli(["simulate", "lab", "--theta-deg", "29.5", "--chi-per-cm2", "0.51",
+                 "--run-id", "a\nb", "--out", str(tmp_path / "r.nc")])
+    check_outcome(o, expect="refused")
+    assert "--run-id" in o.err and time.perf_counter() - t0 < 10
+    assert not (tmp_path / "r.nc").exists()
+
+
+def test_fit_hstop_of_one_constant_value_refused(tmp_path):
+    p = tmp_path / "stop.csv"
+    p.write_text("chi_per_cm2,theta_deg,hstop_over_d\n" + "0,25,3\n" * 6)
+    o = run_cli(["fit", "hstop", str(p)])
+    check_outcome(o, expect="refused")
+    assert "same value" in o.err
+
+
+def test_posterior_params_named_twice_names_the_cause(tmp_path):
+    p = tmp_path / "fit.json"
+    p.write_text(json.dumps({"kind": "flow", "param_names": ["beta", "cd"],
+                             "values": [1.4, 2.9], "covariance": [[1e-4, 0], [0, 1e-2]]}))
+    o = run_cli(["ensemble", "--scenario", "steady", "--members", "2", "--seed", "1",
+                 "--workers", "0", "--posterior", str(p), "--posterior-params", "beta,beta",
+                 "--out", str(tmp_path / "o")])
+    check_outcome(o, expect="refused")
+    assert "twice" in o.err and "positive definite" not in o.err

@@ -113,6 +113,15 @@ def run_hstop(args: argparse.Namespace) -> int:
     from ..fitting import fit_hstop, read_stopping_csv
     plot = _plot_target(args)
     data = read_stopping_csv(args.file)
+    import numpy as np
+
+    from ..errors import DataFormatError
+
+    for name in ("theta_deg", "hstop_over_d"):
+        if np.unique(np.asarray(getattr(data, name))).size < 2:
+            raise DataFormatError(f"{args.file}: every {name} is the same value; the stopping "
+                                  "law needs h_stop at two or more slopes (and thicknesses) "
+                                  "to be fitted")
     res = fit_hstop(data, n_boot=args.n_boot, seed=args.seed,
                     global_alpha=not args.no_global_alpha)
     doc = res.to_dict()

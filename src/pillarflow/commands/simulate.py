@@ -103,7 +103,15 @@ def config_from(args: argparse.Namespace) -> LabConfig:
         inflow=inflow, sample_hz=args.sample_hz, run_id=args.run_id)
 
 
+def _check_run_id(run_id: str) -> None:
+    """A run id goes into a metadata line ``# run_id = ...``: one line of printable text."""
+    if not run_id or not run_id.isprintable() or len(run_id) > 200:
+        raise ParameterError(f"--run-id = {run_id!r:.60} must be 1-200 printable characters "
+                             "on one line (it is written into the record's metadata)")
+
+
 def run(args: argparse.Namespace) -> int:
+    _check_run_id(args.run_id)
     cfg = config_from(args)
     noise = ScaleNoise(sigma_kg=args.noise_kg, spike_probability=args.spike_probability,
                        spike_kg=args.spike_kg, seed=args.seed)

@@ -231,6 +231,10 @@ class Posterior:
         """The joint posterior of a subset of the parameters (the normal's marginal: the
         sub-vector of the mean and the sub-block of the covariance, exactly)."""
         names = tuple(names)
+        dup = next((n for n in names if names.count(n) > 1), None)
+        if dup is not None:
+            raise ParameterError(f"--posterior-params names {dup!r} twice; give each "
+                                 f"parameter once (valid: {', '.join(self.names)})")
         bad = [n for n in names if n not in self.names]
         if bad or not names:
             raise ParameterError(f"--posterior-params: {bad[0] if bad else '(none)'!r} is not "
