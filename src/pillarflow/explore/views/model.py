@@ -160,11 +160,12 @@ def build(ctx: Any) -> tuple[str, Any]:
                            name="model_curve")
     src_t = ColumnDataSource({"theta_deg": c["theta_deg"], "Q_tilde": c["Q_tilde_theta"]})
     band_src = ColumnDataSource({"h_over_d": c["h_over_d"], "lo": np.full(N_CURVE, np.nan),
-                                 "hi": np.full(N_CURVE, np.nan)})
+                                 "hi": np.full(N_CURVE, np.nan)}, name="model_band")
     flow = ctx.loaded.flow[0] if ctx.loaded.flow else None
     posterior = ctx.loaded.posterior[0] if ctx.loaded.posterior else None
     data_all = ColumnDataSource({"h_over_d": [], "Q_tilde": []})
     data_near = ColumnDataSource({"h_over_d": [], "Q_tilde": [], "theta_deg": []})
+    data_theta = ColumnDataSource({"h_over_d": [], "Q_tilde": [], "theta_deg": []})
     pt_src = ColumnDataSource({"h_over_d": [10.0], "Q_tilde": [0.0], "U_m_s": [0.0],
                                "Fr": [0.0], "theta_deg": [29.5]})
 
@@ -185,7 +186,8 @@ def build(ctx: Any) -> tuple[str, Any]:
                    legend_label="flow table (all)")
         fq.scatter("h_over_d", "Q_tilde", source=data_near, color="#d62728", size=7,
                    legend_label="flow table (this θ, χ)")
-        ft.scatter("theta_deg", "Q_tilde", source=data_near, color="#d62728", size=7)
+        ft.scatter("theta_deg", "Q_tilde", source=data_theta, color="#d62728", size=7,
+                   legend_label="flow table (this χ, h/d ± 1)")
     fq.line("h_over_d", "Q_tilde", source=src, line_width=2, legend_label="model")
     fu.line("h_over_d", "U_m_s", source=src, line_width=2, color="#2ca02c")
     ff.line("h_over_d", "Fr", source=src, line_width=2, color="#9467bd")
@@ -193,8 +195,11 @@ def build(ctx: Any) -> tuple[str, Any]:
     for f, ycol in ((fq, "Q_tilde"), (fu, "U_m_s"), (ff, "Fr")):
         f.scatter("h_over_d", ycol, source=pt_src, size=9, color="black")
     ft.scatter("theta_deg", "Q_tilde", source=pt_src, size=9, color="black")
-    fq.legend.location = "top_left"
-    fq.legend.label_text_font_size = "8pt"
+    for f in (fq, ft):
+        if f.legend:
+            f.legend.location = "top_right" if f is fq else "top_left"
+            f.legend.label_text_font_size = "8pt"
+            f.legend.background_fill_alpha = 0.6
 
     spans = {}
     boxes = {}
@@ -260,8 +265,11 @@ def build(ctx: Any) -> tuple[str, Any]:
             th = np.asarray(flow.theta_deg)
             ch = np.asarray(flow.chi_per_cm2)
             near = (np.abs(th - v["theta_deg"]) <= 0.25) & (np.abs(ch - v["chi_per_cm2"]) <= 0.02)
-            data_near.data = {"h_over_d": np.asarray(flow.h_over_d)[near],
-                              "Q_tilde": np.asarray(flow.Q_tilde)[near], "theta_deg": th[near]}
+            hd = np.asarray(flow.h_over_d)
+            qt = np.asarray(flow.Q_tilde)
+            data_near.data = {"h_over_d": hd[near], "Q_tilde": qt[near], "theta_deg": th[near]}
+            at_h = (np.abs(ch - v["chi_per_cm2"]) <= 0.02) & (np.abs(hd - v["h_over_d"]) <= 1.0)
+            data_theta.data = {"h_over_d": hd[at_h], "Q_tilde": qt[at_h], "theta_deg": th[at_h]}
         if band_too and posterior is not None:
             lo, hi = band(v, posterior, law=law)
             band_src.data = {"h_over_d": cur["h_over_d"], "lo": lo, "hi": hi}

@@ -97,7 +97,7 @@ def build(ctx: Any) -> tuple[str, Any]:
     frame = image_frame(run0.x_m, run0.y_m)
     ny, nx = run0.shape
     w_px = 560
-    h_px = int(max(220, min(560, w_px * frame["dh"] / frame["dw"] + 60)))
+    h_px = int(max(260, min(600, w_px * frame["dh"] / frame["dw"] + 110)))
 
     def new_map(title: str, fig_name: str) -> Any:
         f = figure(width=w_px, height=h_px, title=title, match_aspect=True,
@@ -136,9 +136,11 @@ def build(ctx: Any) -> tuple[str, Any]:
                   color="red", legend_label="runout")
         f.scatter("x", "y", source=tap_src, marker="circle", size=10, fill_color=None,
                   line_color="cyan", line_width=2)
-        f.legend.location = "top_right"
         f.legend.label_text_font_size = "8pt"
         f.legend.background_fill_alpha = 0.6
+        f.legend.location = "top_left"
+        f.add_layout(f.legend[0], "below")
+        f.legend.orientation = "horizontal"
         f.add_layout(ColorBar(color_mapper=cmap, width=10), "right")
 
     ts_src = ColumnDataSource({"time_s": [], "h_m": [], "speed_m_s": [], "pressure_kPa": []},
@@ -208,6 +210,7 @@ def build(ctx: Any) -> tuple[str, Any]:
 
     def show_run() -> None:
         a, _ = current()
+        state["cell"] = default_cell(a)
         frame_a = {k: [v] for k, v in image_frame(a.x_m, a.y_m).items()}
         shade_src.data = {"image": [_shade(a)], **frame_a}
         release_src.data = outlines(a, None if a.release_m is None else a.release_m > 0)
@@ -274,6 +277,18 @@ def build(ctx: Any) -> tuple[str, Any]:
                           f"{a.fields['peak_speed_m_s'][r, c]:.4g} m/s, peak thickness "
                           f"{a.fields['peak_thickness_m'][r, c]:.4g} m, first arrival "
                           + (f"{tt:.4g} s" if math.isfinite(tt) else "never"))
+
+    def default_cell(a: TerrainRun) -> tuple[int, int] | None:
+        """Where the path enters the forest (else the cell of the largest peak pressure)."""
+        if a.path_xy_m is not None and a.forest_nd_per_m is not None:
+            for x, y in a.path_xy_m:
+                cell = a.cell_of(float(x), float(y))
+                if cell is not None and a.forest_nd_per_m[cell] > 0:
+                    return cell
+        p = a.fields.get("peak_pressure_kPa")
+        if p is None or not np.any(np.isfinite(p)):
+            return None
+        return tuple(int(i) for i in np.unravel_index(np.nanargmax(p), p.shape))
 
     def on_tap(event: Any) -> None:
         a, _ = current()

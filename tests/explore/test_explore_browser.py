@@ -1,0 +1,206 @@
+"""``pillarflow explore`` in a real browser (Debian's Chromium through Selenium).
+
+Each view loads with no console error and no request leaving localhost; a control moved
+in the page changes the shown number to what the Python API returns for that input; the
+terrain time slider shows the snapshot's thickness as stored in terrain_run.nc. The
+screenshots of every view are written to docs/img/explore_<view>.png.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+
+import numpy as np
+import pytest
+from explore_helpers import (
+    IMG_DIR,
+    SKIP,
+    console_errors,
+    model_value,
+    outside_requests,
+    set_model,
+    wait_for,
+    wait_ready,
+)
+
+pytestmark = pytest.mark.skipif(SKIP is not None, reason=SKIP or "")
+
+VIEWS = ("model", "design", "terrain", "lab", "ensemble")
+
+
+def _open(driver, served, view: str) -> None:
+    driver.get_log("browser")  # drop what earlier pages logged
+    driver.get_log("performance")
+    driver.get(served.url + view)
+    wait_ready(driver)
+
+
+def _number(text: str, cls: str) -> float:
+    m = re.search(rf"class='{cls}'>([^<]+)<", text)
+    assert m, f"no {cls} in {text!r}"
+    return float(m.group(1))
+
+
+@pytest.mark.parametrize("view", VIEWS)
+def test_view_loads_offline_without_errors(driver, served, view):
+    assert view in served.info["views"], served.info
+    _open(driver, served, view)
+    time.sleep(1.5)  # images and late requests
+    IMG_DIR.mkdir(parents=True, exist_ok=True)
+    driver.save_screenshot(str(IMG_DIR / f"explore_{view}.png"))
+    assert console_errors(driver) == []
+    assert outside_requests(driver) == []
+    # BokehJS came from this server (not a CDN)
+    scripts = driver.execute_script(
+        "return Array.from(document.scripts).map(s => s.src).filter(s => s);")
+    assert scripts and all(s.startswith(served.url.rstrip("/")) for s in scripts), scripts
+
+
+def _readout_q(driver) -> float:
+    return _number(model_value(driver, "readout", "text"), "qtilde")
+
+
+def test_model_slider_shows_what_predict_returns(driver, served):
+    import pillarflow
+
+    _open(driver, served, "model")
+    # the paper's point: predict(29.5, 10, 0.51) = 9.28 (its doctest); move θ away and back
+    set_model(driver, "theta_deg", 31.0)
+    want = float(pillarflow.predict(31.0, 10.0, 0.51).Q_tilde)
+    wait_for(lambda: math.isclose(_readout_q(driver), want, rel_tol=2e-6), what="θ = 31")
+    set_model(driver, "theta_deg", 29.5)
+    wait_for(lambda: "θ = 29.5°" in model_value(driver, "readout", "text"), what="θ = 29.5")
+    q = _readout_q(driver)
+    assert q == pytest.approx(float(pillarflow.predict(29.5, 10.0, 0.51).Q_tilde), rel=2e-6)
+    assert round(q, 2) == 9.28
+    # a law parameter and the forest: C_d = 1.5, D = 3 mm, χ = 0.25, h/d = 12
+    for name, v in (("cd", 1.5), ("pillar_diameter_mm", 3.0), ("chi_per_cm2", 0.25),
+                    ("h_over_d", 12.0)):
+        set_model(driver, name, v)
+    want = float(pillarflow.predict(29.5, 12.0, 0.25, cd=1.5, pillar_diameter_m=0.003).Q_tilde)
+    wait_for(lambda: math.isclose(_readout_q(driver), want, rel_tol=2e-6),
+             what="the readout at C_d = 1.5, D = 3 mm")
+    # the posterior band of the loaded fits.json is drawn: finite, and lo < hi somewhere
+    lo = np.asarray(driver.execute_script(
+        "return Array.from(Bokeh.documents[0].get_model_by_name('model_band').data.lo);"),
+        dtype=float)
+    hi = np.asarray(driver.execute_script(
+        "return Array.from(Bokeh.documents[0].get_model_by_name('model_band').data.hi);"),
+        dtype=float)
+    ok = np.isfinite(lo) & np.isfinite(hi)
+    assert ok.sum() > 50 and np.all(lo[ok] <= hi[ok]) and np.any(lo[ok] < hi[ok])
+    assert console_errors(driver) == []
+
+
+def test_design_target_shows_the_critical_density(driver, served):
+    import math as m
+
+    from pillarflow.design import critical_density
+    from pillarflow.params import PAPER
+
+    _open(driver, served, "design")
+    set_model(driver, "design_target", 0.5)
+    want = critical_density(m.radians(29.5), 10 * PAPER.grains.diameter_m, 0.5,
+                            params=PAPER).stems_per_hectare
+
+    def shown() -> float | None:
+        text = model_value(driver, "design_readout", "text") or ""
+        got = re.search(r"class='stems'>([^<]+)<", text)
+        return float(got.group(1)) if got else None
+
+    wait_for(lambda: shown() is not None and math.isclose(shown(), want, rel_tol=1e-4),
+             what="χ_c at target 0.5")
+    assert "with 95% confidence" in model_value(driver, "design_readout", "text")
+
+
+def _snapshot_image(driver) -> np.ndarray:
+    flat = driver.execute_script(
+        "const d = Bokeh.documents[0].get_model_by_name('snap_source').data.image[0];"
+        "return Array.from(d.flat ? d.flat() : d);")
+    return np.asarray(flat, dtype=float)
+
+
+def test_terrain_time_slider_shows_the_snapshot(driver, served, terrain_runs):
+    import xarray as xr
+
+    with xr.open_dataset(terrain_runs[0] / "terrain_run.nc", engine="h5netcdf") as ds:
+        times = ds["snapshot_time_s"].values
+        snaps = ds["snapshot_thickness_m"].values
+    _open(driver, served, "terrain")
+    for k in (2, len(times) - 1):
+        set_model(driver, "terrain_time", k)
+        wait_for(lambda k=k: f"{times[k]:.6g}" in
+                 (model_value(driver, "terrain_snapshot_readout", "text") or ""),
+                 what=f"snapshot {k}")
+        text = model_value(driver, "terrain_snapshot_readout", "text")
+        assert _number(text, "hmax") == pytest.approx(float(snaps[k].max()), rel=1e-5)
+        img = _snapshot_image(driver)
+        want = snaps[k][::-1].ravel().astype(float)  # drawn south-up
+        shown = np.where(np.isnan(img), 0.0, img)
+        np.testing.assert_allclose(shown, np.where(want > 0, want, 0.0), rtol=1e-6)
+
+
+def test_terrain_difference_of_two_runs(driver, served, terrain_runs):
+    import xarray as xr
+
+    fields = []
+    for r in terrain_runs:
+        with xr.open_dataset(r / "terrain_run.nc", engine="h5netcdf") as ds:
+            fields.append(ds["peak_pressure_kPa"].values)
+    _open(driver, served, "terrain")
+    b_name = model_value(driver, "terrain_compare", "options")[1]
+    set_model(driver, "terrain_compare", b_name)
+    wait_for(lambda: "−" in driver.execute_script(
+        "return Bokeh.documents[0].get_model_by_name('terrain_map').title.text;"),
+        what="the difference map")
+    flat = driver.execute_script(
+        "const d = Bokeh.documents[0].get_model_by_name('field_source').data.image[0];"
+        "return Array.from(d.flat ? d.flat() : d);")
+    shown = np.nan_to_num(np.asarray(flat, dtype=float))
+    want = (fields[0] - fields[1])[::-1].ravel()
+    np.testing.assert_allclose(shown, want, rtol=1e-5, atol=1e-4)
+    assert np.abs(want).max() > 1.0  # the forest changes the pressure somewhere
+
+
+def test_ensemble_threshold_recomputes_the_probability(driver, served, ensemble_dir):
+    import xarray as xr
+
+    with xr.open_dataset(ensemble_dir / "ensemble_maps.nc", engine="h5netcdf") as ds:
+        p30 = ds["probability_pressure_gt_30kPa"].values
+        cell = abs(float(ds["x_m"][1] - ds["x_m"][0]) * float(ds["y_m"][1] - ds["y_m"][0]))
+    _open(driver, served, "ensemble")
+    set_model(driver, "ens_field", "peak_pressure_kPa")
+    set_model(driver, "ens_threshold", 30.0)
+    # the ensemble's own 30 kPa map (its reducer) against the view's recomputation
+    wait_for(lambda: "&gt; 30)" in (model_value(driver, "ens_map_readout", "text") or "")
+             or "> 30)" in (model_value(driver, "ens_map_readout", "text") or ""),
+             what="the 30 kPa map")
+    area = _number(model_value(driver, "ens_map_readout", "text"), "area")
+    assert area == pytest.approx(float(np.nansum(p30)) * cell, rel=1e-6)
+
+
+def test_export_writes_png_and_csv(driver, served):
+    import csv
+    from pathlib import Path
+
+    _open(driver, served, "model")
+    driver.execute_script("""
+        const all = [document];
+        const found = [];
+        while (all.length) {
+          const root = all.pop();
+          for (const el of root.querySelectorAll('*')) {
+            if (el.shadowRoot) all.push(el.shadowRoot);
+            if (el.tagName === 'BUTTON' && el.textContent.includes('Export')) found.push(el);
+          }
+        }
+        found[0].click();""")
+    text = wait_for(lambda: model_value(driver, "model_export_status", "text"), what="export")
+    paths = [Path(p) for p in re.findall(r"(/\S+\.(?:csv|png))", text)]
+    assert len(paths) == 2 and all(p.is_file() and p.stat().st_size > 0 for p in paths)
+    rows = list(csv.DictReader(paths[0].open()))
+    assert rows[0].keys() >= {"h_over_d", "Q_tilde", "U_m_s", "Fr"}
+    assert len(rows) == 240
+    assert paths[1].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
