@@ -277,7 +277,7 @@ def _figure(path: Path, dm: DesignMap, elevation_m: np.ndarray) -> Path:
     from .maps import _extent, base_map, forest_overlay
 
     aspect = dm.grid.nrows / dm.grid.ncols
-    fig = Figure(figsize=(13.0, float(np.clip(5.2 * aspect + 2.2, 4.0, 8.5))), dpi=100,
+    fig = Figure(figsize=(13.0, float(np.clip(4.6 * aspect + 1.6, 3.6, 8.5))), dpi=100,
                  layout="constrained")
     ax1, ax2 = fig.subplots(1, 2)
     ext = _extent(dm.grid)
