@@ -7,17 +7,22 @@ The scheme (documented in ``docs/transient.md``; the NumPy oracle
 2. *held* cells: at rest (momentum exactly 0) with the driving force per unit area over ρ,
    ``|g h sinθ e_x − ∇(½ g cosθ h²)|`` (centred differences), not above the yield
    threshold ``g cosθ h (μ_s(h) + β χ D h)``;
-3. fluxes: a face between two cells each held or dry is *locked* — no mass flux and the
-   centred pressure ½(P_L + P_R) — so that a layer at rest below its yield threshold keeps
-   h exactly (HLL's numerical diffusion would otherwise spread it); every other face gets
-   the HLL flux (Einfeldt speeds) of piecewise-constant (order 1) or MUSCL-limited
-   (order 2; minmod or MC on h, u, v) states;
+3. fluxes: a face between two cells each held or dry (flags of the stage's start state) is
+   *locked*: a wall for each side, which takes its own view — no mass flux; a held side
+   takes the centred pressure ½(P_a + P_b) (what its held test balanced), a dry side the
+   wall pressure of its own depth (≤ ½ g cosθ h_dry², nothing), never the held
+   neighbour's, also when it gains mass through another face in the same stage
+   (:func:`_locked`) — so that a layer at rest below its yield threshold keeps h exactly
+   (HLL's numerical diffusion would otherwise spread it); every other face gets the HLL
+   flux (Einfeldt speeds) of piecewise-constant (order 1) or MUSCL-limited (order 2;
+   minmod or MC on h, u, v) states;
 4. explicit flux update, then gravity g h sinθ with the updated h; then the friction and
    forest drag, implicit (backward Euler on |u|, by the friction law's ``solve``): they can
    stop a cell but never reverse its momentum, and hold it at rest while the driving is
-   below the threshold;
+   below the threshold; a dry cell (h ≤ h_dry) gets zero momentum;
 5. order 2: SSP-RK2 (Heun) of two such Euler stages; a cell whose momentum the second
-   stage set to zero stays at rest (its momentum is not averaged).
+   stage set to zero stays at rest (its momentum is not averaged), and one whose averaged
+   h is dry gets zero momentum.
 
 The friction law enters only through its compiled scalar pieces
 (:class:`pillarflow.laws.LawKernels`: ``prefactor``, ``mu_dmu``, ``mu_static``,
@@ -57,21 +62,24 @@ N_FPAR = 11
 P_U, P_V, P_C = 0, 1, 2
 
 # rows of the row buffers ``rows`` (each a 1-D buffer along x, indexed like a grid row)
-XF = 0  # x-face fluxes of the current row: mass, x momentum, y momentum (XF..XF+2)
-YF = 3  # y-face fluxes above a row: YF + 3 (row & 1) .. + 2 (ring of two rows)
-HN, MXN, MYN = 9, 10, 11  # the row's cells after the explicit update
-FAC = 12  # friction factor s h/|m| by which the momentum is scaled (0: dry or stopped)
-OK = 13  # 1.0 where the law's solve_fast was accepted, 0.0 where solve must redo it
-RATE = 14  # CFL rate of each written cell
-SX = 15  # order 2: limited x slopes of h, u, v of the row (SX..SX+2)
-SY = 18  # order 2: limited y slopes of h, u, v: SY + 3 (row & 1) .. + 2 (ring of two rows)
-N_ROWS = 24
+XF = 0  # x-face fluxes of the current row: mass, x momentum, y momentum (XF..XF+2); the
+#        x momentum is the one the cell left of the face (side a) takes
+XB = 3  # x momentum flux the cell right of an x face (side b) takes (differs at locked faces)
+YF = 4  # y-face fluxes above a row: YF + 4 (row & 1) + (0 mass, 1 x momentum, 2 y momentum
+#        of the cell below (side a), 3 y momentum of the cell above (side b)); ring of two
+HN, MXN, MYN = 12, 13, 14  # the row's cells after the explicit update
+FAC = 15  # friction factor s h/|m| by which the momentum is scaled (0: dry or stopped)
+OK = 16  # 1.0 where the law's solve_fast was accepted, 0.0 where solve must redo it
+RATE = 17  # CFL rate of each written cell
+SX = 18  # order 2: limited x slopes of h, u, v of the row (SX..SX+2)
+SY = 21  # order 2: limited y slopes of h, u, v: SY + 3 (row & 1) .. + 2 (ring of two rows)
+N_ROWS = 27
 
 
 @njit(**_JIT)
 def _yf(j):
-    """First of the three rows of y-face fluxes above row j (ring of two rows)."""
-    return YF + 3 * (j & 1)
+    """First of the four rows of y-face fluxes above row j (ring of two rows)."""
+    return YF + 4 * (j & 1)
 
 
 @njit(**_JIT)
@@ -211,19 +219,35 @@ def _prepare_row(q, prim, inert, r, chid, fp, two_d, mu_static, p):
 
 
 @njit(**_JIT)
-def _faces1(ha, hb, ua, ub, va, vb, ca, cb, ia, ib, f0, f1, f2, n, gc):
-    """Order 1 fluxes (mass, normal, tangential momentum) across n faces between cells a
-    (left/below) and b, from 1-D views of their h, normal and tangential velocities, c and
-    inert flags. A face between two inert cells is locked: no mass flux, the centred
-    pressure. Branch-free (the loop vectorises)."""
+def _locked(h0, h1, a0, a1, a2, lock, gc, h_dry):
+    """The fluxes of a face from its HLL fluxes a0, a1, a2 and its ``lock`` flag (both
+    sides held or dry at the start of the stage): (mass, normal momentum taken by side a,
+    by side b, tangential momentum).
+
+    A locked face is a wall for each side, which takes its own view: no mass or tangential
+    flux; a held side takes the centred pressure ¼ g cosθ (h0² + h1²) (the pressure its
+    held test balanced), a dry side the wall pressure of its own depth ½ g cosθ h²
+    (≤ ½ g cosθ h_dry²: nothing), never the held neighbour's, also when it gains mass
+    through another face in the same stage (``docs/transient.md``, "Held material").
+    Branch-free."""
+    pc = 0.25 * gc * (h0 * h0 + h1 * h1)
+    pa = 0.5 * gc * h0 * h0 if h0 <= h_dry else pc
+    pb = 0.5 * gc * h1 * h1 if h1 <= h_dry else pc
+    return (0.0 if lock else a0, pa if lock else a1, pb if lock else a1,
+            0.0 if lock else a2)
+
+
+@njit(**_JIT)
+def _faces1(ha, hb, ua, ub, va, vb, ca, cb, ia, ib, f0, f1, f1b, f2, n, gc, h_dry):
+    """Order 1 fluxes (mass, normal momentum of side a, of side b, tangential momentum)
+    across n faces between cells a (left/below) and b, from 1-D views of their h, normal
+    and tangential velocities, c and inert flags; a face between two inert cells is
+    locked (:func:`_locked`). Branch-free (the loop vectorises)."""
     for t in range(n):
         h0 = ha[t]
         h1 = hb[t]
         a0, a1, a2 = _hll(h0, ua[t], va[t], ca[t], h1, ub[t], vb[t], cb[t], gc)
-        lock = ia[t] & ib[t]
-        f0[t] = 0.0 if lock else a0
-        f1[t] = 0.25 * gc * (h0 * h0 + h1 * h1) if lock else a1
-        f2[t] = 0.0 if lock else a2
+        f0[t], f1[t], f1b[t], f2[t] = _locked(h0, h1, a0, a1, a2, ia[t] & ib[t], gc, h_dry)
 
 
 @njit(**_JIT)
@@ -237,7 +261,8 @@ def _slopes(hm, h0, hp, um, u0, up, vm, v0, vp, sh, su, sv, n, limiter):
 
 
 @njit(**_JIT)
-def _faces2(ha, hb, ua, ub, va, vb, sha, shb, sua, sub, sva, svb, ia, ib, f0, f1, f2, n, gc):
+def _faces2(ha, hb, ua, ub, va, vb, sha, shb, sua, sub, sva, svb, ia, ib, f0, f1, f1b, f2, n,
+            gc, h_dry):
     """Order 2 form of :func:`_faces1`: the MUSCL states from the limited slopes of the
     cells (computed once per cell by :func:`_slopes`)."""
     for t in range(n):
@@ -250,16 +275,13 @@ def _faces2(ha, hb, ua, ub, va, vb, sha, shb, sua, sub, sva, svb, ia, ib, f0, f1
         vl = va[t] + 0.5 * sva[t]
         vr = vb[t] - 0.5 * svb[t]
         a0, a1, a2 = _hll(hl, ul, vl, math.sqrt(gc * hl), hr, ur, vr, math.sqrt(gc * hr), gc)
-        lock = ia[t] & ib[t]
-        f0[t] = 0.0 if lock else a0
-        f1[t] = 0.25 * gc * (h0 * h0 + h1 * h1) if lock else a1
-        f2[t] = 0.0 if lock else a2
+        f0[t], f1[t], f1b[t], f2[t] = _locked(h0, h1, a0, a1, a2, ia[t] & ib[t], gc, h_dry)
 
 
 @njit(**_JIT)
-def _xfluxes(q, prim, inert, rows, j, gc, order, limiter):
-    """Fluxes across the x faces of row j into rows[XF:XF+3] (face i | i+1 at index i,
-    from NG−1 to NG+nx−1)."""
+def _xfluxes(q, prim, inert, rows, j, gc, h_dry, order, limiter):
+    """Fluxes across the x faces of row j into rows[XF:XF+3] and rows[XB] (face i | i+1 at
+    index i, from NG−1 to NG+nx−1)."""
     nx = q.shape[2] - 2 * NG
     k = j & 3
     s = NG - 1
@@ -272,11 +294,11 @@ def _xfluxes(q, prim, inert, rows, j, gc, order, limiter):
         _faces2(h[s:], h[s + 1:], u[s:], u[s + 1:], v[s:], v[s + 1:], rows[SX, s:],
                 rows[SX, s + 1:], rows[SX + 1, s:], rows[SX + 1, s + 1:], rows[SX + 2, s:],
                 rows[SX + 2, s + 1:], inert[k, s:], inert[k, s + 1:], rows[XF, s:],
-                rows[XF + 1, s:], rows[XF + 2, s:], nx + 1, gc)
+                rows[XF + 1, s:], rows[XB, s:], rows[XF + 2, s:], nx + 1, gc, h_dry)
     else:
         _faces1(h[s:], h[s + 1:], u[s:], u[s + 1:], v[s:], v[s + 1:], prim[k, P_C, s:],
                 prim[k, P_C, s + 1:], inert[k, s:], inert[k, s + 1:], rows[XF, s:],
-                rows[XF + 1, s:], rows[XF + 2, s:], nx + 1, gc)
+                rows[XF + 1, s:], rows[XB, s:], rows[XF + 2, s:], nx + 1, gc, h_dry)
 
 
 @njit(**_JIT)
@@ -292,9 +314,10 @@ def _yslopes(q, prim, rows, r, limiter):
 
 
 @njit(**_JIT)
-def _yfluxes(q, prim, inert, rows, j, gc, order):
-    """Fluxes across the y faces above the cells of row j into rows[_yf(j):_yf(j)+3]
-    (mass, x and y momentum). Order 2: from the y slopes of rows j and j+1."""
+def _yfluxes(q, prim, inert, rows, j, gc, h_dry, order):
+    """Fluxes across the y faces above the cells of row j into rows[_yf(j):_yf(j)+4]
+    (mass, x momentum, y momentum of the cell below, of the cell above). Order 2: from the
+    y slopes of rows j and j+1."""
     nx = q.shape[2] - 2 * NG
     o = _yf(j)
     k, k1 = j & 3, (j + 1) & 3
@@ -306,13 +329,13 @@ def _yfluxes(q, prim, inert, rows, j, gc, order):
         _faces2(q[0, j, s:], q[0, j + 1, s:], prim[k, P_V, s:], prim[k1, P_V, s:],
                 prim[k, P_U, s:], prim[k1, P_U, s:], rows[b, s:], rows[b1, s:],
                 rows[b + 2, s:], rows[b1 + 2, s:], rows[b + 1, s:], rows[b1 + 1, s:],
-                inert[k, s:], inert[k1, s:], rows[o, s:], rows[o + 2, s:], rows[o + 1, s:],
-                nx, gc)
+                inert[k, s:], inert[k1, s:], rows[o, s:], rows[o + 2, s:], rows[o + 3, s:],
+                rows[o + 1, s:], nx, gc, h_dry)
     else:
         _faces1(q[0, j, s:], q[0, j + 1, s:], prim[k, P_V, s:], prim[k1, P_V, s:],
                 prim[k, P_U, s:], prim[k1, P_U, s:], prim[k, P_C, s:], prim[k1, P_C, s:],
-                inert[k, s:], inert[k1, s:], rows[o, s:], rows[o + 2, s:], rows[o + 1, s:],
-                nx, gc)
+                inert[k, s:], inert[k1, s:], rows[o, s:], rows[o + 2, s:], rows[o + 3, s:],
+                rows[o + 1, s:], nx, gc, h_dry)
 
 
 @njit(**_JIT)
@@ -323,7 +346,9 @@ def _inflow_face(rows, fp, bc):
     if bc[0] == _INFLOW and q_in > 0.0:
         h_in = fp[F_HIN]
         rows[XF, NG - 1] = q_in
-        rows[XF + 1, NG - 1] = q_in * (q_in / h_in) + 0.5 * fp[F_GC] * h_in * h_in
+        p_in = q_in * (q_in / h_in) + 0.5 * fp[F_GC] * h_in * h_in
+        rows[XF + 1, NG - 1] = p_in
+        rows[XB, NG - 1] = p_in
         rows[XF + 2, NG - 1] = 0.0
 
 
@@ -355,9 +380,11 @@ def _explicit_update(q, rows, j, fp, two_d):
     s = NG - 1
     ya = _yf(j)
     yb = _yf(j - 1)
+    # a cell takes the side-b momentum flux of its lower face and the side-a one of its
+    # upper face (they differ at locked faces, _locked)
     _explicit_row(q[0, j, NG:], q[1, j, NG:], q[2, j, NG:], rows[XF, s:], rows[XF, NG:],
-                  rows[XF + 1, s:], rows[XF + 1, NG:], rows[XF + 2, s:], rows[XF + 2, NG:],
-                  rows[yb, NG:], rows[yb + 1, NG:], rows[yb + 2, NG:], rows[ya, NG:],
+                  rows[XB, s:], rows[XF + 1, NG:], rows[XF + 2, s:], rows[XF + 2, NG:],
+                  rows[yb, NG:], rows[yb + 1, NG:], rows[yb + 3, NG:], rows[ya, NG:],
                   rows[ya + 1, NG:], rows[ya + 2, NG:], rows[HN, NG:], rows[MXN, NG:],
                   rows[MYN, NG:], nx, dt / fp[F_DX], dt / fp[F_DY], dt * fp[F_GSIN], two_d)
 
@@ -404,8 +431,9 @@ def _friction_row(prim, rows, chid, j, fp, prefactor, mu_dmu, mu_static, solve, 
 def _write_row(hn_b, mx_b, my_b, fac_b, d0, d1, d2, rate_b, n, average, want_rate, h_dry, gc,
                rdx, rdy, two_d):
     """Writes the new cells of a row (``average``: the Heun average with the stopped-cell
-    rule) and, if ``want_rate``, the CFL rate of each written cell into ``rate_b`` (0 for
-    a dry cell). Branch-free (vectorises)."""
+    rule; a cell written with h ≤ h_dry gets zero momentum, so that no dry cell carries
+    any) and, if ``want_rate``, the CFL rate of each written cell into ``rate_b`` (0 for a
+    dry cell). Branch-free (vectorises)."""
     for t in range(n):
         fac = fac_b[t]
         hn = hn_b[t]
@@ -419,6 +447,10 @@ def _write_row(hn_b, mx_b, my_b, fac_b, d0, d1, d2, rate_b, n, average, want_rat
             stopped = (nu == 0.0) & (nv == 0.0)
             nu = 0.0 if stopped else 0.5 * (d1[t] + nu)
             nv = 0.0 if stopped else 0.5 * (d2[t] + nv)
+            # the average of a dry and a barely wet stage can be dry: no hidden momentum
+            dry = hn <= h_dry
+            nu = 0.0 if dry else nu
+            nv = 0.0 if dry else nv
         d0[t] = hn
         d1[t] = nu
         d2[t] = nv
@@ -461,7 +493,7 @@ def _start_sweep(q, prim, inert, rows, chid, fp, order, limiter, two_d, mu_stati
     if order == 2:
         _yslopes(q, prim, rows, NG - 1, limiter)
         _yslopes(q, prim, rows, NG, limiter)
-    _yfluxes(q, prim, inert, rows, NG - 1, fp[F_GC], order)
+    _yfluxes(q, prim, inert, rows, NG - 1, fp[F_GC], fp[F_HDRY], order)
     return NG + reach
 
 
@@ -475,6 +507,7 @@ def _stage(q, dst, average, want_rate, prim, inert, rows, chid, fp, bc, order, l
     written state or 0 unless ``want_rate``)."""
     nx, ny = q.shape[2] - 2 * NG, q.shape[1] - 2 * NG
     gc = fp[F_GC]
+    h_dry = fp[F_HDRY]
     fill_ghosts(q, bc, two_d)
     reach = 2 if order == 2 else 1
     r_next = _start_sweep(q, prim, inert, rows, chid, fp, order, limiter, two_d, mu_static, p)
@@ -485,14 +518,14 @@ def _stage(q, dst, average, want_rate, prim, inert, rows, chid, fp, bc, order, l
         while two_d and r_next <= j + reach:
             _prepare_row(q, prim, inert, r_next, chid, fp, two_d, mu_static, p)
             r_next += 1
-        _xfluxes(q, prim, inert, rows, j, gc, order, limiter)
+        _xfluxes(q, prim, inert, rows, j, gc, h_dry, order, limiter)
         _inflow_face(rows, fp, bc)
         f_lo += rows[XF, NG - 1]
         f_hi += rows[XF, NG + nx - 1]
         if two_d:
             if order == 2:
                 _yslopes(q, prim, rows, j + 1, limiter)
-            _yfluxes(q, prim, inert, rows, j, gc, order)
+            _yfluxes(q, prim, inert, rows, j, gc, h_dry, order)
         _explicit_update(q, rows, j, fp, two_d)
         _friction_row(prim, rows, chid, j, fp, prefactor, mu_dmu, mu_static, solve, solve_row, p)
         rate = max(rate, _write_cells(rows, dst, j, fp, average, want_rate, two_d))
@@ -580,7 +613,7 @@ def kernel_arrays(shape: tuple[int, int]) -> dict[str, np.ndarray]:
     """Work arrays of :func:`step` for a field shape (ny+4, nx+4), in the order of its
     arguments: the stage-1 state ``q1``; the ring of four rows of primitives ``prim``
     (slots P_U, P_V, P_C) and of inert flags ``inert``; the row buffers ``rows`` (named
-    rows XF, YF, HN, MXN, MYN, FAC, OK, RATE, SX, SY of this module)."""
+    rows XF, XB, YF, HN, MXN, MYN, FAC, OK, RATE, SX, SY of this module)."""
     nxt = shape[1]
     return {"q1": np.zeros((3, *shape)), "prim": np.zeros((4, 3, nxt)),
             "inert": np.zeros((4, nxt), dtype=np.bool_), "rows": np.zeros((N_ROWS, nxt))}

@@ -57,7 +57,9 @@ def _hll(hl, ul, vl, hr, ur, vr, gc):
 
 def _faces(q, held, axis, gc, h_dry, order, limiter):
     """Fluxes at the faces between consecutive cells along ``axis`` (1: y, 2: x),
-    for the faces NG-1+½ … n+NG-1+½ (all rows/columns of q)."""
+    for the faces NG-1+½ … n+NG-1+½ (all rows/columns of q): ([mass, x momentum,
+    y momentum] as taken by the cell before the face, the normal momentum flux taken by
+    the cell after it)."""
     normal, tang = (1, 2) if axis == 2 else (2, 1)
     n = q.shape[axis] - 2 * NG
 
@@ -86,13 +88,19 @@ def _faces(q, held, axis, gc, h_dry, order, limiter):
         vl, vr = take(ut, NG - 1), take(ut, NG)
     f_mass, f_norm, f_tang = _hll(hl, ul, vl, hr, ur, vr, gc)
     ka, kb = take(held, NG - 1), take(held, NG)
-    lock = (ka | (ha <= h_dry)) & (kb | (hb <= h_dry))
+    dry_a, dry_b = ha <= h_dry, hb <= h_dry
+    lock = (ka | dry_a) & (kb | dry_b)
+    # a locked face is a wall for each side, which takes its own view: a held side the
+    # centred pressure (what its held test balanced), a dry side the wall pressure of its
+    # own depth, never the held neighbour's
+    p_c = 0.25 * gc * (ha * ha + hb * hb)
     f_mass = np.where(lock, 0.0, f_mass)
-    f_norm = np.where(lock, 0.25 * gc * (ha * ha + hb * hb), f_norm)
+    f_norm_b = np.where(lock, np.where(dry_b, 0.5 * gc * hb * hb, p_c), f_norm)
+    f_norm = np.where(lock, np.where(dry_a, 0.5 * gc * ha * ha, p_c), f_norm)
     f_tang = np.where(lock, 0.0, f_tang)
     out = [f_mass, None, None]
     out[normal], out[tang] = f_norm, f_tang
-    return out
+    return out, f_norm_b
 
 
 def _held(q, chi, d_field, dx, dy, gc, g_sin, h_dry, law, beta, two_d):
@@ -159,29 +167,49 @@ def friction_speed(law, h, m, dt, *, theta_rad, g, chi, d_field, beta, cd):
     return s_out
 
 
+def _count_dry(diag, h, mx, my, h_dry, area):
+    """Adds to ``diag`` the momentum of the cells with h ≤ h_dry that the dry rule sets to
+    zero: ``dry_momentum_m4_s`` (Σ |h u| A, times ρ: kg m/s) and ``dry_momentum_max_m2_s``
+    (the largest |h u| of such a cell)."""
+    dry = h <= h_dry
+    m = np.hypot(mx, my)[dry]
+    diag["dry_momentum_m4_s"] = diag.get("dry_momentum_m4_s", 0.0) + float(np.sum(m)) * area
+    diag["dry_momentum_max_m2_s"] = max(diag.get("dry_momentum_max_m2_s", 0.0),
+                                        float(np.max(m, initial=0.0)))
+
+
 def euler_stage(q, chi, d_field, dt, dx, dy, g, theta_rad, h_dry, order, limiter, two_d,
-                codes, q_in, h_in, law, beta, cd):
-    """One forward-Euler stage; returns (new state, upslope flux sum, downslope flux sum)."""
+                codes, q_in, h_in, law, beta, cd, diag=None):
+    """One forward-Euler stage; returns (new state, upslope flux sum, downslope flux sum).
+
+    ``diag``: a dict that receives the momentum the dry rule removes (:func:`_count_dry`).
+    """
     sin_t, cos_t = math.sin(theta_rad), math.cos(theta_rad)
     gc, g_sin = g * cos_t, g * sin_t
     fill_ghosts(q, codes, 2 if two_d else 1)
     held = _held(q, chi, d_field, dx, dy, gc, g_sin, h_dry, law, beta, two_d)
     rows = slice(NG, q.shape[1] - NG)
     cols = slice(NG, q.shape[2] - NG)
-    fx = _faces(q[:, rows, :], held[rows, :], 2, gc, h_dry, order, limiter)
+    fx, fxb = _faces(q[:, rows, :], held[rows, :], 2, gc, h_dry, order, limiter)
     if codes[0] == BC.INFLOW and q_in > 0:
         fx[0][:, 0] = q_in
-        fx[1][:, 0] = q_in * (q_in / h_in) + 0.5 * gc * h_in * h_in
+        fx[1][:, 0] = fxb[:, 0] = q_in * (q_in / h_in) + 0.5 * gc * h_in * h_in
         fx[2][:, 0] = 0.0
     out = q.copy()
-    new = [q[c, rows, cols] - dt / dx * (fx[c][:, 1:] - fx[c][:, :-1]) for c in range(3)]
+    # a cell takes the side-b normal momentum flux of its lower face (they differ from the
+    # side-a one at locked faces only)
+    lower_x = [fx[0], fxb, fx[2]]
+    new = [q[c, rows, cols] - dt / dx * (fx[c][:, 1:] - lower_x[c][:, :-1]) for c in range(3)]
     if two_d:
-        gy = _faces(q[:, :, cols], held[:, cols], 1, gc, h_dry, order, limiter)
+        gy, gyb = _faces(q[:, :, cols], held[:, cols], 1, gc, h_dry, order, limiter)
+        lower_y = [gy[0], gy[1], gyb]
         for c in range(3):
-            new[c] = new[c] - dt / dy * (gy[c][1:, :] - gy[c][:-1, :])
+            new[c] = new[c] - dt / dy * (gy[c][1:, :] - lower_y[c][:-1, :])
     new[1] = new[1] + dt * g_sin * new[0]
     hn, mx, my = new
     m = np.sqrt(mx * mx + my * my)
+    if diag is not None:  # the momentum the dry rule removes (no friction involved)
+        _count_dry(diag, hn, mx, my, h_dry, dx * dy)
     wet = (hn > h_dry) & (m > 0)
     s = np.zeros_like(hn)
     s[wet] = friction_speed(law, hn[wet], m[wet], dt, theta_rad=theta_rad, g=g,
@@ -196,10 +224,14 @@ def euler_stage(q, chi, d_field, dt, dx, dy, g, theta_rad, h_dry, order, limiter
 
 
 def ssp_step(q, chi, d_field, dt, dx, dy, g, theta_rad, h_dry, order, limiter, two_d, codes,
-             q_in, h_in, law, beta, cd):
-    """One step in place on q (forward Euler or SSP-RK2); returns the weighted fluxes."""
+             q_in, h_in, law, beta, cd, diag=None):
+    """One step in place on q (forward Euler or SSP-RK2); returns the weighted fluxes.
+
+    A cell whose (averaged) h is dry, h ≤ h_dry, ends with zero momentum; ``diag`` (a dict)
+    receives the momentum so removed (:func:`_count_dry`).
+    """
     args = (chi, d_field, dt, dx, dy, g, theta_rad, h_dry, order, limiter, two_d, codes,
-            q_in, h_in, law, beta, cd)
+            q_in, h_in, law, beta, cd, diag)
     q1, f_lo, f_hi = euler_stage(q, *args)
     inner = (slice(None), slice(NG, q.shape[1] - NG), slice(NG, q.shape[2] - NG))
     if order == 1:
@@ -212,4 +244,12 @@ def ssp_step(q, chi, d_field, dt, dx, dy, g, theta_rad, h_dry, order, limiter, t
     stopped[:, :NG] = stopped[:, -NG:] = False
     q[1][stopped] = 0.0
     q[2][stopped] = 0.0
+    # the average of a dry and a barely wet stage can be dry: no hidden momentum
+    inner_h = q[(0, *inner[1:])]
+    if diag is not None:
+        _count_dry(diag, inner_h, q[(1, *inner[1:])], q[(2, *inner[1:])], h_dry, dx * dy)
+    dry = np.zeros(q.shape[1:], dtype=bool)
+    dry[inner[1:]] = inner_h <= h_dry
+    q[1][dry] = 0.0
+    q[2][dry] = 0.0
     return 0.5 * (f_lo + g_lo), 0.5 * (f_hi + g_hi)
