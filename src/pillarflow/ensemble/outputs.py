@@ -128,6 +128,7 @@ def distributions_figure(path: Path, values: dict[str, list[float]]) -> Path | N
 def distributions_fig(values: dict[str, list[float]]) -> Any:
     """The figure of :func:`distributions_figure` (None when no scalar is finite)."""
     import matplotlib
+    from matplotlib.ticker import MaxNLocator
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -155,6 +156,8 @@ def distributions_fig(values: dict[str, list[float]]) -> Any:
         axes[1, j].set_ylim(0, 1)
         for ax in axes[:, j]:
             ax.ticklabel_format(axis="x", useOffset=False)
+            # at most 4 ticks: six-digit labels stay apart
+            ax.xaxis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
     return fig
 
 

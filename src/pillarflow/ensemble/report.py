@@ -62,6 +62,7 @@ def inputs_figure(values: dict[str, np.ndarray]) -> Any:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     from ..viz.labels import label
 
@@ -78,6 +79,7 @@ def inputs_figure(values: dict[str, np.ndarray]) -> Any:
         else:
             ax.hist(v.astype(float), bins=30, color="#88ccee")
             ax.ticklabel_format(axis="x", useOffset=False)
+            ax.xaxis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
         ax.set_xlabel(label(k), fontsize=8)
         ax.set_ylabel("members")
         ax.set_title(label(k), fontsize=9)

@@ -85,10 +85,14 @@ def test_inputs_and_distributions_have_axis_labels():
         assert a.get_xlabel() and a.get_ylabel() == "members"
     assert fig.axes[0].get_xlabel() == "Release scale"
     fig = distributions_fig({"runout_m": list(900 + rng.random(50)),
-                             "max_pressure_kPa": list(300 + rng.random(50))})
+                             "max_pressure_kPa": list(300 + rng.random(50)),
+                             "affected_area_m2": list(6e4 + 5e4 * rng.random(50))})
     fig.canvas.draw()
     for a in fig.axes:
-        assert a.get_xlabel() in ("Runout (m)", "Max pressure (kPa)")
+        shown = [t for t in a.get_xticklabels() if t.get_text()]
+        assert not _overlap([t.get_window_extent() for t in shown]), [t.get_text()
+                                                                      for t in shown]
+        assert a.get_xlabel() in ("Runout (m)", "Max pressure (kPa)", "Affected area (m²)")
         assert a.get_ylabel() in ("members", "empirical CDF")
         assert a.xaxis.get_offset_text().get_text() == ""   # 900.2, not +9e2 offsets
 
