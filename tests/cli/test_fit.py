@@ -188,3 +188,40 @@ def test_fit_scaling_survives_a_density_with_one_point(tmp_path, capsys):
     lone = [d for d in doc["per_density"] if d["chi_per_cm2"] == 0.75]
     assert lone and lone[0]["b"] is None
     assert any("0.75" in w for w in doc["warnings"])
+
+
+def test_fit_json_and_text_carry_the_residual_diagnosis(tmp_path, capsys):
+    """Issue 20: every fit says which covariance it used and what the residuals showed;
+    a 2-density table gives the linear law no σ (JSON null), with a warning, and never
+    claims its weights were used."""
+    data = synthetic_stopping(chi_per_cm2=(0.0, 1.0), n_per_density=6, noise_over_d=0.0,
+                              rel_noise=0.03, with_std=False, seed=5)
+    stop = _write(tmp_path / "tiny.csv", data, ["chi_per_cm2", "theta_deg", "hstop_over_d"])
+    doc = _json(capsys, ["fit", "hstop", str(stop), "--json", "--n-boot", "20"])
+    keys = {"breusch_pagan_p", "reduced_chi2", "weights_scale_p", "max_cooks_distance",
+            "max_leverage", "loo_max_shift_sigma"}
+    for sub in ("per_density", "linear_law", "global_alpha"):
+        assert keys <= set(doc[sub]["diagnostics"]), sub
+    assert doc["covariance_method"] == "hc3"
+    law = doc["linear_law"]
+    assert law["std"] == [None, None] and law["alpha_std"] is None
+    assert law["weights"] != "used" and law["covariance_method"] == "none"
+    assert any("0 degrees of freedom" in w for w in doc["warnings"])
+    assert main(["fit", "hstop", str(stop), "--n-boot", "0"]) == 0
+    text = capsys.readouterr().out
+    assert "errors: hc3 covariance; Breusch-Pagan p = " in text
+    assert "max Cook's D = " in text
+
+
+def test_fit_flow_and_scaling_json_carry_the_residual_diagnosis(files, capsys):
+    _, _, flow = files
+    doc = _json(capsys, ["fit", "flow", str(flow), "--json", "--n-boot", "0"])
+    assert doc["covariance_method"] in ("weighted", "rescaled", "hc3", "weighted+hc3",
+                                        "hc3+weighted")
+    d = doc["diagnostics"]
+    assert {"i0", "drag"} == set(d["stages"])
+    assert set(d["loo_max_shift_sigma"]) == {"I0", "beta", "cd"}
+    assert 0 <= d["breusch_pagan_p"] <= 1 and d["max_cooks_distance"] >= 0
+    sc = _json(capsys, ["fit", "scaling", str(flow), "--json", "--n-boot", "0"])
+    assert "breusch_pagan_p" in sc["diagnostics"]
+    assert all("covariance_method" in p for p in sc["per_density"] if p["b"] is not None)

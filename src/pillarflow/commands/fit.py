@@ -223,7 +223,9 @@ def run_scaling(args: argparse.Namespace) -> int:
                           {"chi_per_cm2": c, "b": r.value("b"), "b_std": r["b"].std,
                            "b_ci95": None if r["b"].ci95 is None else list(r["b"].ci95),
                            "n_points": r.n_points, "redchi2": r.redchi2,
-                           "weights": r.weights, "warnings": list(r.warnings)}
+                           "weights": r.weights, "covariance_method": r.covariance_method,
+                           "diagnostics": r.to_dict()["diagnostics"],
+                           "warnings": list(r.warnings)}
                           for c, r in zip(chis, per, strict=True)]
     doc["warnings"] = list(doc.get("warnings", [])) + notes
     chis = [c for c, r in zip(chis, per, strict=True) if r is not None]

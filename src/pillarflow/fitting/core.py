@@ -5,28 +5,30 @@ standard deviations when they are given), with box bounds. The optimum comes fro
 :func:`scipy.optimize.least_squares` (trust-region reflective, ``x_scale`` for parameters
 of different magnitudes). One treatment of uncertainty serves every fit (``docs/fitting.md``):
 
-* **Weights.** Given standard deviations σᵢ are used only if the weighted χ² is consistent
-  with them: χ² inside the central 1 − :data:`WEIGHTS_P_VALUE` of the χ²(n − p)
-  distribution (:func:`weights_inconsistency`). Otherwise they are refused: the fit is
-  redone unweighted and a warning says so, with the weighted reduced χ².
-* **Covariance.** Gauss–Newton
+* **Weights** (:func:`weights_decision`). Given standard deviations σᵢ are ``used`` when
+  the weighted χ² is consistent with χ²(n − p) (central 1 − :data:`WEIGHTS_P_VALUE`);
+  when it is not but the weighted residuals pass the constant-variance test they are
+  ``rescaled`` (relative weights, covariance × χ²/(n − p)); otherwise ``refused`` (the fit
+  is redone unweighted). Each case is said in a warning.
+* **Covariance** (:func:`assess`, docs/fitting.md "The rule"). Trusted weights: the
+  Gauss–Newton (JᵀJ)⁻¹ (pseudo-inverse through the SVD of J: an unidentifiable direction
+  gives NaN errors and a warning). Otherwise the HC3 sandwich (:func:`hc3_covariance`,
+  MacKinnon & White 1985; Long & Ervin 2000). 0 dof: no σ.
+* **Diagnosis.** Koenker's studentized Breusch–Pagan test on the fitted values
+  (:func:`breusch_pagan`), the weights' scale test, Cook's distance, leverages and the
+  leave-one-out change of every parameter, in ``FitResult.diagnostics``.
+* **Bootstrap.** Trusted weights: residual bootstrap (:func:`residual_draws`; i.i.d.
+  errors). Otherwise the wild bootstrap (:meth:`Assessment.draws`: Rademacher signs on
+  rᵢ/√(1 − hᵢ), every point keeps its own error size). Every resample is refitted from
+  the optimum; the 2.5 and 97.5 percentiles give the 95 % interval. Inputs held fixed with
+  a known uncertainty (θ1, θ2 in the flow fits) are drawn afresh for every resample.
 
-  .. math:: C = (J^T J)^{-1}\,s^2, \qquad s^2 = \begin{cases}\chi^2/(n-p) & \text{unweighted}
-            \\ 1 & \text{weights accepted}\end{cases}
-
-  (lmfit's ``scale_covar`` for unweighted fits, the stated σ for accepted weights;
-  pseudo-inverse through the SVD of J, so an unidentifiable direction gives NaN errors and
-  a warning rather than a huge number).
-* **Bootstrap.** Residual bootstrap (:func:`residual_draws`): the centred residuals at the
-  optimum, rescaled to the variance s² the covariance uses (factor √(n/(n − p)) unweighted),
-  are resampled with replacement and added to the fitted model; every resample is refitted
-  from the optimum; the 2.5 and 97.5 percentiles give the 95 % interval. It carries the same
-  error as the covariance, so for a near-linear fit the interval is ≈ ±1.96 σ, while a
-  curved or bounded fit shows its asymmetry. Inputs held fixed with a known uncertainty
-  (θ1, θ2 in the flow fits) are drawn afresh for every resample (:mod:`.angles`).
-
-Source: Davison & Hinkley, *Bootstrap Methods and their Application* (1997), Sec. 6.2.3
-(residual resampling in regression, the √(n/(n − p)) leverage-free rescaling).
+Sources: Davison & Hinkley, *Bootstrap Methods and their Application* (1997), Sec. 6.2.3
+(residual resampling, the √(n/(n − p)) rescaling); White (1980), *Econometrica* 48, 817;
+MacKinnon & White (1985), *J. Econometrics* 29, 305; Long & Ervin (2000), *Am. Stat.* 54,
+217 (HC3); Koenker (1981), *J. Econometrics* 17, 107 (studentized Breusch–Pagan); Wu
+(1986), *Ann. Stat.* 14, 1261 and Davidson & Flachaire (2008), *J. Econometrics* 146, 162
+(wild bootstrap); Cook (1977), *Technometrics* 19, 15.
 """
 
 from __future__ import annotations
@@ -261,8 +263,12 @@ BP_P_VALUE = 0.01
 COOKS_WARN = 1.0
 """Cook's distance above which one point is said to move the fit on its own."""
 
-HC_POWER = float(__import__("os").environ.get("PF_HC_POWER", "2"))
-"""Exponent of (1 − hᵢ) in the sandwich: 2 is HC3 (1: HC2)."""
+HC_POWER = 2.0
+"""Exponent of (1 − hᵢ) in the sandwich covariance: 2 is HC3 (1 would be HC2)."""
+
+WILD_POWER = float(__import__("os").environ.get("PF_WILD_POWER", "1"))
+"""Exponent of (1 − hᵢ) in the wild bootstrap's residuals: 1, rᵢ/√(1 − hᵢ) (the HC2
+form, unbiased under constant variance; Davidson & Flachaire 2008)."""
 
 SHARE_WARN = 0.8
 """Share of one point in a parameter's sandwich variance above which it "carries" it."""
@@ -369,7 +375,7 @@ class Assessment:
             return residual_draws(self.resid, p, n_boot, rng, self.method == "weighted")
         with np.errstate(divide="ignore", invalid="ignore"):
             ut = np.where(1.0 - self.lev > 1e-8,
-                          self.resid / (1.0 - self.lev) ** (HC_POWER / 2), 0.0)
+                          self.resid / (1.0 - self.lev) ** (WILD_POWER / 2), 0.0)
         signs = rng.integers(0, 2, size=(n_boot, ut.size)) * 2.0 - 1.0   # Rademacher
         return signs * ut
 

@@ -339,7 +339,7 @@ def fit_flow(data: FlowData, *, free: Sequence[str] = ("beta", "cd"),
     residuals : Residuals or str
         ``log`` (default), ``relative`` or ``absolute``.
     n_boot, seed : int
-        Residual bootstrap for the 95 % intervals (0: none), see :mod:`.core`.
+        Bootstrap (residual or wild, :func:`core.assess`) for the 95 % intervals (0: none).
     rows : array of int, optional
         Use only these rows of ``data``.
     angles : FrictionAngles or StoppingFitResult, optional
@@ -418,8 +418,9 @@ def fit_flow_sequence(data: FlowData, *, inertial: bool = True, params: ModelPar
     ``inertial=False`` C_d is fixed at 0 (the paper's Eq. 7).
 
     Uncertainty (one treatment, :mod:`.core`): the covariance of (I0, β, C_d) is the
-    stages' Gauss–Newton covariances plus the delta-method terms of I0 (into β, C_d) and of
-    (θ1, θ2) (into all three); each residual-bootstrap resample refits I0 and then β, C_d
+    stages' covariances (weighted, rescaled or HC3, :func:`core.assess`) plus the
+    delta-method terms of I0 (into β, C_d) and of (θ1, θ2) (into all three); each
+    bootstrap resample (residual or wild, per stage) refits I0 and then β, C_d
     with its own (θ1, θ2) draw, so the σ and the 95 % interval carry the same errors.
 
     Returns
@@ -609,8 +610,9 @@ def _propagate_i0(stage2: _Stage, cov: np.ndarray, keys: tuple[str, ...]) -> np.
 def _sequence_bootstrap(stage1: _Stage | None, stage2: _Stage | None, x: np.ndarray,
                         n_boot: int, seed: int | None,
                         angles: FrictionAngles | None) -> np.ndarray:
-    """Residual bootstrap of the sequence: per resample, (θ1, θ2) drawn, I0 refitted on
-    the resampled χ = 0 points, then β (, C_d) on the resampled χ > 0 points."""
+    """Bootstrap of the sequence (each stage with its own residual or wild errors): per
+    resample, (θ1, θ2) drawn, I0 refitted on the resampled χ = 0 points, then β (, C_d)
+    on the resampled χ > 0 points."""
     rng = np.random.default_rng(seed)
     e1 = None if stage1 is None else stage1.unc.draws(n_boot, rng)
     e2 = None if stage2 is None else stage2.unc.draws(n_boot, rng)

@@ -13,9 +13,10 @@ Pouliquen (1999) found b ≈ 0.14 for glass beads without pillars; the paper fin
 data with pillars fall below it. Points with h ≤ h_stop or θ ≤ θ1(χ) (X = 0) are excluded
 with a warning.
 
-Uncertainty follows :mod:`.core`: ``Q_tilde_std`` weights are refused (with a warning)
-when the weighted χ² is inconsistent with them; the covariance is scaled by the reduced χ²
-when unweighted; the 95 % interval is a residual bootstrap (closed form, vectorised).
+Uncertainty follows :mod:`.core`: ``Q_tilde_std`` weights are used, rescaled or refused
+(with a warning) after the scale and constant-variance tests; without trusted weights the
+covariance is the HC3 sandwich and the 95 % interval a wild bootstrap (closed form,
+vectorised), with trusted ones the weighted covariance and a residual bootstrap.
 
 The h_stop law is uncertain too (X ∝ 1/h_stop(θ) at the flow's slopes; the stopping data
 pin that combination of θ1, θ2, λ better than λ alone): on the ``reproduce --quick`` tables
