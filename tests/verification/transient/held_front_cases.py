@@ -36,7 +36,10 @@ LENGTH_M = 0.5
 H_DRY_M = 1e-9  # the solver's default dry threshold
 CHI_HOLD_M2 = 3.0e4  # forest density that holds an 8 mm layer at 30 deg (beta chi D h = 0.72)
 D_PILLAR_M = 2e-3
-X_PILE_M = 0.07  # upslope edge of the pile of the 1D front case [m]
+X_PILE_M = 0.15  # upslope edge of the pile of the 1D front case [m]
+# ... except for coulomb_viscous, whose film term stops thin tips (its front crawls at
+# 8 mm/s): two dry cells from the block, so that its front gets there too
+X_PILE_SLOW_M = {"coulomb_viscous": 0.07}
 PILE_TIP_M = 0.006  # the pile of the one-step tip test
 
 
@@ -117,20 +120,20 @@ def _solver(grid: Grid, law: str, order: int, forest: ForestField | None,
 def front_onto_pile_1d(law: str, order: int, *, pile: bool = True, nx: int = 50,
                        t_end_s: float = 0.8, backend: str = "numba") -> Outcome:
     """A 10 mm block released at rest on x < 0.05 m runs onto an 8 mm pile on
-    0.07 ≤ x ≤ 0.17 m held by a dense forest there (1D, 30°, the 0.5 m plane; two dry
-    cells between them at 50 cells, so that the slowest law's front gets there too); the
-    probe is the cell just upslope of the pile."""
+    0.15 ≤ x ≤ 0.25 m (coulomb_viscous: 0.07–0.17 m) held by a dense forest there (1D,
+    30°, the 0.5 m plane); the probe is the cell just upslope of the pile."""
     grid = Grid(nx=nx, length_m=LENGTH_M, width_m=0.37)
     x = grid.x_m
     h = np.where(x < 0.05, 0.010, 0.0)
     forest = None
+    x_pile = X_PILE_SLOW_M.get(law, X_PILE_M)
     if pile:
-        h = h + np.where((x >= X_PILE_M) & (x <= X_PILE_M + 0.1), 0.008, 0.0)
+        h = h + np.where((x >= x_pile) & (x <= x_pile + 0.1), 0.008, 0.0)
         forest = ForestField.region(grid, CHI_HOLD_M2, D_PILLAR_M,
-                                    x_range_m=(X_PILE_M, X_PILE_M + 0.1))
+                                    x_range_m=(x_pile, x_pile + 0.1))
     solver = _solver(grid, law, order, forest, backend)
     probe = np.zeros((1, nx), bool)
-    probe[0, np.flatnonzero(x >= X_PILE_M)[0] - 1] = True
+    probe[0, np.flatnonzero(x >= x_pile)[0] - 1] = True
     return _run(solver, State.from_fields(grid, h), t_end_s, probe)
 
 
