@@ -416,17 +416,22 @@ TEXT_INPUTS = ("friction", "forest_drag")
 """Inputs whose values are names (a friction law, a drag preset); every other is a number."""
 
 
-def build_space(vary: Sequence[str | Component] = (), posterior: Posterior | None = None
-                ) -> InputSpace:
-    """An :class:`InputSpace` from ``--vary`` texts (or components) and a posterior."""
-    comps: list[Component] = [parse_vary(v) if isinstance(v, str) else v for v in vary]
-    for c in comps:
-        if isinstance(c, Choice) and c.name not in TEXT_INPUTS:
+def check_choice_types(space: InputSpace, scenario_inputs: Sequence[str]) -> None:
+    """Refuse a list of names for a scenario input that takes numbers
+    (``--vary theta_deg=steep,flat`` failed inside every member)."""
+    for c in space.components:
+        if isinstance(c, Choice) and c.name in scenario_inputs and c.name not in TEXT_INPUTS:
             bad = next((v for v in c.values if isinstance(v, str)), None)
             if bad is not None:
                 raise ParameterError(f"--vary {c.name}=...: {bad!r} is not a number; "
                                      f"{c.name} takes numbers (names only for "
                                      f"{', '.join(TEXT_INPUTS)})")
+
+
+def build_space(vary: Sequence[str | Component] = (), posterior: Posterior | None = None
+                ) -> InputSpace:
+    """An :class:`InputSpace` from ``--vary`` texts (or components) and a posterior."""
+    comps: list[Component] = [parse_vary(v) if isinstance(v, str) else v for v in vary]
     if posterior is not None:
         comps.append(posterior)
     return InputSpace(tuple(comps))

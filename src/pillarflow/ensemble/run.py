@@ -21,7 +21,14 @@ import numpy as np
 
 from .._jsonio import to_plain, write_json
 from .cache import MemberCache
-from .distributions import Component, InputSpace, Posterior, Sampling, build_space
+from .distributions import (
+    Component,
+    InputSpace,
+    Posterior,
+    Sampling,
+    build_space,
+    check_choice_types,
+)
 from .execute import EnsembleRun, execute, open_backend
 from .members import Scenario, check_names, make_scenario
 from .reduce import QUANTILES, field_quantiles
@@ -146,6 +153,7 @@ def run_ensemble(
     space = build_space(vary, posterior)
     check_names(scen, space.names)
     method = Sampling.parse(sampling)
+    check_choice_types(space, scen.parameters)
     check_size(scen, space, members, sensitivity=sensitivity, workers=workers)
     design = "saltelli" if sensitivity else "plain"
     if sensitivity:
