@@ -157,3 +157,29 @@ def test_posterior_params_named_twice_names_the_cause(tmp_path):
                  "--out", str(tmp_path / "o")])
     check_outcome(o, expect="refused")
     assert "twice" in o.err and "positive definite" not in o.err
+
+
+@pytest.mark.parametrize("line, needle", [('theta_deg = "29.5"', "theta_deg = '29.5'"),
+                                          ("beta = true", "beta = True"),
+                                          ("h_over_d = nan", "h_over_d = nan")])
+def test_steady_ensemble_case_values_are_numbers(tmp_path, line, needle):
+    case = tmp_path / "case.toml"
+    case.write_text(line + "\n")
+    o = run_cli(["ensemble", "--scenario", "steady", "--case", str(case), "--members", "2",
+                 "--seed", "1", "--workers", "0", "--out", str(tmp_path / "o")])
+    check_outcome(o, expect="refused")
+    assert needle in o.err
+
+
+def test_ensemble_case_that_is_a_directory_or_fifo(tmp_path):
+    d = tmp_path / "case.toml"
+    d.mkdir()
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    for path, needle in ((d, "directory"), (fifo, "FIFO")):
+        for scen in ("steady", "terrain"):
+            o = run_cli(["ensemble", "--scenario", scen, "--case", str(path), "--members",
+                         "2", "--seed", "1", "--workers", "0", "--out", str(tmp_path / "o")],
+                        timeout_s=20)
+            check_outcome(o, expect="refused")
+            assert needle in o.err, o.err

@@ -317,15 +317,28 @@ class LabScenario:
 
 
 def _read_case(path: str | Path) -> dict[str, Any]:
+    from .._fs import read_text
+
     p = Path(path)
+    if not p.exists():
+        raise ParameterError(f"--case = {str(p)!r} does not exist")
     try:
-        with open(p, "rb") as fh:
-            doc = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ParameterError(f"--case = {str(p)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise DataFormatError(f"--case = {str(p)!r} is not valid TOML: {exc}") from None
+        text = read_text(p, "case file (TOML)")
+    except DataFormatError as exc:
+        raise DataFormatError(f"--case: {exc}") from None
+    try:
+        doc = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise DataFormatError(f"--case = {str(p)!r} is not valid TOML: "
+                              f"{' '.join(str(exc).split()) or 'nested too deeply'}") from None
     return doc
+
+
+def _number(key: str, v: Any) -> float:
+    """A case value that must be a number (text and booleans refused, not converted)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise DataFormatError(f"case key {key} = {v!r:.40} must be a finite number")
+    return float(v)
 
 
 def _flat_case(doc: dict[str, Any], allowed: tuple[str, ...], what: str) -> dict[str, Any]:
@@ -363,12 +376,13 @@ def make_scenario(name: str, case: str | Path | None = None) -> Scenario:
     if case is None:
         return base
     flat = _flat_case(_read_case(case), base.parameters, name)
-    ov = {k: float(v) for k, v in flat.items() if k in OVERRIDE_KEYS}
+    ov = {k: _number(k, v) for k, v in flat.items() if k in OVERRIDE_KEYS}
     rest = {k: v for k, v in flat.items() if k not in OVERRIDE_KEYS}
     params = apply_overrides(PAPER, ov)
     if name == "steady":
-        return dataclasses.replace(base, params=params, **{k: float(v) for k, v in rest.items()})
-    scale = float(rest.pop("chi_scale", 1.0))
+        return dataclasses.replace(base, params=params,
+                                   **{k: _number(k, v) for k, v in rest.items()})
+    scale = _number("chi_scale", rest.pop("chi_scale", 1.0))
     cfg = dict(LabScenario().config) | rest
     return LabScenario(config=tuple(sorted(cfg.items())), chi_scale=scale, params=params)
 
