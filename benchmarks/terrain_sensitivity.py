@@ -43,7 +43,8 @@ import numpy as np
 from pillarflow.cli import main as cli_main
 
 KEYS = ("runout_m", "affected_area_m2", "max_pressure_kPa", "max_speed_m_s", "n_steps",
-        "wall_s", "mass_balance_rel_error")
+        "wall_s", "mass_balance_rel_error", "energy_bound_ratio_max",
+        "energy_bound_ratio_max_far")
 SOLVER_FILES = ("src/pillarflow/terrain/kernel_numba.py", "src/pillarflow/terrain/solver.py",
                 "src/pillarflow/terrain/forest.py", "src/pillarflow/terrain/_laws.py",
                 "src/pillarflow/transient")
@@ -122,8 +123,7 @@ def measure(which: str, quick: bool) -> list[dict]:
                 total = time.perf_counter() - t0
                 path_of.setdefault(name, out / "path.geojson")
                 rows.append({"case": name, "cell_size_m": dx, "order": order,
-                             **{k: doc.get(k) for k in KEYS}, "run_s": total,
-                             "energy_bound_ratio_max": doc.get("energy_bound_ratio_max")})
+                             **{k: doc.get(k) for k in KEYS}, "run_s": total})
                 print(f"# {name} {dx:g} m order {order}: runout {doc.get('runout_m')} m, "
                       f"{total:.1f} s", file=sys.stderr, flush=True)
     return rows
@@ -135,11 +135,22 @@ def _pct(v: float | None, ref: float | None) -> str:
     return f"{100.0 * (v - ref) / ref:+.1f} %"
 
 
+def _ratio(v: float | None) -> str:
+    return "–" if v is None else f"{v:.2f}"
+
+
 def markdown(rows: list[dict]) -> str:
-    """The table: one row per run, changes against the finest grid of the same order."""
+    """The table: one row per run, changes against the finest grid of the same order.
+
+    The last column is the summary's free-fall check (issue #19): the largest peak speed over
+    √(2 g (z_top − z)) among the cells with peak h > 0.1 m, over all of them and over those
+    more than 30 m below the release top; above 1 a cell ran faster than a frictionless fall
+    from the top of the release allows.
+    """
     head = ("| case | cell (m) | order | runout (m) | Δ runout | affected area (ha) | "
-            "Δ area | max pressure (kPa) | max speed (m/s) | steps | loop (s) |")
-    lines = [head, "|" + "---|" * 11]
+            "Δ area | max pressure (kPa) | max speed (m/s) | steps | loop (s) | "
+            "speed / free fall (all; far) |")
+    lines = [head, "|" + "---|" * 12]
     finest = {}
     for r in rows:
         key = (r["case"], r["order"])
@@ -154,7 +165,8 @@ def markdown(rows: list[dict]) -> str:
             f"{'–' if ro is None else f'{ro:.0f}'} | {_pct(ro, f['runout_m'])} | "
             f"{area / 1e4:.1f} | {_pct(area, f['affected_area_m2'])} | "
             f"{r['max_pressure_kPa']:.0f} | {r['max_speed_m_s']:.1f} | {r['n_steps']} | "
-            f"{r['wall_s']:.1f} |")
+            f"{r['wall_s']:.1f} | {_ratio(r.get('energy_bound_ratio_max'))}; "
+            f"{_ratio(r.get('energy_bound_ratio_max_far'))} |")
     return "\n".join(lines)
 
 
