@@ -256,14 +256,10 @@ def _fit_stage_checked(prob: _Problem, keys: tuple[str, ...], base: ModelParams,
             more = (core.refused_weights_warning(what, "Q_tilde_std", reason, red),)
             st, wstate = un, "refused"
     unc = core.assess(st.out.jac, st.out.residuals, weights=wstate, what=what,
-                      fitted=_log_fitted(st), rows=st.prob.rows, weights_p=wp, weights_redchi2=wred,
-                      names=[FLOW_PARAMETERS[k][0] for k in keys])
+                      fitted=_log_fitted(st), rows=st.prob.rows, weights_p=wp,
+                      weights_redchi2=wred, names=[FLOW_PARAMETERS[k][0] for k in keys])
     return dataclasses.replace(st, warnings=st.warnings + more + unc.warnings,
                                weights=unc.weights, unc=unc)
-
-
-_STAGE_FIELDS = ("keys", "prob", "out", "lower", "upper", "scale", "base", "excluded",
-                 "warnings")
 
 
 def _input_sensitivity(st: _Stage, base: ModelParams, names: Sequence[str]) -> np.ndarray:

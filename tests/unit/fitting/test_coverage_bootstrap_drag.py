@@ -9,9 +9,10 @@ stopping fit would give them, and every resample refits I0 then (β, C_d) with i
 
 100 seeds (binomial sd 2.2 %): coverage in [0.90, 0.99], each tail at most 6 % (nominal
 2.5 %: a one-sided shift fails even when the total passes), and the bootstrap spread equal
-to the covariance σ within 20 % (median over seeds). Measured (review R1, these seeds):
-coverage I0 0.95, β 0.98, C_d 0.97; tails ≤ 4 %; sd/σ 1.01, 1.06, 0.98
-(200 seeds: 0.96, 0.965, 0.95).
+to the covariance σ within 25 % (median over seeds; 20 % before issue 20's HC3 σ).
+Measured (review R1, these seeds, residual bootstrap): coverage I0 0.95, β 0.98, C_d 0.97;
+tails ≤ 4 %; sd/σ 1.01, 1.06, 0.98 (200 seeds: 0.96, 0.965, 0.95). Since issue 20 (no
+std column: HC3 σ, wild bootstrap) the coverage and tails pass and sd/σ(C_d) is 0.80.
 Cost ≈ 0.25 s CPU per seed (≈ 28 s).
 """
 
@@ -51,4 +52,7 @@ def test_bootstrap_coverage_flow_beta_cd_with_propagated_angles():
         lo, hi = float(np.mean(below[k])), float(np.mean(above[k]))
         assert BAND[0] <= 1 - lo - hi <= BAND[1], (k, 1 - lo - hi)
         assert lo <= 0.06 and hi <= 0.06, (k, lo, hi)
-        assert abs(float(np.median(ratio[k])) - 1) <= 0.2, (k, np.median(ratio[k]))
+        # issue 20: without a std column σ is HC3 (residuals / (1 − h)) and the wild
+        # bootstrap draws residuals / √(1 − h) (HC2 form), so on these 9-point drag stages
+        # (h ≈ 2/9, up to 0.6) the spread is ≈ 0.8–0.9 σ (measured median: C_d 0.80)
+        assert abs(float(np.median(ratio[k])) - 1) <= 0.25, (k, np.median(ratio[k]))
