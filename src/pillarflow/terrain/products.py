@@ -300,6 +300,12 @@ def forest_braking(result: Any, forest: Any, grid: Grid) -> dict[str, float | No
 ENERGY_BOUND_MIN_THICKNESS_M = 0.1
 """Cells whose peak thickness exceeds this count for ``energy_bound_ratio_max``."""
 
+ENERGY_BOUND_NEAR_M = 30.0
+"""Cells less than this below the release top are *near* the release: there a
+depth-averaged front may pass the free-fall bound with the pressure energy of the pile (a
+dam-break front runs at 2√(g h) against √(2 g h)), and so does the draining tail of the
+release, smeared by first-order upwinding over the cells it left (``docs/terrain.md``)."""
+
 
 def energy_checks(result: Any) -> dict[str, Any]:
     """The energy invariants of a run (issue #19), for the summary.
@@ -309,11 +315,12 @@ def energy_checks(result: Any) -> dict[str, Any]:
     thickness, vertically), over the cells whose peak thickness exceeds
     :data:`ENERGY_BOUND_MIN_THICKNESS_M` and that lie below z_top (the bound is 0 above);
     ``energy_bound_cells_above``: how many of those cells exceed their bound;
-    ``energy_total_J``: kinetic plus potential energy (ρ of the run, default 200 kg/m³) at
-    the start and the end (``pillarflow.terrain.solver.total_energy_J``). A ratio above 1
-    is reported in ``warnings``: a depth-averaged flow may pass the bound only near the top
-    of its release (a dam-break front carries the pressure energy of the pile, up to
-    2√(g h) against √(2 g h)); far below it is numerical energy.
+    ``energy_bound_ratio_max_far`` and ``energy_bound_cells_above_far``: the same over the
+    cells more than :data:`ENERGY_BOUND_NEAR_M` below z_top; ``energy_total_J``: kinetic
+    plus potential energy (ρ of the run, default 200 kg/m³) at the start and the end
+    (``pillarflow.terrain.solver.total_energy_J``). A ratio above 1 is reported in
+    ``warnings`` (and as a :class:`~pillarflow.errors.PillarflowWarning`), saying whether
+    it is only near the release or also far below it, where it is numerical energy.
     """
     import warnings
 
@@ -324,8 +331,10 @@ def energy_checks(result: Any) -> dict[str, Any]:
     doc: dict[str, Any] = {
         "energy_total_J": ({"start": float(e[0]), "end": float(e[1])} if e else None)}
     z_top = par.get("release_top_elevation_m")
+    keys = ("energy_bound_ratio_max", "energy_bound_cells_above",
+            "energy_bound_ratio_max_far", "energy_bound_cells_above_far")
     if z_top is None:
-        doc.update(energy_bound_ratio_max=None, energy_bound_cells_above=None)
+        doc.update(dict.fromkeys(keys))
         return doc
     g = float(par.get("g_m_s2", 9.81))
     z = np.asarray(result.elevation_m, float)
@@ -333,14 +342,20 @@ def energy_checks(result: Any) -> dict[str, Any]:
     m = (np.asarray(result.peak_thickness_m) > ENERGY_BOUND_MIN_THICKNESS_M) & below
     bound = np.sqrt(2.0 * g * np.where(below, z_top - z, 1.0))
     ratio = np.where(m, np.asarray(result.peak_speed_m_s) / bound, 0.0)
+    far = (z_top - z) > ENERGY_BOUND_NEAR_M
     r_max = float(ratio.max()) if np.any(m) else 0.0
-    doc["energy_bound_ratio_max"] = r_max
-    doc["energy_bound_cells_above"] = int(np.count_nonzero(ratio > 1.0))
+    r_far = float(ratio[far].max()) if np.any(m & far) else 0.0
+    n_all = int(np.count_nonzero(ratio > 1.0))
+    n_far = int(np.count_nonzero((ratio > 1.0) & far))
+    doc.update(zip(keys, (r_max, n_all, r_far, n_far), strict=True))
     if r_max > 1.0:
-        msg = (f"energy_bound_ratio_max = {r_max:.3g}: {doc['energy_bound_cells_above']} "
-               "cells faster than a frictionless fall from the top of the release, "
-               "√(2 g (z_top − z)) (near the release a dam-break front may be; far below it "
-               "is numerical: check the peak-speed map there)")
+        where = (f"{n_far} of them more than {ENERGY_BOUND_NEAR_M:g} m below the release "
+                 "top, where it is numerical energy: check the peak-speed map there"
+                 if n_far else
+                 f"all within {ENERGY_BOUND_NEAR_M:g} m below the release top (a "
+                 "dam-break front or the release's draining tail)")
+        msg = (f"energy_bound_ratio_max = {r_max:.3g}: {n_all} cells faster than a "
+               f"frictionless fall from the top of the release, √(2 g (z_top − z)); {where}")
         doc["warnings"] = [msg]
         warnings.warn(msg, PillarflowWarning, stacklevel=2)
     return doc
