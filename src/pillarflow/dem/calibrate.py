@@ -145,6 +145,9 @@ def _check_numbers(doc: dict[str, Any], path: Path) -> None:
         v = doc.get(key)
         if v is None:
             continue
+        if (key == "F_pillar_normalised" and not doc.get("n_pillars")
+                and isinstance(v, float) and math.isnan(v)):
+            continue  # a bare run has no force per pillar (NaN; the fits leave it out)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                 math.isfinite(v) and low <= v <= high):
             raise DataFormatError(f"{str(path)!r}: {key} = {v!r:.40} is not a valid result; "
