@@ -138,7 +138,16 @@ def test_status_sees_a_running_driver(tmp_path):
     with DirectoryLock(cdir):
         st = campaign.campaign_status(cdir)
     assert st["counts"]["running"] == 1 and st["driver"]["pid"] == 1
-    assert campaign.campaign_status(cdir)["counts"]["pending"] == 1  # lock released
+    st = campaign.campaign_status(cdir)
+    assert st["counts"]["pending"] == 1  # lock released
+    # nothing measured in this campaign: the first campaign's median, times the measured
+    # soft/stiff ratio for these soft contacts
+    from pillarflow.dem.calibrate import MEASURED_ATOM_STEPS_PER_S
+
+    e = plan["runs"][0]
+    speed = MEASURED_ATOM_STEPS_PER_S[0.1][1] * campaign.SOFT_SPEED_RATIO
+    assert st["runs"][0]["remaining_wall_s"] == pytest.approx(
+        e["n_grains"] * e["cell"]["max_steps"] / speed)
 
 
 def test_tiny_campaign_runs_stores_and_resumes(tmp_path, capsys, needs_lammps):

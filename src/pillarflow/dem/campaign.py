@@ -55,6 +55,10 @@ MAX_TIME = 250.0
 #: take 30 √(d/g); a guess until continued runs are measured) [√(d/g)]
 TYPICAL_TIME_FROM_REST = 150.0
 TYPICAL_TIME_CONTINUED = 60.0
+#: atom-steps/s of the soft contacts over that of the stiff ones, measured side by side on
+#: this VM (23 Dec 2026, one rank each, nice 19, bare 12 d cell and χ = 1 cell: 0.62–0.72,
+#: median 0.69): a soft step costs more, so the time step's factor 2 gains only ≈ 1.4
+SOFT_SPEED_RATIO = 0.69
 PLAN_FORMAT = "pillarflow-dem-campaign/1"
 PLAN_FILE, CURRENT_FILE = "plan.json", "current.json"
 
@@ -316,21 +320,30 @@ def campaign_status(campaign_dir: Path, *,
     plan = read_plan(campaign_dir)
     running = _running(campaign_dir)
     rows = []
-    speeds = []
+    speeds: dict[float, list[float]] = {}
     for e in plan["runs"]:
         res = _result(campaign_dir, e["name"])
         if res is not None and res.get("atom_steps_per_s"):
-            speeds.append(float(res["atom_steps_per_s"]))
+            speeds.setdefault(float(e["cell"]["normal_stiffness"]), []).append(
+                float(res["atom_steps_per_s"]))
     if atom_steps_per_s is not None:
         if not atom_steps_per_s > 0:
             raise ParameterError(f"--speed = {atom_steps_per_s!r} must be > 0 atom-steps/s")
-        speed, basis = float(atom_steps_per_s), "--speed"
-    elif speeds:
-        speed, basis = float(sorted(speeds)[len(speeds) // 2]), \
-            f"the median of this campaign's {len(speeds)} finished run(s)"
+        speed, basis = float(atom_steps_per_s), "--speed (stiff contacts)"
+    elif speeds.get(STIFF_KN):
+        v = sorted(speeds[STIFF_KN])
+        speed, basis = float(v[len(v) // 2]), \
+            f"the median of this campaign's {len(v)} finished stiff run(s)"
     else:
         speed, basis = MEASURED_ATOM_STEPS_PER_S[0.1][1], \
             "the median of the first campaign (mu_r = 0.1, docs/dem.md)"
+    basis += f"; soft contacts at {SOFT_SPEED_RATIO:g} of it unless measured"
+
+    def speed_for(kn: float) -> float:
+        v = sorted(speeds.get(float(kn), []))
+        if v and atom_steps_per_s is None:
+            return float(v[len(v) // 2])
+        return speed if float(kn) >= STIFF_KN else speed * SOFT_SPEED_RATIO
     keys = [continuation_key(e["cell"]) for e in plan["runs"]]
     for i, e in enumerate(plan["runs"]):
         name, cell = e["name"], e["cell"]
@@ -358,7 +371,8 @@ def campaign_status(campaign_dir: Path, *,
             left = max(planned_steps - steps_done, 0) if steps_done < planned_steps else \
                 int(cell["max_steps"]) - steps_done
             row["estimated_steps"] = planned_steps
-            row["remaining_wall_s"] = e["n_grains"] * max(left, 0) / speed
+            row["remaining_wall_s"] = (e["n_grains"] * max(left, 0)
+                                       / speed_for(cell["normal_stiffness"]))
         rows.append(row)
     counts = {s: sum(r["state"] == s for r in rows)
               for s in ("done", "running", "partial", "pending")}
