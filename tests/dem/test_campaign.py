@@ -229,3 +229,15 @@ def test_compare_stiffness_pairs_runs_that_differ_only_in_kn(tmp_path, capsys):
     assert main(["dem", "campaign", "compare", "--runs", *map(str, files)]) == 0
     out = capsys.readouterr().out
     assert "agree" in out and "DIFFER" in out
+
+
+def test_bad_campaign_input_is_one_line_and_exit_2(tmp_path, capsys):
+    argv = ["dem", "run", "--theta-deg", "28", "--h-over-d", "2", "--chi-per-cm2", "0",
+            "--normal-stiffness", "-1", "--out", str(tmp_path / "unused")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "normal_stiffness = -1.0" in err and "0 < normal_stiffness" in err
+    assert main(["dem", "campaign", "resume", "--dir", str(tmp_path / "none")]) == 2
+    assert "no campaign plan" in capsys.readouterr().err
+    assert main(["dem", "campaign", "run", "--dir", str(tmp_path), "--max-runs", "0"]) == 2
+    assert "--max-runs = 0" in capsys.readouterr().err

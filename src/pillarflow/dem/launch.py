@@ -76,9 +76,9 @@ def cell_point(*, theta_deg: float, h_over_d: float, chi_per_cm2: float, cells: 
     from .runner import RunControl
     from .setup import cell_config
 
+    dt = scaled_time_step(normal_stiffness)  # checks normal_stiffness first
     contact = ContactModel(friction=friction, rolling_friction=rolling_friction,
                            restitution=restitution, kn=normal_stiffness)
-    dt = scaled_time_step(normal_stiffness)
     chunk = scaled_chunk_steps(dt)
     ref = RunControl()
     scale = chunk / ref.chunk_steps
