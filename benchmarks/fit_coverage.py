@@ -211,8 +211,9 @@ def summarise(row: str, results: list, n_boot: int) -> list[str]:
                  else float("nan"))
         bias = float((np.mean(vals) - t) / np.std(vals, ddof=1)) if vals.size > 2 else np.nan
         min_sd = float(np.min(sds[ok_sd])) if ok_sd.any() else float("nan")
+        mean_sd = float(np.mean(sds[ok_sd])) if ok_sd.any() else float("nan")
         lines.append(f"| {row} | {k} | {ratio:.2f} | {cov_sig:.3f} | {cov_ci:.3f} | "
-                     f"{bias:+.2f} | {int((~ok_sd).sum())} | {min_sd:.3g} |")
+                     f"{bias:+.2f} | {int((~ok_sd).sum())} | {min_sd:.3g} | {mean_sd:.3g} |")
     counts = Counter(_short(w) for _, ws in results for w in set(ws))
     lines.append(f"  {row}: {len(recs)} seeds fitted, {errors} failed; warnings "
                  "(fraction of seeds):")
@@ -233,8 +234,8 @@ def main(argv=None) -> int:
     print(f"# fit_coverage: seeds 0..{a.seeds - 1}, n_boot {a.n_boot}, command: "
           f"{' '.join([os.path.basename(sys.executable), *sys.argv])}")
     print("| row | parameter | spread/mean σ | coverage ±1.96σ | coverage ci95 | bias/spread | "
-          "σ n/a | min σ |")
-    print("|---|---|---|---|---|---|---|---|")
+          "σ n/a | min σ | mean σ |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for row in a.rows.split(","):
         t0 = time.time()
         jobs = [(row, s, a.n_boot) for s in range(a.seeds)]

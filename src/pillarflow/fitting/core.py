@@ -19,7 +19,7 @@ of different magnitudes). One treatment of uncertainty serves every fit (``docs/
   leave-one-out change of every parameter, in ``FitResult.diagnostics``.
 * **Bootstrap.** Trusted weights: residual bootstrap (:func:`residual_draws`; i.i.d.
   errors). Otherwise the wild bootstrap (:meth:`Assessment.draws`: Rademacher signs on
-  rᵢ/√(1 − hᵢ), every point keeps its own error size). Every resample is refitted from
+  rᵢ/(1 − hᵢ), every point keeps its own error size). Every resample is refitted from
   the optimum; the 2.5 and 97.5 percentiles give the 95 % interval. Inputs held fixed with
   a known uncertainty (θ1, θ2 in the flow fits) are drawn afresh for every resample.
 
@@ -266,9 +266,11 @@ COOKS_WARN = 1.0
 HC_POWER = 2.0
 """Exponent of (1 − hᵢ) in the sandwich covariance: 2 is HC3 (1 would be HC2)."""
 
-WILD_POWER = float(__import__("os").environ.get("PF_WILD_POWER", "1"))
-"""Exponent of (1 − hᵢ) in the wild bootstrap's residuals: 1, rᵢ/√(1 − hᵢ) (the HC2
-form, unbiased under constant variance; Davidson & Flachaire 2008)."""
+WILD_POWER = 2.0
+"""Exponent of (1 − hᵢ) in the wild bootstrap's residuals: 2, rᵢ/(1 − hᵢ), the HC3 form,
+so that for a linear fit the bootstrap covariance is the HC3 covariance itself and σ and
+the interval agree. (The HC2 form rᵢ/√(1 − hᵢ) gave a spread 0.82–0.95 × σ and intervals
+covering 0.78–0.86 on the 40-point relative-noise stopping fits.)"""
 
 SHARE_WARN = 0.8
 """Share of one point in a parameter's sandwich variance above which it "carries" it."""

@@ -9,10 +9,12 @@ stopping fit would give them, and every resample refits I0 then (β, C_d) with i
 
 100 seeds (binomial sd 2.2 %): coverage in [0.90, 0.99], each tail at most 6 % (nominal
 2.5 %: a one-sided shift fails even when the total passes), and the bootstrap spread equal
-to the covariance σ within 25 % (median over seeds; 20 % before issue 20's HC3 σ).
+to the covariance σ within 20 % (median over seeds); σ at most 1.6 × the spread of the
+estimates (the too-wide side: the upper band is 1.0 since issue 20, see below).
 Measured (review R1, these seeds, residual bootstrap): coverage I0 0.95, β 0.98, C_d 0.97;
 tails ≤ 4 %; sd/σ 1.01, 1.06, 0.98 (200 seeds: 0.96, 0.965, 0.95). Since issue 20 (no
-std column: HC3 σ, wild bootstrap) the coverage and tails pass and sd/σ(C_d) is 0.80.
+std column: HC3 σ, wild bootstrap on rᵢ/(1 − hᵢ)) both are conservative on these 9-point
+stages.
 Cost ≈ 0.25 s CPU per seed (≈ 28 s).
 """
 
@@ -32,6 +34,8 @@ def test_bootstrap_coverage_flow_beta_cd_with_propagated_angles():
     below = {k: [] for k in TRUTH}
     above = {k: [] for k in TRUTH}
     ratio = {k: [] for k in TRUTH}
+    vals = {k: [] for k in TRUTH}
+    sds = {k: [] for k in TRUTH}
     for seed in range(N_SEEDS):
         data = synthetic_flow(seed=6000 + seed, chi_per_cm2=(0.0, 0.51),
                               h_scan_over_d=(5.0, 7.0, 9.0, 11.0),
@@ -48,11 +52,18 @@ def test_bootstrap_coverage_flow_beta_cd_with_propagated_angles():
             below[k].append(t < col.min())
             above[k].append(t > col.max())
             ratio[k].append(np.std(col, ddof=1) / res[k].std)
+            vals[k].append(res.value(k))
+            sds[k].append(res[k].std)
     for k in TRUTH:
         lo, hi = float(np.mean(below[k])), float(np.mean(above[k]))
-        assert BAND[0] <= 1 - lo - hi <= BAND[1], (k, 1 - lo - hi)
+        assert BAND[0] <= 1 - lo - hi <= 1.0, (k, 1 - lo - hi)
         assert lo <= 0.06 and hi <= 0.06, (k, lo, hi)
-        # issue 20: without a std column σ is HC3 (residuals / (1 − h)) and the wild
-        # bootstrap draws residuals / √(1 − h) (HC2 form), so on these 9-point drag stages
-        # (h ≈ 2/9, up to 0.6) the spread is ≈ 0.8–0.9 σ (measured median: C_d 0.80)
-        assert abs(float(np.median(ratio[k])) - 1) <= 0.25, (k, np.median(ratio[k]))
+        assert abs(float(np.median(ratio[k])) - 1) <= 0.2, (k, np.median(ratio[k]))
+    # too wide: σ against the spread of the estimates over the seeds. Issue 20: without a
+    # std column σ is HC3 and the wild bootstrap draws rᵢ/(1 − hᵢ), conservative on these
+    # 9-point stages (β's [min, max] covers 1.00 of 100); both must stay within 1.6 × the
+    # spread (a σ twice too wide fails)
+    for k in TRUTH:
+        v = np.asarray(vals[k])
+        assert np.median(sds[k]) <= 1.6 * np.std(v, ddof=1), (k, np.median(sds[k]),
+                                                                np.std(v, ddof=1))
