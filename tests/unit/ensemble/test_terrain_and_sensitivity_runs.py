@@ -74,3 +74,41 @@ def test_member_without_changes_is_the_cases_own_run(tmp_path):
     other = scen.run({"mu": 0.3})
     assert not np.array_equal(other.fields["peak_pressure_kPa"],
                               member.fields["peak_pressure_kPa"])
+
+
+def test_member_is_the_cases_run_with_rasters_forest_breakage_detrainment_outside(tmp_path):
+    """The same with μ/ξ rasters, a forest with breakage and detrainment, and a DEM whose
+    NODATA frame is outside the domain (masked the same way in both)."""
+    pytest.importorskip("pillarflow.terrain.solver")
+    from pillarflow.ensemble.terrain_member import TerrainScenario
+    from pillarflow.terrain.case import read_case
+    from pillarflow.terrain.demo import demo_forest, demo_inputs
+    from pillarflow.terrain.pipeline import run_case
+    from pillarflow.terrain.rasters import write_raster
+
+    dem, rel = demo_inputs(40.0)
+    z = dem.values.copy()
+    z[:, -1] = np.nan                                   # the outlet column: outside
+    write_raster(tmp_path / "dem.asc", z, dem.grid)
+    write_raster(tmp_path / "rel.asc", rel.values, rel.grid)
+    n, d = demo_forest(dem.grid)
+    write_raster(tmp_path / "n.asc", n * 1e4, dem.grid)
+    write_raster(tmp_path / "d.asc", d, dem.grid)
+    ramp = np.linspace(0.14, 0.22, z.shape[1])[None, :] + np.zeros(z.shape)
+    write_raster(tmp_path / "mu.asc", ramp, dem.grid)
+    write_raster(tmp_path / "xi.asc", np.full(z.shape, 2500.0), dem.grid)
+    case_file = tmp_path / "case.toml"
+    case_file.write_text(
+        'dem = "dem.asc"\nrelease = "rel.asc"\ndem_nodata_outside = true\n'
+        'forest_stems_per_ha = "n.asc"\ntree_diameter_m = "d.asc"\n'
+        'mu_raster = "mu.asc"\nxi_raster = "xi.asc"\nt_end_s = 60.0\n'
+        "breakage_modulus_of_rupture_pa = 2e6\ndetrainment_k_pa = 2.0\n")
+    run = run_case(read_case(case_file), tmp_path / "run", progress=None, maps=False)
+    member = TerrainScenario.from_case(case_file).run({})
+    for name in ("peak_pressure_kPa", "peak_thickness_m"):
+        np.testing.assert_array_equal(member.fields[name],
+                                      np.asarray(getattr(run.result, name), np.float32))
+    assert np.all(run.result.peak_thickness_m[:, -1] == 0)      # masked in both
+    for key in ("runout_m", "affected_area_m2", "max_speed_m_s", "t_stop_s",
+                "deposit_volume_m3"):
+        assert member.scalars[key] == run.summary[key], key
