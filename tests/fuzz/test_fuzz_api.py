@@ -140,3 +140,18 @@ def test_lab_moving_mean_equals_numpy_convolve(x, frac):
     want = np.convolve(arr, np.ones(n) / n, mode="same")
     np.testing.assert_allclose(_moving_mean_same(arr, n), want, rtol=1e-9,
                                atol=1e-9 * max(1.0, float(np.abs(arr).max())))
+
+
+def test_run_terrain_refuses_a_snapshot_interval_that_never_ends():
+    """Issue 22: an interval of 1e-9 s (4e11 snapshots) ran for ever."""
+    import numpy as np
+
+    from pillarflow.errors import ParameterError
+    from pillarflow.terrain.solver import run_terrain
+
+    z = np.add.outer(np.zeros(10), -np.arange(20.0) * 5)
+    h = np.zeros((10, 20))
+    h[4:6, 3:5] = 1.0
+    for kw in ({"snapshot_every_s": 1e-9}, {"checkpoint_every_s": 1e-9}):
+        with pytest.raises(ParameterError, match="valid range"):
+            run_terrain(z, 10.0, h, friction="snow", **kw)

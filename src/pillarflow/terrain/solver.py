@@ -28,6 +28,9 @@ from .scenario import build_scenario, fingerprint
 
 _STOP = {1: "kinetic_energy", 2: "t_end", 3: "empty"}
 _CHUNK_STEPS = 2048
+MAX_SNAPSHOTS = 100_000
+"""Most snapshots (and checkpoints) of one run, t_end / interval: each is a raster kept in
+memory and ends a chunk of steps (an interval of 1e-9 s ran for ever)."""
 
 
 def _progress_fn(progress) -> Callable[[float, float, float], None] | None:
@@ -169,6 +172,11 @@ def run_terrain(
                                                                snapshot_every_s), 0.0))
     ck_dt = checkpoint_every_s if checkpoint_every_s is not None else (snap_dt or 10.0)
     ck_dt = float(check_range("checkpoint_every_s", scalar("checkpoint_every_s", ck_dt), 0.0))
+    for name, dt in (("snapshot_every_s", snap_dt), ("checkpoint_every_s", ck_dt)):
+        if dt is not None and t_end / dt > MAX_SNAPSHOTS:  # each one ends a chunk of steps
+            raise ParameterError(f"{name} = {dt!r} gives {t_end / dt:.3g} stops over t_end_s "
+                                 f"= {t_end!r}; at most {MAX_SNAPSHOTS:g}: valid range: "
+                                 f"{name} >= {t_end / MAX_SNAPSHOTS:g}")
     sc = build_scenario(
         elevation_m, cell_size_m, release_thickness_m, friction=friction,
         forest_nd_per_m=forest_nd_per_m, forest_stems_per_m2=forest_stems_per_m2,
