@@ -10,9 +10,10 @@ the horizontal projection of the bed-tangent velocity. Equations (``docs/terrain
     \\partial_t H + \\nabla\\cdot(H \\mathbf u_H) = 0
 
     \\partial_t (H\\mathbf u_H) + \\nabla\\cdot(H \\mathbf u_H\\otimes\\mathbf u_H
-        + T P) = -g c^2 H \\nabla z - \\frac{\\tau}{\\rho c}\\frac{\\mathbf u_H}{|\\mathbf u|}
+        + T P) = -c^2 H \\lambda_+ \\nabla z
+        - \\frac{\\tau}{\\rho c}\\frac{\\mathbf u_H}{|\\mathbf u|}
 
-with c = cos θ, P = ½ g c h² · c² ... written per cell as P = ½ g c³ H², T the metric
+with c = cos θ, P = ½ K g c h² · c² ... written per cell as P = ½ K g c³ H², T the metric
 tensor of :mod:`~pillarflow.terrain.geometry`, |u| the tangent speed
 |u|² = |u_H|² + (∇z·u_H)², and τ the basal friction plus forest drag per bed area.
 
@@ -25,14 +26,19 @@ count):
    its faces locked, the explicit momentum M* of one step would be stopped by the implicit
    friction (c k |M*| ≤ dt τ(0), k = |u|/|u_H| along M*);
 2. face fluxes: a face between two inert cells is *locked* (no mass flux, the centred
-   pressure T ½(P_L + P_R)); every other face gets the HLL flux (Davis speeds
-   u ∓ √(g c³ T_nn H), T_nn of each cell); the domain edge lets mass out, never in;
+   pressure T ½(P_L + P_R), no slope transport); every other face gets the HLL flux (Davis
+   speeds u ∓ √(K g c³ T_nn H), T_nn of each cell) and its slope-transport terms G_L, G_R;
+   the domain edge lets mass out, never in;
 3. update: a held cell whose four faces are locked keeps its state bitwise; every other
-   cell takes the explicit flux update, the bed reaction −c² H (g + u·∇∇z·u)₊ ∇z with the
-   new H (hydrostatic plus centripetal, :func:`_bed_curvature`), then the
-   implicit friction and drag (backward Euler on the tangent speed: stops, never
-   reverses), the front-speed cap of thin cells (:data:`H_THIN_M`), detrainment and
-   breakage, and its peaks, arrival time, energies and CFL rate.
+   cell takes the explicit flux update, the bed reaction −c² H λ₊ ∇z with the new H and
+   the normal acceleration λ = g − D/(dt H), D the slope transport of its faces
+   (:func:`_slope_transport`; hydrostatic plus centripetal: the projection of the
+   transported 3-D momentum onto the bed, which cannot raise the kinetic energy; λ < 0:
+   detached, no reaction, tangent momentum capped at the transported one), then the
+   implicit friction and drag with the normal stress ρ h c λ₊ (backward Euler on the
+   tangent speed: stops, never reverses), the front-speed cap of thin cells
+   (:data:`H_THIN_M`), detrainment and breakage, and its peaks, arrival time, energies
+   and CFL rate.
 
 Per-row sums (kinetic energy, dissipated energies, outflow, CFL rate, wet bounds) are
 reduced serially in row order.
@@ -135,7 +141,7 @@ def _tau0(mu_static, p, use_raster, mu_r, h, gc, chid, beta):
 @njit(parallel=True, **_JIT)
 def _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_txx, fx_txy,
            fy_tyy, fy_txy, nbd, mu_r, r0, r1, plo, phi, fp, mu_static, p, use_raster):
-    """Per cell: u_x, u_y, P = ½ g c³ H², the celerities √(g c³ T_xx H), √(g c³ T_yy H)
+    """Per cell: u_x, u_y, P = ½ K g c³ H², the celerities √(K g c³ T_xx H), √(K g c³ T_yy H)
     and the inert flag (dry, or held: at rest and stopped by friction with its faces
     locked; the neighbours' P from their H)."""
     ny, nx = H.shape
