@@ -126,6 +126,12 @@ def open_time(drv, url: str) -> float:
     return time.perf_counter() - t0
 
 
+def renderer_cpu_s(drv) -> float:
+    """CPU time of the page's renderer main thread so far [s] (Chrome's ``ThreadTime``)."""
+    metrics = drv.execute_cdp_cmd("Performance.getMetrics", {})["metrics"]
+    return float(next(m["value"] for m in metrics if m["name"] == "ThreadTime"))
+
+
 def round_trips(drv, slider: str, div: str, values: list[float]) -> list[float]:
     out = []
     drv.set_script_timeout(30)
@@ -134,6 +140,45 @@ def round_trips(drv, slider: str, div: str, values: list[float]) -> list[float]:
         if ms < 0:
             raise RuntimeError(f"{slider} = {v}: {div} did not change within 20 s")
         out.append(float(ms))
+    return out
+
+
+def server_side(run: Path, repeats: int) -> dict[str, float]:
+    """CPU time of the thread (``time.thread_time``, steadier than wall time on a loaded
+    machine) of the server's part: reading the run, building the terrain document and
+    serialising it, one model-slider callback, one time-slider callback [s]."""
+    from bokeh.document import Document
+
+    from pillarflow.explore.app import Context, build_view
+    from pillarflow.explore.loaders import load_paths
+
+    def cpu(fn) -> float:
+        t = time.thread_time()
+        fn()
+        return time.thread_time() - t
+
+    out: dict[str, float] = {}
+    holder: dict[str, object] = {}
+    out["read"] = cpu(lambda: holder.update(ctx=Context(load_paths([str(run)]), run)))
+    ctx = holder["ctx"]
+    docs = {}
+
+    def build(view: str) -> None:
+        doc = Document()
+        doc.add_root(build_view(ctx, view)[1])
+        doc.to_json()
+        docs[view] = doc
+
+    out["terrain_build_cold"] = cpu(lambda: build("terrain"))
+    out["terrain_build_warm"] = cpu(lambda: build("terrain"))
+    build("model")
+    theta = docs["model"].select_one({"name": "theta_deg"})
+    tsl = docs["terrain"].select_one({"name": "terrain_time"})
+    moves = [cpu(lambda k=k: setattr(theta, "value", 29.0 + 0.1 * (k % 10) + 0.05))
+             for k in range(repeats)]
+    frames = [cpu(lambda k=k: setattr(tsl, "value", k % N_SNAP)) for k in range(repeats)]
+    out["model_callback"] = statistics.median(moves)
+    out["time_callback"] = statistics.median(frames)
     return out
 
 
@@ -157,19 +202,28 @@ def main(argv: list[str] | None = None) -> int:
         url = info["url"]
         drv = driver()
         try:
+            drv.execute_cdp_cmd("Performance.enable", {})
             cold = open_time(drv, url + "terrain")
+            open_cpu = renderer_cpu_s(drv)  # a fresh browser: the whole open
             warm = open_time(drv, url + "terrain")
+            drv.execute_cdp_cmd("Performance.enable", {})
             snaps = [float(i % N_SNAP) for i in range(3, 3 + args.repeats)]
+            c0 = renderer_cpu_s(drv)
             frames = round_trips(drv, "terrain_time", "terrain_snapshot_readout", snaps)
+            frame_cpu = (renderer_cpu_s(drv) - c0) / len(snaps)
             open_time(drv, url + "model")
+            drv.execute_cdp_cmd("Performance.enable", {})
             thetas = [29.0 + 0.1 * (i % 10) + (0.05 if i % 2 else 0.0)
                       for i in range(1, args.repeats + 1)]
+            c0 = renderer_cpu_s(drv)
             model = round_trips(drv, "theta_deg", "readout", thetas)
+            model_cpu = (renderer_cpu_s(drv) - c0) / len(thetas)
         finally:
             drv.quit()
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+    cpu = server_side(run, args.repeats)
     load = os.getloadavg()
     print(f"machine: {os.cpu_count()} cores, load average {load[0]:.1f} / {load[1]:.1f} / "
           f"{load[2]:.1f} (1 / 5 / 15 min)")
@@ -182,9 +236,26 @@ def main(argv: list[str] | None = None) -> int:
             ("terrain time-slider frame, median [ms]", statistics.median(frames),
              TARGETS["time_frame_ms"]),
             ("terrain time-slider frame, max [ms]", max(frames), TARGETS["time_frame_ms"])]
+    print("server side, CPU time of the thread (load-independent part):")
+    print(f"  read the run {cpu['read']:.3f} s; build + serialise the terrain document "
+          f"{cpu['terrain_build_cold']:.3f} s cold, {cpu['terrain_build_warm']:.3f} s warm; "
+          f"model-slider callback {1e3 * cpu['model_callback']:.1f} ms; time-slider callback "
+          f"{1e3 * cpu['time_callback']:.1f} ms (medians of {args.repeats})")
+    print("in the browser (wall time, Chromium and the server sharing the machine):")
     print(f"{'measure':48s} {'measured':>10s} {'target':>8s}  verdict")
     for name, value, target in rows:
         verdict = "met" if value <= target else "MISSED"
+        print(f"{name:48s} {value:10.3g} {target:8.3g}  {verdict}")
+    print("CPU cost, server thread + the page's renderer main thread (Chrome ThreadTime): the "
+          "part that does not grow with the load; a lower bound of the idle-machine latency:")
+    cost = [("open 354x354 terrain run, cold [s]", cpu["read"] + cpu["terrain_build_cold"]
+             + open_cpu, TARGETS["open_s"]),
+            ("model slider redraw [ms]", 1e3 * (cpu["model_callback"] + model_cpu),
+             TARGETS["model_redraw_ms"]),
+            ("terrain time-slider frame [ms]", 1e3 * (cpu["time_callback"] + frame_cpu),
+             TARGETS["time_frame_ms"])]
+    for name, value, target in cost:
+        verdict = "within" if value <= target else "over"
         print(f"{name:48s} {value:10.3g} {target:8.3g}  {verdict}")
     return 0
 

@@ -204,3 +204,47 @@ def test_export_writes_png_and_csv(driver, served):
     assert rows[0].keys() >= {"h_over_d", "Q_tilde", "U_m_s", "Fr"}
     assert len(rows) == 240
     assert paths[1].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_tapping_the_map_shows_that_cells_history(driver, served, terrain_runs):
+    import xarray as xr
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    with xr.open_dataset(terrain_runs[0] / "terrain_run.nc", engine="h5netcdf") as ds:
+        x_m, y_m = ds["x_m"].values, ds["y_m"].values
+        peak = ds["peak_pressure_kPa"].values
+        snap_h = ds["snapshot_thickness_m"].values
+    _open(driver, served, "terrain")
+    before = model_value(driver, "terrain_cell_readout", "text")
+    # the peak-field map's canvas: the widest figure canvas highest up and leftmost on the
+    # page (found through the shadow roots)
+    rects = driver.execute_script("""
+        const stack = [document]; const out = [];
+        while (stack.length) {
+          const root = stack.shift();
+          for (const el of root.querySelectorAll('*')) {
+            if (el.shadowRoot) stack.push(el.shadowRoot);
+            if (el.tagName === 'CANVAS') {
+              const r = el.getBoundingClientRect();
+              out.push([r.left, r.top, r.width, r.height]);
+            }
+          }
+        }
+        return out;""")
+    rect = sorted((r for r in rects if r[2] >= 500), key=lambda r: (r[1], r[0]))[0]
+    left, top, width, height = rect
+    ActionChains(driver).move_by_offset(left + 0.45 * width, top + 0.3 * height).click() \
+        .perform()
+    ActionChains(driver).move_by_offset(-(left + 0.45 * width), -(top + 0.3 * height)) \
+        .perform()
+    text = wait_for(lambda: (t := model_value(driver, "terrain_cell_readout", "text")) != before
+                    and t, what="the tapped cell's readout")
+    m = re.search(r"x = ([-\d.]+) m, y = ([-\d.]+) m\): peak pressure ([-\d.e+]+) kPa", text)
+    assert m, text
+    col = int(np.argmin(np.abs(x_m - float(m.group(1)))))
+    row = int(np.argmin(np.abs(y_m - float(m.group(2)))))
+    assert float(m.group(3)) == pytest.approx(float(peak[row, col]), rel=1e-3)
+    series = np.asarray(driver.execute_script(
+        "return Array.from(Bokeh.documents[0].get_model_by_name('cell_series').data.h_m);"),
+        dtype=float)
+    np.testing.assert_allclose(series, snap_h[:, row, col], rtol=1e-6)

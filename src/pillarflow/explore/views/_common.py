@@ -5,7 +5,8 @@ from __future__ import annotations
 import csv
 import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +49,20 @@ def for_image(a: np.ndarray, *, zero_is_empty: bool = False) -> np.ndarray:
     if zero_is_empty:
         out = np.where(out > 0, out, np.nan).astype(np.float32)
     return np.ascontiguousarray(out)
+
+
+@contextmanager
+def batched() -> Iterator[None]:
+    """Send every change made inside as one message (``Document.hold("combine")``): the
+    browser then lays out and paints once per callback, not once per changed property."""
+    from bokeh.io import curdoc
+
+    doc = curdoc()
+    doc.hold("combine")
+    try:
+        yield
+    finally:
+        doc.unhold()
 
 
 def safe_name(text: str) -> str:

@@ -23,7 +23,7 @@ from ...params import OVERRIDE_KEYS, PAPER, PER_CM2, apply_overrides
 from ...physics.forest import critical_froude
 from ...physics.rheology import hstop
 from ...steady import arrest_thickness
-from ._common import WIDTH_PX, export_button
+from ._common import WIDTH_PX, batched, export_button
 
 N_CURVE = 240
 """Points on each curve."""
@@ -221,8 +221,10 @@ def build(ctx: Any) -> tuple[str, Any]:
     ft.add_layout(t1_span)
     ft.add_layout(t2_span)
 
-    readout = Div(text="", name="readout", width=900, styles={"font-size": "14px"})
-    regimes = Div(text="", name="regimes", width=900)
+    # fixed sizes: a new text then repaints the Div without a layout of the whole page
+    readout = Div(text="", name="readout", width=900, height=24,
+                  styles={"font-size": "14px"})
+    regimes = Div(text="", name="regimes", width=900, height=20)
     band_note = Div(text=("95 % band: " + (f"{N_BAND_DRAWS} draws of {posterior.source}"
                                             if posterior is not None else
                                             "load a fits.json (or a reproduce folder) to "
@@ -276,7 +278,8 @@ def build(ctx: Any) -> tuple[str, Any]:
             state["band"] = (lo, hi)
 
     def on_change(attr: str, old: Any, new: Any) -> None:
-        refresh()
+        with batched():
+            refresh()
 
     for s in sliders.values():
         s.on_change("value", on_change)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..loaders import TerrainRun
-from ._common import export_button, for_image, hillshade, image_frame
+from ._common import batched, export_button, for_image, hillshade, image_frame
 
 FIELDS = {
     "peak_thickness_m": ("peak thickness [m]", "Viridis256"),
@@ -92,8 +92,9 @@ def build(ctx: Any) -> tuple[str, Any]:
                        options=[(k, v[0]) for k, v in FIELDS.items()], width=240)
     run0 = runs[names[0]]
     n_snap = max(len(run0.snap_time_s), 1)
-    tslider = Slider(title="snapshot", start=0, end=max(n_snap - 1, 1), step=1,
-                     value=min(n_snap - 1, n_snap // 2), name="terrain_time", width=480)
+    tslider = Slider(title="snapshot (the time is shown below)", start=0,
+                     end=max(n_snap - 1, 1), step=1, value=min(n_snap - 1, n_snap // 2),
+                     name="terrain_time", width=480)
     frame = image_frame(run0.x_m, run0.y_m)
     ny, nx = run0.shape
     w_px = 560
@@ -163,7 +164,7 @@ def build(ctx: Any) -> tuple[str, Any]:
     prof.legend.label_text_font_size = "8pt"
 
     info = Div(text="", name="terrain_info", width=1100)
-    snap_info = Div(text="", name="terrain_snapshot_readout", width=560)
+    snap_info = Div(text="", name="terrain_snapshot_readout", width=560, height=20)
     cell_info = Div(text="tap a cell on either map for its time series",
                     name="terrain_cell_readout", width=900)
     state: dict[str, Any] = {"cell": None}
@@ -252,7 +253,6 @@ def build(ctx: Any) -> tuple[str, Any]:
                          **{kk: [v] for kk, v in image_frame(a.x_m, a.y_m).items()}}
         t = float(a.snap_time_s[k])
         smap.title.text = f"thickness at t = {t:.4g} s (snapshot {k + 1} of {len(a.snap_time_s)})"
-        tslider.title = f"snapshot (t = {t:.4g} s)"
         vol = float(np.sum(h, dtype=float)) * a.cell_size_m**2
         text = (f"t = <span class='t'>{t:.6g}</span> s: max h = "
                 f"<span class='hmax'>{float(np.max(h)):.6g}</span> m, Σh·ΔA = {vol:.5g} m³")
@@ -303,7 +303,11 @@ def build(ctx: Any) -> tuple[str, Any]:
     run_sel.on_change("value", lambda at, o, n: show_run())
     cmp_sel.on_change("value", lambda at, o, n: show_field())
     field_sel.on_change("value", lambda at, o, n: show_field())
-    tslider.on_change("value", lambda at, o, n: show_snapshot())
+    def on_time(attr: str, old: Any, new: Any) -> None:
+        with batched():
+            show_snapshot()
+
+    tslider.on_change("value", on_time)
     show_run()
 
     def collect() -> tuple[dict[str, Any], Any]:
