@@ -103,8 +103,8 @@ def test_dem_run_sizes_refused_before_the_cell_is_built(tmp_path, extra, needle)
     assert not (tmp_path / "run").exists()
 
 
-@pytest.mark.parametrize("meta", ["nan", "inf", "-inf", "NaN"])
-def test_process_refuses_non_finite_metadata(tmp_path, data_dir, meta):
+@pytest.mark.parametrize("meta", ["inf", "-inf", "1e999"])
+def test_process_refuses_infinite_metadata(tmp_path, data_dir, meta):
     text = (data_dir / "r0.csv").read_text()
     lines = text.splitlines()
     i = next(k for k, ln in enumerate(lines) if ln.startswith("# theta_deg"))

@@ -310,10 +310,12 @@ def read_scale_record(path: str | Path) -> ScaleRecord:
                         f"values ({metadata[key]!r} and {value!r})"
                     )
                 parsed = _parse_meta_value(value, key)
-                if isinstance(parsed, float) and not math.isfinite(parsed):
+                # nan is the writer's "not known" (reproduce's gate runs: h_over_d = nan);
+                # an infinite condition is no measurement
+                if isinstance(parsed, float) and math.isinf(parsed):
                     raise DataFormatError(f"{src}:{lineno}: metadata {key} = {value.strip()} "
-                                          "is not a finite number; give its value or leave "
-                                          "the line out")
+                                          "is infinite; give its value, nan if it is not "
+                                          "known, or leave the line out")
                 metadata[key] = parsed
             continue
         if header is None:
