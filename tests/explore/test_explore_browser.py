@@ -202,7 +202,9 @@ def test_export_writes_png_and_csv(driver, served):
     assert len(paths) == 2 and all(p.is_file() and p.stat().st_size > 0 for p in paths)
     rows = list(csv.DictReader(paths[0].open()))
     assert rows[0].keys() >= {"h_over_d", "Q_tilde", "U_m_s", "Fr"}
-    assert len(rows) == 240
+    from pillarflow.explore.views.model import N_CURVE
+
+    assert len(rows) == N_CURVE
     assert paths[1].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
