@@ -41,6 +41,7 @@ N_SNAP = 40
 TARGETS = {"open_s": 3.0, "model_redraw_ms": 200.0, "time_frame_ms": 300.0}
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run",
+         "--disable-dev-shm-usage",
          "--window-size=1500,1100")
 
 

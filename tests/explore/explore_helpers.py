@@ -19,6 +19,7 @@ CHROMIUM = "/usr/bin/chromium"
 CHROMEDRIVER = "/usr/bin/chromedriver"
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run",
+         "--disable-dev-shm-usage",
          "--window-size=1500,1100")
 PILLARFLOW = (sys.executable, "-c", "import sys; from pillarflow.cli import main; sys.exit(main())")
 """The CLI run by this interpreter (pillarflow has no __main__)."""
