@@ -12,9 +12,9 @@ from .._jsonio import dumps, to_jsonable
 from .._validate import strict_float
 from ..errors import ParameterError
 
-__all__ = ["add_json_flag", "check_outputs", "check_writable", "cli_float", "cli_int",
-           "cli_nonnegative_int", "figure_path", "parse_values", "print_json", "strict_float",
-           "to_jsonable"]
+__all__ = ["add_json_flag", "add_threads_flag", "check_outputs", "check_writable", "cli_float",
+           "cli_int", "cli_nonnegative_int", "figure_path", "parse_values", "print_json",
+           "strict_float", "threads_from", "to_jsonable"]
 
 _INT_RE = re.compile(r"[+-]?[0-9]{1,18}")
 
@@ -124,3 +124,22 @@ def value_grid(*axes: np.ndarray) -> list[np.ndarray]:
     check_memory(f"a table of {n:.3g} rows", n * BYTES_PER_TABLE_ROW,
                  hint="ask for fewer values per option")
     return np.meshgrid(*axes, indexing="ij")
+
+
+def add_threads_flag(parser: argparse.ArgumentParser) -> None:
+    """``--threads N``: the numba kernels' threads (default: the cores not busy now)."""
+    parser.add_argument("--threads", type=int, default=None, metavar="N",
+                        help="threads of the numba kernels, 1 <= N <= cores (default: the "
+                        "cores not busy with other work now, NUMBA_NUM_THREADS if set; "
+                        "reported as 'threads' in --json)")
+
+
+def threads_from(args: argparse.Namespace, *, share: int = 1) -> int:
+    """Apply ``--threads`` (or the default policy, divided among ``share`` processes) before
+    any kernel runs; returns the count (see :mod:`pillarflow._threads`)."""
+    from .._threads import apply_threads, check_threads, default_threads
+
+    n = getattr(args, "threads", None)
+    if n is None:
+        return apply_threads(max(1, default_threads() // max(1, share)))
+    return apply_threads(check_threads(n))

@@ -14,7 +14,7 @@ import warnings
 from pathlib import Path
 
 from ..errors import ParameterError, PillarflowWarning
-from ._common import add_json_flag, print_json
+from ._common import add_json_flag, add_threads_flag, print_json, threads_from
 
 
 def add_design_map_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -58,6 +58,7 @@ def add_design_map_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentP
     o.add_argument("--out", type=Path, required=True, help="output folder")
     o.add_argument("--force", action="store_true", help="write into a non-empty --out")
     o.add_argument("--no-maps", action="store_true", help="skip design_map.png")
+    add_threads_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
     return p
@@ -95,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("design map needs the stems and their diameter: "
                              "--forest-stems-per-ha (or -per-m2) with --tree-diameter-m (or "
                              "-cm), or --forest-mask with --stems-per-ha and --tree-diameter-m")
+    threads = threads_from(args)
     dm = design_map(dem.values, dem.grid, forest.stems_per_m2, forest.diameter_m,
                     h_m=args.h_m, target_ratio=args.target_ratio,
                     design_diameter_m=args.design_diameter_m, theta1_deg=args.theta1_deg,
@@ -107,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
     for note in notes:
         print(f"pillarflow design map: {note}", file=sys.stderr)
     doc = {**dm.summary(), "theta1_deg": args.theta1_deg, "theta2_deg": args.theta2_deg,
-           "beta": args.beta, "files": [f.name for f in files], "out": str(args.out)}
+           "beta": args.beta, "files": [f.name for f in files], "out": str(args.out),
+           "threads": threads}
     if args.json:
         print_json(doc)
     else:

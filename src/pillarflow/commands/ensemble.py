@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_json_flag, print_json
+from ._common import add_json_flag, add_threads_flag, print_json, threads_from
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -63,6 +63,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="skip report.html")
     p.add_argument("--force", action="store_true",
                    help="discard the cached members of another ensemble in --out")
+    add_threads_flag(p)  # this process (--workers 0); a local dask worker runs 1
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -81,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
             if args.posterior is not None else None)
     if post is not None and args.posterior_params:
         post = post.marginal([n.strip() for n in args.posterior_params.split(",")])
+    threads = threads_from(args)
     res = run_ensemble(args.scenario, case=args.case, members=args.members, seed=args.seed,
                        out=args.out, vary=args.vary, posterior=post, sampling=args.sampling,
                        workers=args.workers, scheduler=args.scheduler,
@@ -88,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
                        force=args.force, report=args.report, progress=sys.stderr,
                        connect_timeout_s=args.connect_timeout_s,
                        retry_failed=args.retry_failed)
-    doc = res.to_dict()
+    doc = {**res.to_dict(), "threads": threads}
     if args.json:
         print_json(doc)
     else:

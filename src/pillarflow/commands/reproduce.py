@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from ._common import add_json_flag, print_json
+from ._common import add_json_flag, add_threads_flag, print_json, threads_from
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -33,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=2023, help="seed of the campaign")
     p.add_argument("--force", action="store_true",
                    help="empty a non-empty --out that is not a run of the same plan")
+    add_threads_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -63,12 +64,13 @@ def run(args: argparse.Namespace) -> int:
     from ..reproduce.run import reproduce
 
     check_run_directory(args.out, "reproduce")
+    threads = threads_from(args, share=args.jobs)  # per process of --jobs
     progress = _Headed(sys.stderr, f"pillarflow reproduce: {'quick' if args.quick else 'full'} "
                        f"campaign into {args.out} (progress below, on stderr)")
     doc = reproduce(args.out, quick=args.quick, jobs=args.jobs, force=args.force,
                     n_boot=args.n_boot, seed=args.seed, progress=progress)
     if args.json:
-        print_json(doc)
+        print_json({**doc, "threads": threads})
     else:
         width = max(len(r["name"]) for r in doc["parameter_table"])
         print(f"{'parameter':<{width}}  {'published':>9}  {'recovered':>10}  {'± σ':>8}  "

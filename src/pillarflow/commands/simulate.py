@@ -16,7 +16,7 @@ from ..transient.scenarios.lab import (
     run_lab,
     scale_metadata,
 )
-from ._common import add_json_flag, check_outputs, print_json
+from ._common import add_json_flag, add_threads_flag, check_outputs, print_json, threads_from
 from ._lawflags import add_friction_flags, friction_from
 
 JSON_KEYS = ("Q_plateau_kg_s", "Q_tilde", "h_center_over_d", "Fr", "mass_balance_rel_error",
@@ -82,6 +82,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--checkpoint-every-s", type=float, default=60.0,
                    help="wall-clock seconds between checkpoints (with --out)")
     add_friction_flags(p)
+    add_threads_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -122,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
     # a checkpointed run (with no checkpoint it is a fresh run and needs --force)
     replace = args.force or (args.resume and ckpt is not None and ckpt.is_file())
     check_outputs([("--out", args.out), ("--scale-csv", args.scale_csv)], force=replace)
+    threads = threads_from(args)
     result = run_lab(cfg, checkpoint_path=ckpt, checkpoint_every_s=args.checkpoint_every_s,
                      resume=args.resume, progress=sys.stderr)
     mass = noise.apply(result.dataset["mass_kg"].values)
@@ -136,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         doc = {k: s[k] for k in JSON_KEYS}
         doc.update({k: v for k, v in s.items() if k not in doc})
+        doc["threads"] = threads
         print_json(doc)
     else:
         if s["gate_exceeds_max_steady_flux"]:

@@ -15,7 +15,7 @@ from dataclasses import fields, replace
 from pathlib import Path
 
 from ..errors import ParameterError
-from ._common import add_json_flag, print_json
+from ._common import add_json_flag, add_threads_flag, print_json, threads_from
 
 JSON_KEYS = ("runout_m", "runout_elevation_m", "affected_area_m2", "max_speed_m_s",
              "max_thickness_m", "released_volume_m3", "mass_balance_rel_error", "t_stop_s",
@@ -179,6 +179,7 @@ def add_terrain_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentPars
                    help="peak pressure that counts as reached, for runout and area (default 1)")
     o.add_argument("--snapshot-every-s", type=float, default=None,
                    help="interval of the snapshots in the NetCDF [s] (default 10)")
+    add_threads_flag(p)
     add_json_flag(p)
     p.set_defaults(func=run)
     return p
@@ -240,6 +241,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out is None:
         raise ParameterError("--out DIR is required (the folder the run writes into)")
     case = case_from_args(args)
+    threads = threads_from(args)
     run_ = run_case(case, args.out, force=args.force, resume=args.resume,
                     progress=sys.stderr, maps=not args.no_maps)
     for note in run_.summary.get("notes", []):
@@ -248,6 +250,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         doc = {k: s.get(k) for k in JSON_KEYS}
         doc.update({k: v for k, v in s.items() if k not in doc})
+        doc["threads"] = threads
         print_json(doc)
     else:
         runout = s.get("runout_m")
