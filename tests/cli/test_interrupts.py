@@ -48,8 +48,12 @@ def test_ctrl_c_on_an_ensemble_prints_one_line(tmp_path):
 
     res = _interrupt_group(cmd, ready)
     assert res.returncode == 130, res.stderr[-3000:]
-    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    # progress lines ("ensemble: 200/400000 members ...") may precede the interrupt; what
+    # Ctrl-C adds must be one line, and nothing from the workers (no traceback)
+    lines = [ln for ln in res.stderr.splitlines()
+             if ln.strip() and not ln.startswith("ensemble: ")]
     assert lines == ["pillarflow ensemble: interrupted"], res.stderr[-3000:]
+    assert "Traceback" not in res.stderr, res.stderr[-3000:]
 
 
 # the child takes a second to end after SIGINT, as mpiexec does while it stops its ranks
