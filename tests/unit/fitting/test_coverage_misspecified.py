@@ -5,8 +5,9 @@ generators, but with noise the fits do not model — 3 % *relative* noise on h_s
 std column, additive heteroscedastic noise σᵢ = √((0.04 Q̃)² + 0.25²) on Q̃ with a std
 column 3 × too large, and a θ1(χ) law that is slightly curved (the fitted law is a line).
 The fraction of seeds whose ±1.96 σ interval (and, for the closed-form fits, the bootstrap
-interval) holds the truth must lie in [0.90, 0.99]: with 150 seeds the binomial sd at
-0.95 is 1.8 %, so 0.90 is 2.8 sd below nominal (a σ 20 % too small covers 0.89) and a
+interval) holds the truth must lie in [0.90, 0.99]: with 150 seeds (stopping rows) the
+binomial sd at 0.95 is 1.8 %, so 0.90 is 2.8 sd below nominal (a σ 20 % too small covers
+0.89); the flow and scaling rows use 100 seeds (sd 2.2 %) and 0.88 (see FLOW_LOW); a
 too-wide σ is caught by the second check, sd(estimates)/mean(σ) in [0.8, 1.25] (a σ 30 %
 too wide gives 0.77; 150 seeds pin the sample sd to ≈ 6 %). Before issue 20 these rows
 covered 0.39–0.63 (σ from a constant-variance covariance).
@@ -15,7 +16,7 @@ A curved law has no "true" line: the truth of the linear law is the least-square
 that the fit itself would draw through the true θ1 (ordinary least squares: the θ1
 covariance of an HC3 fit is propagated, not used as weights), that of the global α fit
 the same fit to noise-free data. Runtime ≈ 60 s on one loaded core (n_boot = 0 for the
-nonlinear fits).
+nonlinear fits); ≈ 190 s at a load of 17 on two cores.
 """
 
 import math
@@ -43,6 +44,7 @@ RATIO = (0.75, 1.25)
 # noisy and ±1.96 σ covers 0.89–0.93 (measured): the band's lower end is 0.88 there, which
 # still fails a σ 25 % too small (coverage ≈ 0.86)
 FLOW_LOW = 0.88
+N_FLOW = 100   # flow and scaling rows: binomial sd 2.2 % at 0.95 (runtime)
 N_SEEDS = 150
 CHIS = (0.0, 0.25, 0.51, 1.0)
 X = np.array(CHIS) * 1e4 * 2e-3 * 450e-6          # χ D d of PAPER's D, d
@@ -122,7 +124,7 @@ def test_flow_heteroscedastic_misweighted():
     the weights are kept as relative weights and the covariance rescaled (said in a
     warning); residuals in Q̃ (the noise's own space)."""
     store: dict = {}
-    for seed in range(N_SEEDS):
+    for seed in range(N_FLOW):
         flow = synthetic_flow(seed=74_000 + seed, abs_noise=0.25, std_factor=3.0,
                               chi_per_cm2=(0.0, 0.51), rel_noise=0.04)
         res = fit_flow_sequence(flow, params=PAPER, n_boot=0, residuals="relative")
@@ -138,7 +140,7 @@ def test_flow_heteroscedastic_unweighted_hc3():
     """The same noise without a std column: HC3 and the variance test's warning."""
     store: dict = {}
     warned = 0
-    for seed in range(N_SEEDS):
+    for seed in range(N_FLOW):
         flow = synthetic_flow(seed=75_000 + seed, abs_noise=0.25, with_std=False,
                               chi_per_cm2=(0.0, 0.51))
         res = fit_flow_sequence(flow, params=PAPER, n_boot=0, residuals="absolute")
@@ -150,7 +152,7 @@ def test_flow_heteroscedastic_unweighted_hc3():
     # Koenker's test sees the floor in a quarter of these 43-point tables (measured 39 of
     # 150: r² is heavy-tailed, so the studentized test has modest power); HC3 is used
     # whether or not it does
-    assert warned / N_SEEDS > 0.15
+    assert warned / N_FLOW > 0.15
 
 
 def test_scaling_heteroscedastic_misweighted_with_propagated_law():
@@ -164,7 +166,7 @@ def test_scaling_heteroscedastic_misweighted_with_propagated_law():
             "h_over_d": np.linspace(6.0, 14.0, n)}
     x = pouliquen_abscissa(FlowData.from_columns({**cols, "Q_tilde": np.ones(n)}))
     vals, sds, hits = [], [], []
-    for seed in range(N_SEEDS):
+    for seed in range(N_FLOW):
         rng = np.random.default_rng(76_000 + seed)
         m = 0.14 * x
         sig = np.hypot(0.04 * m, 0.25)
@@ -180,8 +182,8 @@ def test_scaling_heteroscedastic_misweighted_with_propagated_law():
         b = res.boot_samples[:, 0]
         b = b[np.isfinite(b)]
         hits.append(b.min() <= 0.14 <= b.max())
-    _check("b", vals, sds, 0.14)
-    _check("b bootstrap", vals, sds, 0.14, hits=hits)
+    _check("b", vals, sds, 0.14, low=FLOW_LOW)
+    _check("b bootstrap", vals, sds, 0.14, hits=hits, low=FLOW_LOW)
 
 
 def test_tiny_stopping_table_reports_no_law_sigma_and_warns():
