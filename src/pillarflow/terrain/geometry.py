@@ -40,6 +40,10 @@ class BedGeometry:
     fy_tyy, fy_txy : (ny + 1, nx) T at the y-faces (face j between rows j−1 and j)
     gc3 : (ny, nx) g cos³θ [m/s²]
     sgx, sgy : (ny, nx) √(g cos³θ T_xx), √(g cos³θ T_yy) [√(m)/s]: the celerities over √H
+    dpf : (4, ny + 1, nx + 1) jumps of the slope p across the faces, for the centripetal
+        bed reaction (``docs/terrain.md``, curvature): [0], [1]: Δp_x, Δp_y across the
+        x-faces (p of column i minus p of column i − 1, at [:, :ny, i]); [2], [3]: Δp_y, Δp_x
+        across the y-faces (row j minus row j − 1, at [:, j, :nx]); 0 on the domain edge
     """
 
     dx: float
@@ -57,6 +61,7 @@ class BedGeometry:
     gc3: np.ndarray
     sgx: np.ndarray
     sgy: np.ndarray
+    dpf: np.ndarray
 
     @property
     def bed_area_m2(self) -> np.ndarray:
@@ -115,7 +120,14 @@ def bed_geometry(elevation_m: np.ndarray, cell_size_m: float, g_m_s2: float = 9.
     txy = -c2 * px * py / c
     tyy = (1.0 - c2 * py * py) / c
     gc3 = np.ascontiguousarray(g_m_s2 * c2 * c)
+    ny, nx = z.shape
+    dpf = np.zeros((4, ny + 1, nx + 1))
+    dpf[0, :ny, 1:nx] = px[:, 1:] - px[:, :-1]
+    dpf[1, :ny, 1:nx] = py[:, 1:] - py[:, :-1]
+    dpf[2, 1:ny, :nx] = py[1:] - py[:-1]
+    dpf[3, 1:ny, :nx] = px[1:] - px[:-1]
     return BedGeometry(
         dx=dx, z=z, px=px, py=py, cos=np.ascontiguousarray(c), txx=txx, txy=txy, tyy=tyy,
         fx_txx=_faces(txx, 1), fx_txy=_faces(txy, 1), fy_tyy=_faces(tyy, 0),
-        fy_txy=_faces(txy, 0), gc3=gc3, sgx=np.sqrt(gc3 * txx), sgy=np.sqrt(gc3 * tyy))
+        fy_txy=_faces(txy, 0), gc3=gc3, sgx=np.sqrt(gc3 * txx), sgy=np.sqrt(gc3 * tyy),
+        dpf=dpf)

@@ -32,7 +32,7 @@ count):
 3. update: a held cell whose four faces are locked keeps its state bitwise; every other
    cell takes the explicit flux update, the bed reaction −c² H λ₊ ∇z with the new H and
    the normal acceleration λ = g − D/(dt H), D the slope transport of its faces
-   (:func:`_slope_transport`; hydrostatic plus centripetal: the projection of the
+   (:func:`_hll_g`; hydrostatic plus centripetal: the projection of the
    transported 3-D momentum onto the bed, which cannot raise the kinetic energy; λ < 0:
    detached, no reaction, tangent momentum capped at the transported one), then the
    implicit friction and drag with the normal stress ρ h c λ₊ (backward Euler on the
@@ -203,9 +203,10 @@ def _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_t
 
 
 @njit(inline="always", **_JIT)
-def _slope_transport(hl, ul, vl, hr, ur, vr, cl, cr, dpn, dpt):
-    """The slope-transport terms of a face (``docs/terrain.md``, curvature): with the HLL
-    speeds s_L, s_R of the face and Δp = p_R − p_L (normal, tangential components),
+def _hll_g(hl, ul, vl, pl, cl, hr, ur, vr, pr, cr, tnn, ttn, dpn, dpt):
+    """:func:`_hll` and the slope-transport terms of the face (``docs/terrain.md``,
+    curvature), sharing the speeds s_L, s_R: with Δp = p_R − p_L (``dpn``, ``dpt``: its
+    normal and tangential components),
 
     G_L = h_R (Δp·u_R) s_L (s_R − u_R)/(s_R − s_L),
     G_R = −h_L (Δp·u_L) s_R (u_L − s_L)/(s_R − s_L),
@@ -216,26 +217,34 @@ def _slope_transport(hl, ul, vl, hr, ur, vr, cl, cr, dpn, dpt):
     in is from the cell's tangent plane (0 on a plane, or at rest)."""
     sl = min(min(ul - cl, ur - cr), 0.0)
     sr = max(max(ul + cl, ur + cr), 0.0)
+    f0l = hl * ul
+    f0r = hr * ur
+    f1l = f0l * ul + tnn * pl
+    f1r = f0r * ur + tnn * pr
+    f2l = f0l * vl + ttn * pl
+    f2r = f0r * vr + ttn * pr
     den = sr - sl
     inv = 1.0 / den if den > 0.0 else 0.0
+    ss = sl * sr
     gl = hr * (dpn * ur + dpt * vr) * sl * (sr - ur) * inv
     gr = -hl * (dpn * ul + dpt * vl) * sr * (ul - sl) * inv
-    return gl, gr
+    return ((sr * f0l - sl * f0r + ss * (hr - hl)) * inv,
+            (sr * f1l - sl * f1r + ss * (f0r - f0l)) * inv,
+            (sr * f2l - sl * f2r + ss * (hr * vr - hl * vl)) * inv, gl, gr)
 
 
 @njit(**_JIT)
-def _face_row(hl, ul, vl, pl, cl, il, hr, ur, vr, pr, cr, ir, tnn, ttn, pnl, ptl, pnr, ptr,
+def _face_row(hl, ul, vl, pl, cl, il, hr, ur, vr, pr, cr, ir, tnn, ttn, dpn, dpt,
               f0, f1, f2, f3, f4, n):
     """Fluxes (mass, normal, tangential momentum) and slope-transport terms
-    (:func:`_slope_transport`) of n interior faces from 1-D views of the cells on their two
+    (:func:`_hll_g`) of n interior faces from 1-D views of the cells on their two
     sides: HLL, or locked (no mass flux, the centred pressure, no slope transport) between
-    two inert cells. ``pn*``, ``pt*``: the bed slopes normal and tangential to the faces.
+    two inert cells. ``dpn``, ``dpt``: the jumps of the bed slope across the faces, normal
+    and tangential to them.
     Branch-free, so that LLVM can vectorise the loop."""
     for k in range(n):
-        a0, a1, a2 = _hll(hl[k], ul[k], vl[k], pl[k], cl[k], hr[k], ur[k], vr[k], pr[k],
-                          cr[k], tnn[k], ttn[k])
-        g3, g4 = _slope_transport(hl[k], ul[k], vl[k], hr[k], ur[k], vr[k], cl[k], cr[k],
-                                  pnr[k] - pnl[k], ptr[k] - ptl[k])
+        a0, a1, a2, g3, g4 = _hll_g(hl[k], ul[k], vl[k], pl[k], cl[k], hr[k], ur[k], vr[k],
+                                    pr[k], cr[k], tnn[k], ttn[k], dpn[k], dpt[k])
         locked = (il[k] == 1) & (ir[k] == 1)
         pm = 0.5 * (pl[k] + pr[k])
         f0[k] = 0.0 if locked else a0
@@ -246,7 +255,7 @@ def _face_row(hl, ul, vl, pl, cl, il, hr, ur, vr, pr, cr, ir, tnn, ttn, pnl, ptl
 
 
 @njit(parallel=True, **_JIT)
-def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, px, py, FX, FY, lo, hi,
+def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, DPF, FX, FY, lo, hi,
             r0, r1, rowred):
     """x-faces of rows r0..r1−1 (faces lo[r]..hi[r]) and y-faces r0..r1 (face j between
     rows j−1 and j over the union of both rows' bounds); edge outflow into rowred[R_OUT]."""
@@ -285,8 +294,8 @@ def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, px, py, F
                     _face_row(H[r, la:lb], U[r, la:lb], V[r, la:lb], P[r, la:lb],
                               CX[r, la:lb], INERT[r, la:lb], H[r, fa:fb], U[r, fa:fb],
                               V[r, fa:fb], P[r, fa:fb], CX[r, fa:fb], INERT[r, fa:fb],
-                              fx_txx[r, fa:fb], fx_txy[r, fa:fb], px[r, la:lb],
-                              py[r, la:lb], px[r, fa:fb], py[r, fa:fb], FX[0, r, fa:fb],
+                              fx_txx[r, fa:fb], fx_txy[r, fa:fb], DPF[0, r, fa:fb],
+                              DPF[1, r, fa:fb], FX[0, r, fa:fb],
                               FX[1, r, fa:fb], FX[2, r, fa:fb], FX[3, r, fa:fb],
                               FX[4, r, fa:fb], fb - fa)
         # y-faces of row j: between rows j-1 (north) and j (south)
@@ -317,8 +326,8 @@ def _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, px, py, F
             n = j - 1
             _face_row(H[n, a:b], V[n, a:b], U[n, a:b], P[n, a:b], CY[n, a:b], INERT[n, a:b],
                       H[j, a:b], V[j, a:b], U[j, a:b], P[j, a:b], CY[j, a:b], INERT[j, a:b],
-                      fy_tyy[j, a:b], fy_txy[j, a:b], py[n, a:b], px[n, a:b], py[j, a:b],
-                      px[j, a:b], FY[0, j, a:b], FY[2, j, a:b], FY[1, j, a:b], FY[3, j, a:b],
+                      fy_tyy[j, a:b], fy_txy[j, a:b], DPF[2, j, a:b], DPF[3, j, a:b],
+                      FY[0, j, a:b], FY[2, j, a:b], FY[1, j, a:b], FY[3, j, a:b],
                       FY[4, j, a:b], b - a)
         rowred[R_OUT, j] = out
 
@@ -361,7 +370,7 @@ def _slopes(H, U, V, SX, SY, r0, r1, plo, phi, h_dry):
 
 @njit(**_JIT)
 def _face_row2(hl, ul, vl, pl, il, shl, sul, svl, gl, cgl, hr, ur, vr, pr, ir, shr, sur, svr,
-               gr, cgr, tnn, ttn, pnl, ptl, pnr, ptr, kep, skep, f0, f1, f2, f3, f4, n):
+               gr, cgr, tnn, ttn, dpn, dpt, kep, skep, f0, f1, f2, f3, f4, n):
     """As :func:`_face_row` with MUSCL states: h ± ½ slope, u ± ½ slope (normal and
     tangential), P = K ½ g c³ h², c = √(K g c³ T_nn h) of the reconstructed h (``g``: g c³,
     ``cg``: √(g c³ T_nn) of each cell, ``kep``: K, ``skep``: √K); locked faces keep the
@@ -376,10 +385,8 @@ def _face_row2(hl, ul, vl, pl, il, shl, sul, svl, gl, cgl, hr, ur, vr, pr, ir, s
         vb = vr[k] - 0.5 * svr[k]
         ca = skep * cgl[k] * math.sqrt(a)
         cb = skep * cgr[k] * math.sqrt(b)
-        a0, a1, a2 = _hll(a, ua, va, hk * gl[k] * a * a, ca, b, ub, vb, hk * gr[k] * b * b, cb,
-                          tnn[k], ttn[k])
-        g3, g4 = _slope_transport(a, ua, va, b, ub, vb, ca, cb, pnr[k] - pnl[k],
-                                  ptr[k] - ptl[k])
+        a0, a1, a2, g3, g4 = _hll_g(a, ua, va, hk * gl[k] * a * a, ca, b, ub, vb,
+                                    hk * gr[k] * b * b, cb, tnn[k], ttn[k], dpn[k], dpt[k])
         locked = (il[k] == 1) & (ir[k] == 1)
         pm = 0.5 * (pl[k] + pr[k])
         f0[k] = 0.0 if locked else a0
@@ -391,7 +398,7 @@ def _face_row2(hl, ul, vl, pl, il, shl, sul, svl, gl, cgl, hr, ur, vr, pr, ir, s
 
 @njit(parallel=True, **_JIT)
 def _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, fy_tyy,
-             fy_txy, px, py, FX, FY, lo, hi, r0, r1, rowred, kep, skep):
+             fy_txy, DPF, FX, FY, lo, hi, r0, r1, rowred, kep, skep):
     """:func:`_fluxes` with the MUSCL states of order 2 at interior faces (the domain edge
     takes the cell's own state)."""
     ny, nx = H.shape
@@ -432,8 +439,8 @@ def _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, f
                                H[r, fa:fb], U[r, fa:fb], V[r, fa:fb], P[r, fa:fb],
                                INERT[r, fa:fb], SX[0, r, fa:fb], SX[1, r, fa:fb],
                                SX[2, r, fa:fb], gc3[r, fa:fb], sgx[r, fa:fb],
-                               fx_txx[r, fa:fb], fx_txy[r, fa:fb], px[r, la:lb],
-                               py[r, la:lb], px[r, fa:fb], py[r, fa:fb], kep, skep,
+                               fx_txx[r, fa:fb], fx_txy[r, fa:fb], DPF[0, r, fa:fb],
+                               DPF[1, r, fa:fb], kep, skep,
                                FX[0, r, fa:fb], FX[1, r, fa:fb], FX[2, r, fa:fb],
                                FX[3, r, fa:fb], FX[4, r, fa:fb], fb - fa)
         a = nx
@@ -465,8 +472,8 @@ def _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, f
                        SY[0, n, a:b], SY[2, n, a:b], SY[1, n, a:b], gc3[n, a:b], sgy[n, a:b],
                        H[j, a:b], V[j, a:b], U[j, a:b], P[j, a:b], INERT[j, a:b],
                        SY[0, j, a:b], SY[2, j, a:b], SY[1, j, a:b], gc3[j, a:b], sgy[j, a:b],
-                       fy_tyy[j, a:b], fy_txy[j, a:b], py[n, a:b], px[n, a:b], py[j, a:b],
-                       px[j, a:b], kep, skep, FY[0, j, a:b], FY[2, j, a:b], FY[1, j, a:b],
+                       fy_tyy[j, a:b], fy_txy[j, a:b], DPF[2, j, a:b], DPF[3, j, a:b], kep,
+                       skep, FY[0, j, a:b], FY[2, j, a:b], FY[1, j, a:b],
                        FY[3, j, a:b], FY[4, j, a:b], b - a)
         rowred[R_OUT, j] = out
 
@@ -826,7 +833,7 @@ def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, 
             fx_txy, fy_tyy, fy_txy, gc3, sgx, sgy, nbd, diam, mu_r, xi_r, hmax, smax, tarr,
             detr, broken, lo, hi, plo, phi, rowred, fp, acc, rec, t_chunk, t_end, ke_frac,
             max_steps, prefactor, mu_dmu, mu_static, solve_fast, solve, p, use_raster, order,
-            H0, MX0, MY0, SX, SY):
+            H0, MX0, MY0, SX, SY, DPF):
     """Steps until the time passes ``t_chunk`` (the step is not shortened for it), reaches
     ``t_end``, the kinetic energy falls below ``ke_frac`` of its peak, the grid empties, or
     ``max_steps`` (the record buffer) is full.
@@ -860,13 +867,13 @@ def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, 
                               fx_txx, fx_txy, fy_tyy, fy_txy, gc3, sgx, sgy, nbd, diam, mu_r,
                               xi_r, hmax, smax, tarr, detr, broken, lo, hi, plo, phi, r0, r1,
                               p0, p1, rowred, fp, prefactor, mu_dmu, mu_static, solve_fast,
-                              solve, p, use_raster, H0, MX0, MY0, SX, SY)
+                              solve, p, use_raster, H0, MX0, MY0, SX, SY, DPF)
         else:
             vout = _euler_step(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py,
                                fx_txx, fx_txy, fy_tyy, fy_txy, gc3, sgx, sgy, nbd, diam, mu_r,
                                xi_r, hmax, smax, tarr, detr, broken, lo, hi, plo, phi, r0, r1,
                                p0, p1, rowred, fp, prefactor, mu_dmu, mu_static, solve_fast,
-                               solve, p, use_raster)
+                               solve, p, use_raster, DPF)
         rate = 0.0
         ke = 0.0
         eb = 0.0
@@ -911,12 +918,12 @@ def advance(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, txx, txy, 
 def _euler_step(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, fx_txx, fx_txy,
                 fy_tyy, fy_txy, gc3, sgx, sgy, nbd, diam, mu_r, xi_r, hmax, smax, tarr, detr,
                 broken, lo, hi, plo, phi, r0, r1, p0, p1, rowred, fp, prefactor, mu_dmu,
-                mu_static, solve_fast, solve, p, use_raster):
+                mu_static, solve_fast, solve, p, use_raster, DPF):
     """One first-order step (three passes); returns the edge outflow Σ f [m²/s]."""
     ny, nx = H.shape
     _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_txx, fx_txy,
            fy_tyy, fy_txy, nbd, mu_r, p0, p1, plo, phi, fp, mu_static, p, use_raster)
-    _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, px, py, FX, FY, lo, hi,
+    _fluxes(H, U, V, P, CX, CY, INERT, fx_txx, fx_txy, fy_tyy, fy_txy, DPF, FX, FY, lo, hi,
             r0, r1, rowred)
     vout = 0.0
     for j in range(r0, r1 + 1):
@@ -934,7 +941,7 @@ def _euler_step(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, fx_txx
 def _heun_step(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, fx_txx, fx_txy,
                fy_tyy, fy_txy, gc3, sgx, sgy, nbd, diam, mu_r, xi_r, hmax, smax, tarr, detr,
                broken, lo, hi, plo, phi, r0, r1, p0, p1, rowred, fp, prefactor, mu_dmu,
-               mu_static, solve_fast, solve, p, use_raster, H0, MX0, MY0, SX, SY):
+               mu_static, solve_fast, solve, p, use_raster, H0, MX0, MY0, SX, SY, DPF):
     """One step of order 2: two Euler stages with MUSCL states, then the Heun average and
     the bookkeeping; energies, outflow and detrainment are the mean of the two stages'."""
     ny, nx = H.shape
@@ -950,7 +957,7 @@ def _heun_step(H, MX, MY, U, V, P, CX, CY, INERT, FX, FY, geo_c, px, py, fx_txx,
                use_raster)
         _slopes(H, U, V, SX, SY, p0, p1, plo, phi, fp[F_HDRY])
         _fluxes2(H, U, V, P, CX, CY, INERT, SX, SY, gc3, sgx, sgy, fx_txx, fx_txy, fy_tyy,
-                 fy_txy, px, py, FX, FY, lo, hi, r0, r1, rowred, fp[F_KEP], fp[F_SKEP])
+                 fy_txy, DPF, FX, FY, lo, hi, r0, r1, rowred, fp[F_KEP], fp[F_SKEP])
         for j in range(r0, r1 + 1):
             vout += 0.5 * rowred[R_OUT, j]
         _update(H, MX, MY, U, V, CX, CY, INERT, FX, FY, geo_c, px, py, sgx, sgy, nbd, diam,

@@ -115,7 +115,7 @@ class TerrainScenario:
             w["rowred"], self.fp, self.acc, rec, float(t_chunk), float(t_end),
             float(ke_frac), int(max_steps), law.prefactor, law.mu_dmu, law.mu_static,
             law.solve_fast, law.solve, law.params, self.use_raster, self.order, w["H0"],
-            w["MX0"], w["MY0"], w["SX"], w["SY"])
+            w["MX0"], w["MY0"], w["SX"], w["SY"], g.dpf)
         return int(n), int(code), rec[:, :n]
 
     def thickness_m(self) -> np.ndarray:
