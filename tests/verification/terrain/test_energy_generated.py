@@ -89,7 +89,7 @@ def test_no_cell_faster_than_a_frictionless_fall(law, order):
     """Voellmy and μ(I), orders 1 and 2, three seeds at 10 m and one at 5 m: no cell (peak
     h > 0.1 m, more than :data:`DZ_MIN_M` below the release top) has a peak speed above
     √(2 g (z_top − z)). (Before issue #19 the bundled 5 m path had 106 / 763 m/s at orders
-    1 / 2 against a bound of ~130 m/s and 6× the bound in places.)"""
+    1 / 2, and at order 2 1656 cells above their bound, up to 5.7×.)"""
     for seed, dx in ((1, 10.0), (2, 10.0), (3, 10.0), (1, 5.0)):
         t = generate(seed, dx)
         r = run_terrain(t.z_m, dx, t.release_m, friction=LAWS[law](), order=order,
