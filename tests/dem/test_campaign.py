@@ -116,6 +116,13 @@ def test_status_counts_and_estimates(tmp_path, capsys):
     n = plan["runs"][1]["n_grains"]
     assert by[names[1]]["remaining_wall_s"] == pytest.approx(n * (300_000 - 100_000) / 1e6)
     assert by[names[2]]["estimated_steps"] == 300_000
+    # a run begun from rest (its config.json says no continued_from) is estimated as one,
+    # 150 sqrt(d/g), here capped by its max_steps of 100 sqrt(d/g)
+    (part / "config.json").write_text(json.dumps({"config": {}}))
+    again = {r["name"]: r for r in campaign.campaign_status(cdir)["runs"]}
+    assert again[names[1]]["estimated_steps"] == 500_000
+    assert again[names[1]]["remaining_wall_s"] == pytest.approx(n * 400_000 / 1e6)
+    (part / "config.json").unlink()
     assert st["remaining_wall_s"] == pytest.approx(
         (n * 200_000 + plan["runs"][2]["n_grains"] * 300_000) / 1e6)
     assert main(["dem", "campaign", "status", "--dir", str(cdir), "--json"]) == 0

@@ -351,6 +351,12 @@ def campaign_status(campaign_dir: Path, *,
         restart = latest_restart(campaign_dir / name)
         steps_done = int(restart.name.split(".")[1]) if restart is not None else 0
         has_donor = any(k == keys[i] for j, k in enumerate(keys) if j < i)
+        started = campaign_dir / name / "config.json"
+        if started.exists():  # begun: from rest or continued, as its record says
+            try:
+                has_donor = bool(json.loads(started.read_text()).get("continued_from"))
+            except (OSError, json.JSONDecodeError):
+                pass
         typical = TYPICAL_TIME_CONTINUED if has_donor else TYPICAL_TIME_FROM_REST
         planned_steps = min(int(cell["max_steps"]), int(round(typical / e["dt"])))
         row: dict[str, Any] = {
