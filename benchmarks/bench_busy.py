@@ -109,6 +109,8 @@ def main() -> None:
                           for k in ("solver_wall_s", "process_wall_s", "process_cpu_s")}
                 res[v]["threads"] = sorted({r["threads"] for r in rows})
                 res[v]["solver_wall_s_all"] = [r["solver_wall_s"] for r in rows]
+                # a run that compiled (the kernel's source changed meanwhile) shows here
+                res[v]["compile_s_all"] = [r["compile_s"] for r in rows]
             full = f"threads{cores}"
             res["ratio_default_over_threads1"] = (res["default"]["solver_wall_s"]
                                                   / res["threads1"]["solver_wall_s"])

@@ -70,8 +70,13 @@ NONNEGATIVE_INTS = frozenset({"seed", "n_boot", "jobs", "nx", "ny", "repeats", "
                               "cells", "n_random_pillars", "n_draws", "steps", "procs"})
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every registered sub-command."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every registered sub-command (``only``: that one alone).
+
+    A sub-command's module imports what its parser needs; ``only`` spares a run of one
+    command the imports of the others (xarray, SciPy's optimizers, ...: seconds on a
+    loaded machine). :func:`main` passes it when the first argument names a command.
+    """
     parser = OneLineParser(
         prog="pillarflow",
         description="Dry granular flows down rough inclines through forests of obstacles.",
@@ -81,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"pillarflow {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for name in COMMAND_MODULES:
+    for name in COMMAND_MODULES if only not in COMMAND_MODULES else (only,):
         module = importlib.import_module(f".commands.{name}", __package__)
         module.register(sub)
     _strict_types(parser)
@@ -125,9 +130,10 @@ def _run(args: argparse.Namespace) -> tuple[int, list[warnings.WarningMessage]]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     with warnings.catch_warnings(record=True) as early:  # import-time (numba cache)
         warnings.simplefilter("default")
-        parser = build_parser()
+        parser = build_parser(argv[0] if argv else None)
     _print_warnings("", early)
     if argv is not None and any("\0" in str(a) for a in argv):
         parser.error("an argument contains a NUL byte")

@@ -138,10 +138,27 @@ def test_cli_threads_out_of_range_is_one_line(tmp_path):
     assert len(lines) == 1 and "--threads = 0 is out of range" in lines[0], out.stderr
 
 
-def test_cli_reports_the_threads_in_json(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "pillarflow.cli", "simulate", "terrain",
-                          "--demo", "--demo-cell-size-m", "20", "--no-maps", "--out",
-                          str(tmp_path / "run"), "--threads", "1", "--json"],
-                         capture_output=True, text=True, cwd=tmp_path, timeout=600)
-    assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout)["threads"] == 1
+def test_cli_reports_the_threads_in_json(tmp_path, monkeypatch, capsys):
+    """--threads reaches the policy and the JSON; the run itself is a stand-in (a terrain
+    run compiles for minutes on a loaded machine; the pool's size is checked above)."""
+    import types
+
+    from pillarflow.cli import main
+
+    asked = []
+
+    def fake_apply(n=None):
+        asked.append(n)
+        return _threads.check_threads(n) if n is not None else 1
+
+    def fake_run_case(case, out, **kw):
+        return types.SimpleNamespace(summary={"runout_m": 1.0})
+
+    monkeypatch.setattr(_threads, "apply_threads", fake_apply)
+    monkeypatch.setattr("pillarflow.terrain.pipeline.run_case", fake_run_case)
+    argv = ["simulate", "terrain", "--demo", "--out", str(tmp_path / "run"), "--json"]
+    assert main([*argv, "--threads", "1"]) == 0
+    assert json.loads(capsys.readouterr().out)["threads"] == 1
+    assert main(argv) == 0  # the default policy's count, applied and reported
+    assert len(asked) == 2 and 1 <= asked[1] <= _threads.available_cores()
+    assert json.loads(capsys.readouterr().out)["threads"] == asked[1]
