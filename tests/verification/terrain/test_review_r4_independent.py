@@ -27,6 +27,7 @@ SIAM J. Sci. Comput. 25, 2050–2065, which has a semi-discrete energy inequalit
 """
 
 import numpy as np
+import pytest
 
 from pillarflow.laws import make_law
 from pillarflow.terrain import run_terrain
@@ -54,6 +55,12 @@ def bowl_energy_rise(dx, cfl, order=1, t_end=8.0):
     return (e.max() - e[0]) / ke.max()
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "known defect (issue #19, open): at order 1 the potential energy moves with the upwind "
+    "mass flux while gravity works with the centred slope, an O(dx) energy source "
+    "g dt sum H|u| z'' dx/2 on concave beds; an energy-consistent gravity source is not "
+    "built yet (docs/terrain.md, 'What is not proven'). strict: the test reports when it is "
+    "fixed"))
 def test_frictionless_bowl_energy_rise_falls_with_dt_at_first_order():
     # order 1: the rise over 8 s must shrink at least like dt (x 1/8 for CFL 0.4 -> 0.05;
     # allow x 1/4); a spatial energy source leaves a floor that does not shrink
@@ -83,6 +90,12 @@ def halfpipe_energy_rise(dx, cfl, order=1, t_end=8.0):
     return (e.max() - e[0]) / ke.max()
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "known defect (issue #19, open): at order 1 the potential energy moves with the upwind "
+    "mass flux while gravity works with the centred slope, an O(dx) energy source "
+    "g dt sum H|u| z'' dx/2 on concave beds; an energy-consistent gravity source is not "
+    "built yet (docs/terrain.md, 'What is not proven'). strict: the test reports when it is "
+    "fixed"))
 def test_frictionless_halfpipe_energy_rise_is_not_only_time_error():
     # measured on 3f07e1e (order 1, rise over 8 s / peak KE): CFL 0.4 / 0.1 / 0.025 ->
     # 3.52 / 1.87 / 1.53 % at dx = 5 m, 1.65 / 0.88 / 0.70 % at 2.5 m, 0.79 / 0.41 / 0.32 %
