@@ -11,8 +11,16 @@ process per core, started and warmed up before the clock starts):
 2. dask's overhead per member on 1 worker: (wall − Σ member compute time)/N, as a share
    of the mean member time (target ≤ 2 %); it includes scheduling, transfer of inputs and
    results, and the streaming reduction in the client;
-3. small members (steady-model points, ~1 ms each) with and without batching into chunks:
-   the same overhead share per member, to show why chunks are needed.
+3. small members (steady-model points, ~10 µs each) with and without batching into chunks:
+   the same overhead share per member, to show why chunks are needed;
+4. ``steady_cpu``: the steady members' overhead counted in CPU time, which a loaded machine
+   does not inflate as it does wall time: CPU of the client and the worker processes
+   (``getrusage``) minus the CPU of the same number of members run by the scenario's
+   ``run_batch`` in this process, per member and as a share of it, for the chunk size of
+   the rule before issue 25 (min(0.2 s, N/8) of members: 500 for N = 4000) and for the
+   default now (:func:`pillarflow.ensemble.execute.chunk_size_for`).
+
+``--only-steady`` runs 4. alone (seconds, no lab members).
 
 The load of the machine (shared) is printed with the numbers: a 2-core machine running
 other jobs cannot show the 2-worker speed-up. Prints one JSON document on stdout.
@@ -150,6 +158,65 @@ def _run(scenario, vary, n, seed, client, chunk_size=None, out=None):
             "failed": res.members_failed, "chunk_size": res.chunk_size}
 
 
+def _worker_cpu() -> float:
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def _steady_compute_cpu_s(n: int, seed: int = 3) -> float:
+    """CPU of ``n`` steady members by ``run_batch`` alone, in this process (inputs drawn
+    in the ranges of the benchmark's --vary; the model's cost hardly depends on them)."""
+    from pillarflow.ensemble.members import SteadyScenario
+
+    rng = np.random.default_rng(seed)
+    inputs = [{"theta_deg": float(a), "beta": float(b), "cd": float(c)}
+              for a, b, c in zip(rng.uniform(28, 31, n), rng.uniform(1.3, 1.7, n),
+                                 rng.uniform(2, 4, n), strict=True)]
+    scen = SteadyScenario()
+    scen.run_batch(inputs[:50])
+    best = float("inf")
+    for _ in range(3):
+        c0 = time.process_time()
+        scen.run_batch(inputs)
+        best = min(best, time.process_time() - c0)
+    return best
+
+
+def steady_cpu(n: int, client) -> dict:
+    """Item 4 of the module docstring, on ``client`` (one worker)."""
+    import math
+
+    from pillarflow.ensemble import run_ensemble
+    from pillarflow.ensemble.execute import TASK_TARGET_S, chunk_size_for
+    from pillarflow.ensemble.members import SteadyScenario
+
+    svary = ["theta_deg=28:31", "beta=1.3:1.7", "cd=2:4"]
+    cost = SteadyScenario.member_cost_s
+    before = max(1, min(math.ceil(TASK_TARGET_S / cost), math.ceil(n / 8)))
+    compute = _steady_compute_cpu_s(n)
+    out: dict = {"members": n, "compute_cpu_per_member_s": compute / n}
+    for label, size in (("chunk_rule_before", before),
+                        ("chunk_default_now", chunk_size_for(SteadyScenario(), n))):
+        rows = []
+        for _ in range(3):
+            w0 = sum(client.run(_worker_cpu).values())
+            c0 = time.process_time()
+            t0 = time.perf_counter()
+            res = run_ensemble("steady", members=n, seed=2, vary=svary, client=client,
+                               chunk_size=size, progress=None, report=False)
+            wall = time.perf_counter() - t0
+            cpu = time.process_time() - c0 + sum(client.run(_worker_cpu).values()) - w0
+            rows.append((cpu, wall, res.run.wall_s))
+        cpu, wall, run_wall = min(rows)
+        out[label] = {"chunk_size": size, "tasks": math.ceil(n / size), "cpu_s": cpu,
+                      "wall_s": wall, "execute_wall_s": run_wall,
+                      "overhead_cpu_per_member_s": (cpu - compute) / n,
+                      "overhead_share_cpu": (cpu - compute) / compute}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--members", type=int, default=8, help="lab members per run")
@@ -163,8 +230,26 @@ def main() -> None:
                          "Norwegian path of shared/data/field/norway_forest)")
     ap.add_argument("--busy-repeats", type=int, default=25,
                     help="work of a busy member (25 ~ 1 s here)")
+    ap.add_argument("--only-steady", action="store_true",
+                    help="only the steady members' CPU overhead (item 4)")
     args = ap.parse_args()
     out: dict = {"load_average_before": os.getloadavg(), "cores": os.cpu_count()}
+    if args.only_steady:
+        cluster, client = _cluster(1)
+        try:
+            out["steady_cpu"] = steady_cpu(args.steady, client)
+        finally:
+            client.close()
+            cluster.close()
+        out["load_average_after"] = os.getloadavg()
+        s = out["steady_cpu"]
+        for k in ("chunk_rule_before", "chunk_default_now"):
+            print(f"bench_ensemble.py: steady {k} (chunk {s[k]['chunk_size']}): overhead "
+                  f"{1e6 * s[k]['overhead_cpu_per_member_s']:.2f} us CPU per member = "
+                  f"{100 * s[k]['overhead_share_cpu']:.1f} % of "
+                  f"{1e6 * s['compute_cpu_per_member_s']:.2f} us", file=sys.stderr)
+        print(json.dumps(out, indent=2))
+        return
     from pillarflow.ensemble.members import LabScenario
 
     if args.member == "lab":
@@ -196,6 +281,7 @@ def main() -> None:
                 out["steady_chunked"] = _run("steady", svary, args.steady, 2, client)
                 out["steady_unchunked"] = _run("steady", svary, args.steady // 10, 2,
                                                client, chunk_size=1)
+                out["steady_cpu"] = steady_cpu(args.steady, client)
         finally:
             client.close()
             cluster.close()

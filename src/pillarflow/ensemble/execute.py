@@ -1,8 +1,8 @@
 """Run an ensemble's members on dask.distributed (or serially) and reduce them as they come.
 
 Members are independent tasks. Small members (steady-model points, ~10 µs each) are
-batched into *chunks* of consecutive members so that a task lasts ≳ 0.2 s and dask's
-per-task cost (≈ 1 ms) stays ≲ 1 % of the work; members of a second or more run one per
+batched into *chunks* of consecutive members so that a task lasts ≳ 0.1-0.2 s and dask's
+per-task cost (≈ 1-3 ms) stays ≲ 2 % of the work; members of a second or more run one per
 task. The chunk size depends only on the scenario and N, never on the workers, so a cache
 written with 2 workers resumes with 1.
 
@@ -43,6 +43,12 @@ MAX_ERROR_CHARS = 2000
 
 TASK_TARGET_S = 0.2
 """Aimed-for duration of one task when members are small [s]."""
+
+TASK_MIN_S = 0.1
+"""Shortest task that small members are cut into to share workers [s]: dask's per-task
+cost (~1-3 ms measured, bench_ensemble.py) is then <= 2 % of it. By the scenario's
+``member_cost_s`` (the steady model's 2e-5 s is ~2x its measured 8.5 us, so its tasks last
+~40 ms: still 1000s of members per task)."""
 
 
 #: thread-pool sizes capped at 1 in each worker process (one core per worker)
@@ -110,17 +116,28 @@ def available_cores() -> int:
 
 
 def chunk_size_for(scenario: Scenario, n_members: int) -> int:
-    """Members per task: enough for ~:data:`TASK_TARGET_S` of work, at most N/8 (so that
-    two workers still share the load); 1 for members that are long already."""
+    """Members per task: enough for ~:data:`TASK_TARGET_S` of work; 1 for members that are
+    long already.
+
+    Chunks are cut to N/8 (so that 8 tasks share the workers) only while a chunk keeps
+    :data:`TASK_MIN_S` of work: below that dask's per-task cost (~1-3 ms: scheduling,
+    pickling, the result's transfer) is more than 2 % of the task, and a small ensemble
+    is better run as a few long tasks than shared. The size depends on the scenario's
+    ``member_cost_s`` and N only (never on the workers), so a cache resumes with any
+    number of workers.
+    """
     cost = float(getattr(scenario, "member_cost_s", 1.0))
     if cost >= TASK_TARGET_S:
         return 1
-    return max(1, min(math.ceil(TASK_TARGET_S / cost), math.ceil(n_members / 8)))
+    floor = math.ceil(TASK_MIN_S / cost)
+    return max(1, floor, min(math.ceil(TASK_TARGET_S / cost), math.ceil(n_members / 8)))
 
 
-def run_chunk(scenario: Scenario, items: list[tuple[int, dict[str, Any]]]) -> list[MemberRecord]:
+def run_chunk(scenario: Scenario,
+              items: list[tuple[int, dict[str, Any]]] | ChunkItems) -> list[MemberRecord]:
     """Run members one after another (or all at once with the scenario's ``run_batch``);
     a member that raises is recorded as failed."""
+    items = list(items)  # a ChunkItems is unpacked once, on the worker
     if hasattr(scenario, "run_batch"):
         return _run_batch(scenario, items)
     out: list[MemberRecord] = []
@@ -357,6 +374,39 @@ class Chunks:
     def __iter__(self):
         return (self[c] for c in range(len(self)))
 
+    def packed(self, c: int) -> ChunkItems:
+        """Chunk ``c`` as one :class:`ChunkItems` (what is sent to a dask worker)."""
+        if not 0 <= c < len(self):
+            raise IndexError(c)
+        lo, hi = c * self.size, min((c + 1) * self.size, self.n)
+        return ChunkItems(lo, {k: v[lo:hi] for k, v in self.cols.items()})
+
+
+class ChunkItems:
+    """One chunk's members as it travels to a dask worker: the first index and the inputs
+    by column (lists of plain Python values).
+
+    Iterating gives the same ``(index, inputs)`` pairs as ``Chunks[c]``, built on the
+    worker. Sent as one object, dask does not walk it looking for futures: a list of 10⁴
+    dictionaries took dask's ``parse_input`` ~0.1 ms CPU per member, 10x the steady
+    member itself (measured with bench_ensemble.py, issue 25), and pickles slower.
+    """
+
+    __slots__ = ("cols", "lo", "n")
+
+    def __init__(self, lo: int, cols: dict[str, list[Any]]) -> None:
+        self.lo = int(lo)
+        self.cols = cols
+        self.n = len(next(iter(cols.values()))) if cols else 0
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __iter__(self):
+        names = tuple(self.cols)
+        for j, row in enumerate(zip(*self.cols.values(), strict=True)):
+            yield self.lo + j, dict(zip(names, row, strict=True))
+
 
 def chunks_of(sample: Sample, size: int) -> Chunks:
     """The members of ``sample`` in chunks of ``size`` (see :class:`Chunks`)."""
@@ -448,7 +498,7 @@ def _execute_dask(backend: Backend, scenario: Scenario, chunks: Chunks, cached: 
     def submit_more() -> None:
         while queue and len(in_flight) + len(buffer) < window:
             c = queue.popleft()
-            fut = client.submit(run_chunk, scen, chunks[c], pure=False)
+            fut = client.submit(run_chunk, scen, chunks.packed(c), pure=False)
             in_flight[fut.key] = c
             futures[fut.key] = fut
             ac.add(fut)

@@ -137,8 +137,13 @@ def test_unknown_input_name_refused_before_running():
 
 
 def test_small_members_are_batched():
-    assert chunk_size_for(SteadyScenario(), 100000) >= 100
-    assert chunk_size_for(SteadyScenario(), 16) == 2
+    from pillarflow.ensemble.execute import TASK_MIN_S, TASK_TARGET_S
+
+    cost = SteadyScenario.member_cost_s
+    # a task holds at least TASK_MIN_S of work (dask's ~1-3 ms per task <= 2 %), at most
+    # TASK_TARGET_S; a small ensemble is one task, not 8 tasks of 2 members
+    assert TASK_MIN_S / cost <= chunk_size_for(SteadyScenario(), 100000) <= TASK_TARGET_S / cost
+    assert chunk_size_for(SteadyScenario(), 16) >= 16
     assert chunk_size_for(SyntheticField(), 1000) == 1
 
 
@@ -244,3 +249,22 @@ def test_a_process_cluster_leaves_the_callers_environment_alone():
     finally:
         backend.close()
     assert dict(os.environ) == before
+
+
+def test_packed_chunks_give_the_same_members_after_pickling():
+    """What a dask worker receives (ChunkItems, pickled) unpacks to the very (index,
+    inputs) pairs of the serial path, in order, values bit for bit."""
+    import pickle
+
+    from pillarflow.ensemble.distributions import build_space
+    from pillarflow.ensemble.execute import chunks_of
+
+    space = build_space(["theta_deg=28:31", "beta=1.3:1.7"])
+    sample = space.sample(23, 3, "lhs")
+    chunks = chunks_of(sample, 5)
+    for c in range(len(chunks)):
+        got = list(pickle.loads(pickle.dumps(chunks.packed(c))))
+        assert got == chunks[c]
+        assert [type(v) for _, d in got for v in d.values()] == \
+            [type(v) for _, d in chunks[c] for v in d.values()]
+    assert sum(len(chunks.packed(c)) for c in range(len(chunks))) == 23
