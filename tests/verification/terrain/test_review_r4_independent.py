@@ -59,7 +59,7 @@ def bowl_energy_rise(dx, cfl, order=1, t_end=8.0):
     "known defect (issue #19, open): at order 1 the potential energy moves with the upwind "
     "mass flux while gravity works with the centred slope, an O(dx) energy source "
     "g dt sum H|u| z'' dx/2 on concave beds; an energy-consistent gravity source is not "
-    "built yet (docs/terrain.md, 'What is not proven'). strict: the test reports when it is "
+    "built yet (docs/terrain.md, 'What remains'). strict: the test reports when it is "
     "fixed"))
 def test_frictionless_bowl_energy_rise_falls_with_dt_at_first_order():
     # order 1: the rise over 8 s must shrink at least like dt (x 1/8 for CFL 0.4 -> 0.05;
@@ -94,7 +94,7 @@ def halfpipe_energy_rise(dx, cfl, order=1, t_end=8.0):
     "known defect (issue #19, open): at order 1 the potential energy moves with the upwind "
     "mass flux while gravity works with the centred slope, an O(dx) energy source "
     "g dt sum H|u| z'' dx/2 on concave beds; an energy-consistent gravity source is not "
-    "built yet (docs/terrain.md, 'What is not proven'). strict: the test reports when it is "
+    "built yet (docs/terrain.md, 'What remains'). strict: the test reports when it is "
     "fixed"))
 def test_frictionless_halfpipe_energy_rise_is_not_only_time_error():
     # measured on 3f07e1e (order 1, rise over 8 s / peak KE): CFL 0.4 / 0.1 / 0.025 ->
