@@ -22,7 +22,7 @@ and area against the finest grid of the same order, and the time loop's wall tim
 
 Usage: ``NUMBA_NUM_THREADS=1 nice -n 5 .venv/bin/python benchmarks/terrain_sensitivity.py
 [--quick] [--case demo|norway|both] [--json OUT.json]``. ``--quick`` leaves out the finest
-grid (2.5 m demo, 5 m Norway); the full table takes about 5–10 minutes on a shared 2-core
+grid (2.5 m demo, 5 m Norway); the full table takes 1–6 minutes niced on a shared 2-core
 machine, the 5 m Norwegian runs most of it.
 """
 
