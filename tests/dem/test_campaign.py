@@ -248,3 +248,21 @@ def test_bad_campaign_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert "no campaign plan" in capsys.readouterr().err
     assert main(["dem", "campaign", "run", "--dir", str(tmp_path), "--max-runs", "0"]) == 2
     assert "--max-runs = 0" in capsys.readouterr().err
+
+
+def test_a_run_stored_in_an_earlier_session_is_not_redone(tmp_path):
+    """A fresh checkout has the stored results (docs/data/dem_campaign/issue26) but no run
+    directories: the run stored there counts as done and the driver skips it."""
+    plan = _plan(tmp_path, [_tiny(25.0), _tiny(29.0)], max_time=100.0)
+    cdir = tmp_path / "c"
+    campaign.write_plan(cdir, plan)
+    names = [e["name"] for e in plan["runs"]]
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / f"{names[0]}.json").write_text(json.dumps(
+        {"stop_reason": "max_steps", "steady": False, "steps": 5000, "wall_s": 10.0,
+         "atom_steps_per_s": 1.0e6}))
+    st = campaign.campaign_status(cdir)
+    assert st["counts"] == {"done": 1, "running": 0, "partial": 0, "pending": 1}
+    assert campaign.run_campaign(cdir, max_runs=0) == []  # nothing worked on, nothing redone
+    assert not (cdir / names[0]).exists()

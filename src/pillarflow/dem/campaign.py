@@ -248,13 +248,24 @@ def read_plan(campaign_dir: Path) -> dict[str, Any]:
 
 # ----------------------------------------------------------------------- state of runs
 def _result(campaign_dir: Path, name: str) -> dict[str, Any] | None:
-    path = campaign_dir / name / "result.json"
-    if not path.exists():
-        return None
+    """A finished run's result: from its run directory, else the copy stored in the plan's
+    results directory (a fresh checkout has no run directories, only the stored results: a
+    run finished in an earlier session is not redone)."""
+    paths = [campaign_dir / name / "result.json"]
     try:
-        return json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
-        return None
+        stored = json.loads((campaign_dir / PLAN_FILE).read_text()).get("results_dir")
+        if isinstance(stored, str) and stored:
+            paths.append(Path(stored) / f"{name}.json")
+    except (OSError, json.JSONDecodeError, AttributeError):
+        pass
+    for path in paths:
+        if not path.is_file():
+            continue
+        try:
+            return json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            continue
+    return None
 
 
 def pick_donor(plan: Mapping[str, Any], name: str, campaign_dir: Path
