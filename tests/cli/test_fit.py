@@ -225,3 +225,14 @@ def test_fit_flow_and_scaling_json_carry_the_residual_diagnosis(files, capsys):
     sc = _json(capsys, ["fit", "scaling", str(flow), "--json", "--n-boot", "0"])
     assert "breusch_pagan_p" in sc["diagnostics"]
     assert all("covariance_method" in p for p in sc["per_density"] if p["b"] is not None)
+
+
+@pytest.mark.parametrize("kind", ["hstop", "flow", "scaling"])
+def test_a_bootstrap_that_would_run_for_hours_is_refused_up_front(files, capsys, kind):
+    """Issue #22: ``fit flow --n-boot 100000`` ran ~2.2 h (0.08 s a refit) with no progress;
+    above the stated bound it is refused in one line naming the range, before any fit."""
+    _, stop, flow = files
+    table = stop if kind == "hstop" else flow
+    assert main(["fit", kind, str(table), "--n-boot", "100000"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "n_boot = 100000" in err[0] and "20000" in err[0], err

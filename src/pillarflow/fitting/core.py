@@ -44,8 +44,11 @@ from scipy.optimize import least_squares
 from .._validate import check_seed
 from ..errors import ConvergenceError, ParameterError, RequestTooLargeError
 
-#: most bootstrap resamples one fit may take (each is a full refit)
-MAX_N_BOOT = 100_000
+#: most bootstrap resamples one fit may take (each is a full refit). A flow fit's resample
+#: costs ~0.08 s on one core here (issue #22: 100 000 ran ~2.2 h with no progress), so
+#: 20 000 is at most ~30 min; the Monte-Carlo error of a 2.5 % percentile is already
+#: ~0.1 percentage point at 20 000 resamples, so more buys nothing a user can see.
+MAX_N_BOOT = 20_000
 
 ResidualFn = Callable[[np.ndarray], np.ndarray]
 

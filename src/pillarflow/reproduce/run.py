@@ -18,7 +18,7 @@ from .._fs import DirectoryLock
 from .._jsonio import write_json
 from .._validate import check_int, check_seed
 from ..errors import OutputError, ParameterError, ParameterTypeError, PillarflowWarning
-from ..fitting.core import check_n_boot
+from ..fitting.core import MAX_N_BOOT, check_n_boot  # one bound for a fit and a campaign
 from ..lab import analyse_run
 from ..params import PAPER, ModelParams
 from ..physics import tan_theta1_of_chi
@@ -38,8 +38,6 @@ from .virtual import VirtualLabSettings, run_gate
 
 MANIFEST = "pillarflow_reproduce.json"
 
-#: most bootstrap resamples one campaign may ask for (each one is a full refit)
-MAX_N_BOOT = 100_000
 
 PUBLISHED = published.reproduce_table()
 """The paper's values of the parameter table (from :mod:`pillarflow.published`)."""
