@@ -8,7 +8,11 @@ run, then runs, alternating, each variant ``--repeats`` times as a user would (o
 - ``default``: no ``--threads`` (the policy of :mod:`pillarflow._threads`: cores not busy);
 - ``threads1``: ``--threads 1``;
 - ``threadsN``: ``--threads`` = all cores (what numba does by default, with the passive wait
-  policy pillarflow sets),
+  policy pillarflow sets);
+- ``threadsN_omp_default`` (``--wait-policies``): all cores with ``OMP_WAIT_POLICY`` empty
+  (GNU OpenMP's own default: spin, then sleep) and ``threadsN_active`` (spin): the wait
+  policies before issue 25. Measured here once at load 8 (terrain demo, 2 threads): ACTIVE
+  33.9 s and 0.54 s in two runs, PASSIVE 0.47 and 0.18 s, one thread 0.50 and 0.26 s.
 
 for two runs: the terrain demo (``simulate terrain --demo``) and the virtual lab
 (``simulate lab``, 2D). Per run it records the solver's ``wall_s`` (from ``--json``), the
@@ -56,7 +60,7 @@ def _cores() -> int:
     return available_cores()
 
 
-def _one(run: str, threads: int | None, tmp: Path) -> dict:
+def _one(run: str, threads: int | None, tmp: Path, wait: str | None = None) -> dict:
     argv = [*PILLARFLOW, *RUNS[run], "--json"]
     if run == "terrain":
         argv += ["--out", str(tmp / "terrain")]
@@ -64,6 +68,8 @@ def _one(run: str, threads: int | None, tmp: Path) -> dict:
         argv += ["--threads", str(threads)]
     env = {k: v for k, v in os.environ.items()
            if k not in ("NUMBA_NUM_THREADS", "OMP_WAIT_POLICY")}
+    if wait is not None:
+        env["OMP_WAIT_POLICY"] = wait
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(argv, env=env, capture_output=True, text=True, cwd=tmp)
@@ -86,9 +92,15 @@ def main() -> None:
     ap.add_argument("--settle-s", type=float, default=2.0,
                     help="wait after starting the competitors [s]")
     ap.add_argument("--only", choices=sorted(RUNS), default=None, help="one run only")
+    ap.add_argument("--wait-policies", action="store_true",
+                    help="also all cores with GNU OpenMP's default and ACTIVE wait policies")
     args = ap.parse_args()
     cores = _cores()
-    variants = {"default": None, "threads1": 1, f"threads{cores}": cores}
+    variants: dict[str, tuple[int | None, str | None]] = {
+        "default": (None, None), "threads1": (1, None), f"threads{cores}": (cores, None)}
+    if args.wait_policies:
+        variants[f"threads{cores}_omp_default"] = (cores, "")
+        variants[f"threads{cores}_active"] = (cores, "ACTIVE")
     runs = [args.only] if args.only else list(RUNS)
     out: dict = {"cores": cores, "competitors": args.competitors,
                  "load_average_before": os.getloadavg()}
@@ -101,8 +113,8 @@ def main() -> None:
             _one(run, 1, tmp)  # compile / load the kernels into the cache (not counted)
             rec: dict[str, list[dict]] = {v: [] for v in variants}
             for _ in range(args.repeats):
-                for v, n in variants.items():
-                    rec[v].append(_one(run, n, tmp))
+                for v, (n, wait) in variants.items():
+                    rec[v].append(_one(run, n, tmp, wait))
             res: dict = {}
             for v, rows in rec.items():
                 res[v] = {k: statistics.median(r[k] for r in rows)
