@@ -12,7 +12,8 @@ run, then runs, alternating, each variant ``--repeats`` times as a user would (o
 - ``threadsN_omp_default`` (``--wait-policies``): all cores with ``OMP_WAIT_POLICY`` empty
   (GNU OpenMP's own default: spin, then sleep) and ``threadsN_active`` (spin): the wait
   policies before issue 25. Measured here once at load 8 (terrain demo, 2 threads): ACTIVE
-  33.9 s and 0.54 s in two runs, PASSIVE 0.47 and 0.18 s, one thread 0.50 and 0.26 s.
+  33.9 s and 0.54 s in two runs, GNU default 5.4 and 8.1 s, PASSIVE 0.47 and 0.18 s, one
+  thread 0.50 and 0.26 s (the solver's wall_s; warm cache).
 
 for two runs: the terrain demo (``simulate terrain --demo``) and the virtual lab
 (``simulate lab``, 2D). Per run it records the solver's ``wall_s`` (from ``--json``), the
