@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -69,3 +70,56 @@ def test_views_follow_the_paths():
     assert available_views(Loaded()) == ["model", "design"]
     assert available_views(Loaded(terrain=[object()], ensemble=[object()])) == [
         "model", "design", "terrain", "ensemble"]
+
+
+def test_design_readout_names_the_four_numbers(tmp_path):
+    """The design view reads the current keys of design_with_confidence, each labelled.
+
+    The deprecated aliases are removed from the dict before the readout is built, so a
+    readout still reading ``chi_c_ci95_m2`` / ``chi_c_point_*`` fails with KeyError.
+    """
+    import math as m
+
+    from pillarflow.ensemble.design import design_with_confidence
+    from pillarflow.explore.loaders import load_paths
+    from pillarflow.explore.views.design import confident_text, design_point
+    from pillarflow.params import PAPER
+
+    fit = {"kind": "flow", "param_names": ["beta"], "values": [1.5], "covariance": [[0.01]]}
+    (tmp_path / "fits.json").write_text(json.dumps({"flow_inertial": fit}))
+    post = load_paths([str(tmp_path / "fits.json")]).posterior[0]
+    h = 10 * PAPER.grains.diameter_m
+    got = design_point(29.5, h, PAPER.drag.pillar_diameter_m, 0.6, posterior=post,
+                       n_draws=60, seed=3)["confident"]
+    want = design_with_confidence(m.radians(29.5), h, 0.6, post, confidence=0.95,
+                                  params=PAPER, n_draws=60, seed=3)
+    cd = {k: v for k, v in got.items()
+          if k not in ("chi_c_ci95_m2", "chi_c_point_m2", "chi_c_point_per_cm2")}
+    text = confident_text(cd, post.source)
+
+    def span(cls: str) -> list[float]:
+        found = re.search(rf"class='{cls}'>([^<]+)<", text)
+        assert found, f"{cls} not in the readout"
+        return [float(v) for v in found.group(1).split("–")]
+
+    assert span("chi_quantile")[0] == pytest.approx(want.chi_m2, rel=1e-4)
+    assert span("chi_mc") == pytest.approx(list(want.chi_ci95_m2), rel=1e-3)
+    assert span("chi_best")[0] == pytest.approx(want.chi_point_m2, rel=1e-4)
+    assert span("chi_central") == pytest.approx(list(want.chi_central95_m2), rel=1e-3)
+    lo, hi = want.chi_central95_m2
+    assert lo < hi  # a real spread, so the interval test is not trivially equal
+    for name in ("c-quantile of χ_c", "Monte-Carlo 95 % interval of that quantile",
+                 "best-fit χ_c", "central 95 % interval of χ_c"):
+        assert name in text
+
+
+def test_explore_labels_put_units_in_parentheses():
+    """House convention (pillarflow.viz.labels): ``θ (°)``, ``x (m)``, never ``[m]``."""
+    import pathlib
+
+    import pillarflow.explore as ex
+
+    bad = re.compile(r"\[(deg|m|m/s|kPa|s|mm|cm⁻²|µm|kg/s|kg|m⁻²)\]")
+    hits = [f"{p.name}: {m.group(0)}" for p in pathlib.Path(ex.__file__).parent.rglob("*.py")
+            for m in bad.finditer(p.read_text(encoding="utf-8"))]
+    assert hits == []

@@ -68,7 +68,7 @@ class TerrainRun:
         return self.elevation_m.shape  # type: ignore[return-value]
 
     def cell_of(self, x_m: float, y_m: float) -> tuple[int, int] | None:
-        """(row, column) of the cell holding the point (x, y) [m], or None outside."""
+        """(row, column) of the cell holding the point (x, y) (m), or None outside."""
         dx = self.cell_size_m
         col = int(math.floor((x_m - (self.x_m[0] - dx / 2)) / dx))
         row = int(math.floor(((self.y_m[0] + dx / 2) - y_m) / dx))

@@ -49,6 +49,33 @@ def design_point(theta_deg: float, h_m: float, pillar_diameter_m: float, target_
     return out
 
 
+def confident_text(cd: dict[str, Any], source: str) -> str:
+    """The readout of :meth:`ConfidentDensity.to_dict` ``cd``: four numbers, each named.
+
+    The c-quantile of χ_c over the posterior (the design density), its Monte-Carlo
+    interval (the sampling error of that quantile from the finite draws, not the spread of
+    χ_c), the best-fit χ_c (at the fit's mean parameters) and the central interval of χ_c
+    (its 2.5 % and 97.5 % quantiles: the uncertainty of χ_c itself); densities in m⁻².
+    """
+    q = cd["chi_c_quantile_per_m2"]
+    mlo, mhi = cd["chi_c_quantile_mc_interval_per_m2"]
+    clo, chi = cd["chi_c_central_interval_per_m2"]
+    mc_pct = 100 * cd.get("chi_c_quantile_mc_interval_level", 0.95)
+    ce_pct = 100 * cd.get("chi_c_central_interval_level", 0.95)
+    return (f"<b>with {cd['confidence']:.0%} confidence</b> (posterior {source}, "
+            f"{cd['n_used']} of {cd['n_draws']} draws): "
+            f"<b>c-quantile of χ_c</b> χ = <span class='chi_quantile'>{q:.5g}</span> m⁻² = "
+            f"{cd['chi_c_quantile_per_cm2']:.5g} cm⁻² = {q * 1e4:.5g} stems/ha, spacing "
+            f"{cd['spacing_m']:.4g} m"
+            f"<br>Monte-Carlo {mc_pct:.0f} % interval of that quantile (finite draws): "
+            f"<span class='chi_mc'>{mlo:.4g}–{mhi:.4g}</span> m⁻²"
+            f"<br>best-fit χ_c (fit's mean parameters): "
+            f"<span class='chi_best'>{cd['chi_c_best_fit_per_m2']:.5g}</span> m⁻²"
+            f"<br>central {ce_pct:.0f} % interval of χ_c over the posterior: "
+            f"<span class='chi_central'>{clo:.4g}–{chi:.4g}</span> m⁻² "
+            f"(shaded; solid orange line: the c-quantile, dotted: the best fit)")
+
+
 def build(ctx: Any) -> tuple[str, Any]:
     from bokeh.layouts import column, row
     from bokeh.models import (
@@ -66,11 +93,11 @@ def build(ctx: Any) -> tuple[str, Any]:
     posterior = ctx.loaded.posterior[0] if ctx.loaded.posterior else None
     preset = Select(title="scale", value=next(iter(PRESETS)), options=list(PRESETS),
                     name="design_preset", width=280)
-    theta = Slider(title="θ [deg]", start=22.5, end=36.0, step=0.1, value=29.5,
+    theta = Slider(title="θ (°)", start=22.5, end=36.0, step=0.1, value=29.5,
                    name="design_theta_deg", width=280)
-    h_in = NumericInput(title="flow thickness h [m]", value=PRESETS[preset.value][1],
+    h_in = NumericInput(title="flow thickness h (m)", value=PRESETS[preset.value][1],
                         mode="float", low=1e-5, high=50.0, name="design_h_m", width=280)
-    d_in = NumericInput(title="pillar / trunk diameter D [m]", value=PRESETS[preset.value][0],
+    d_in = NumericInput(title="pillar / trunk diameter D (m)", value=PRESETS[preset.value][0],
                         mode="float", low=1e-4, high=5.0, name="design_D_m", width=280)
     target = Slider(title="target Q(χ)/Q(0)", start=0.05, end=0.95, step=0.01, value=0.67,
                     name="design_target", width=280)
@@ -83,7 +110,7 @@ def build(ctx: Any) -> tuple[str, Any]:
     readout = Div(text="", name="design_readout", width=620, styles={"font-size": "14px"})
     src = ColumnDataSource({"chi_per_cm2": [], "ratio": []})
     fig = figure(width=620, height=360, title="flux ratio Q(χ)/Q(0) at this θ and h",
-                 x_axis_label="χ [cm⁻²]", y_axis_label="Q(χ)/Q(0)",
+                 x_axis_label="χ (cm⁻²)", y_axis_label="Q(χ)/Q(0)",
                  tools="pan,wheel_zoom,box_zoom,reset,save,hover", name="design_fig")
     fig.line("chi_per_cm2", "ratio", source=src, line_width=2)
     t_span = Span(location=0.67, dimension="width", line_dash="dashed", line_color="#d62728")
@@ -92,7 +119,9 @@ def build(ctx: Any) -> tuple[str, Any]:
                            visible=False)
     conf_span = Span(location=0, dimension="height", line_color="#ff7f0e", line_width=2,
                      visible=False)
-    for a in (t_span, c_span, ci_box, conf_span):
+    best_span = Span(location=0, dimension="height", line_color="#ff7f0e", line_width=1,
+                     line_dash="dotted", visible=False)
+    for a in (t_span, c_span, ci_box, conf_span, best_span):
         fig.add_layout(a)
     state: dict[str, Any] = {}
 
@@ -112,7 +141,7 @@ def build(ctx: Any) -> tuple[str, Any]:
         chi_c = res["chi_c_per_cm2"]
         top = chi_c * 2.0 if chi_c > 0 else 1.0
         if "confident" in res:
-            top = max(top, 1.3 * res["confident"]["chi_c_per_cm2"])
+            top = max(top, 1.3 * res["confident"]["chi_c_quantile_per_cm2"])
         params = PAPER.replace(pillar_diameter_m=big_d)
         if not inertial.active:
             params = params.replace(cd=0.0)
@@ -128,16 +157,14 @@ def build(ctx: Any) -> tuple[str, Any]:
                 f"({'inertial' if res['inertial'] else 'non-inertial, C_d = 0'})")
         if "confident" in res:
             cd = res["confident"]
-            lo, hi = cd["chi_c_ci95_m2"]
-            text += (f"<br><b>with {cd['confidence']:.0%} confidence</b> (posterior "
-                     f"{posterior.source}, {cd['n_used']} of {cd['n_draws']} draws): χ = "
-                     f"{cd['chi_c_m2']:.5g} m⁻² = {cd['chi_c_per_cm2']:.5g} cm⁻² = "
-                     f"{cd['chi_c_stems_per_ha']:.5g} stems/ha, spacing {cd['spacing_m']:.4g} m "
-                     f"(95 % interval of that quantile {lo:.4g}–{hi:.4g} m⁻²)")
-            conf_span.location = cd["chi_c_per_cm2"]
+            text += "<br>" + confident_text(cd, posterior.source)
+            lo, hi = cd["chi_c_central_interval_per_m2"]
+            conf_span.location = cd["chi_c_quantile_per_cm2"]
             conf_span.visible = True
+            best_span.location = cd["chi_c_best_fit_per_cm2"]
+            best_span.visible = bool(np.isfinite(best_span.location))
             ci_box.left, ci_box.right = lo / PER_CM2, hi / PER_CM2
-            ci_box.visible = True
+            ci_box.visible = bool(np.isfinite(lo) and np.isfinite(hi))
         else:
             text += "<br>load a fits.json to design at a confidence over the fit's posterior"
         readout.text = text
@@ -164,7 +191,11 @@ def build(ctx: Any) -> tuple[str, Any]:
                 "chi_c_stems_per_ha": [res.get("stems_per_ha", np.nan)],
                 "spacing_m": [res.get("spacing_m", np.nan)]}
         if "confident" in res:
-            cols["chi_confident_m2"] = [res["confident"]["chi_c_m2"]]
+            cd = res["confident"]
+            cols["chi_c_quantile_per_m2"] = [cd["chi_c_quantile_per_m2"]]
+            cols["chi_c_quantile_mc_interval_per_m2"] = [cd["chi_c_quantile_mc_interval_per_m2"]]
+            cols["chi_c_best_fit_per_m2"] = [cd["chi_c_best_fit_per_m2"]]
+            cols["chi_c_central_interval_per_m2"] = [cd["chi_c_central_interval_per_m2"]]
             cols["confidence"] = [res["confident"]["confidence"]]
 
         def draw(f: Any) -> None:
@@ -173,7 +204,7 @@ def build(ctx: Any) -> tuple[str, Any]:
             ax.axhline(r, ls="--", color="C3")
             if res:
                 ax.axvline(res["chi_c_per_cm2"], color="k")
-            ax.set(xlabel="χ [cm⁻²]", ylabel="Q(χ)/Q(0)",
+            ax.set(xlabel="χ (cm⁻²)", ylabel="Q(χ)/Q(0)",
                    title=f"θ = {th:.4g}°, h = {h:.4g} m, D = {big_d:.4g} m")
 
         return cols, draw
@@ -183,4 +214,4 @@ def build(ctx: Any) -> tuple[str, Any]:
     return "Design", layout
 
 
-__all__ = ["M2_PER_HECTARE", "build", "design_point"]
+__all__ = ["M2_PER_HECTARE", "build", "confident_text", "design_point"]

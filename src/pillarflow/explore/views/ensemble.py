@@ -65,7 +65,7 @@ def build(ctx: Any) -> tuple[str, Any]:
                                 "dw": [1], "dh": [1]}, name="ens_map_source")
     cmap = LinearColorMapper(palette="Magma256", low=0, high=1, nan_color=(0, 0, 0, 0))
     fmap = figure(width=620, height=300, title="exceedance probability", match_aspect=True,
-                  x_axis_label="x [m]", y_axis_label="y [m]",
+                  x_axis_label="x (m)", y_axis_label="y (m)",
                   tools="pan,wheel_zoom,box_zoom,reset,save,hover", name="ens_map")
     fmap.image("image", x="x", y="y", dw="dw", dh="dh", source=map_src, color_mapper=cmap)
     fmap.add_layout(ColorBar(color_mapper=cmap, width=10), "right")
@@ -203,7 +203,7 @@ def build(ctx: Any) -> tuple[str, Any]:
                 im = a1.imshow(state["p"], extent=(fr["x"], fr["x"] + fr["dw"], fr["y"],
                                                    fr["y"] + fr["dh"]), vmin=0, vmax=1)
                 fig.colorbar(im, ax=a1)
-                a1.set(title=state["what"], xlabel="x [m]", ylabel="y [m]")
+                a1.set(title=state["what"], xlabel="x (m)", ylabel="y (m)")
             if len(state.get("scalar", [])):
                 a2.hist(state["scalar"], bins=N_BINS)
                 a2.set(xlabel=scalar_sel.value, ylabel="members")

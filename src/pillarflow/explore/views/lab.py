@@ -19,11 +19,11 @@ from ..loaders import LabRun
 from ._common import export_button
 
 SMOOTH_S = 1.0
-"""Savitzky–Golay window of the foot flux [s] (the lab pipeline's default)."""
+"""Savitzky–Golay window of the foot flux (s) (the lab pipeline's default)."""
 
 
 def foot_flux(run: LabRun) -> tuple[np.ndarray, np.ndarray, Any]:
-    """Q(t) [kg/s] of the scale record and the lab detector's window (None if none)."""
+    """Q(t) (kg/s) of the scale record and the lab detector's window (None if none)."""
     from ...lab import detect_steady_window, flow_rate
 
     m = run.mass_read_kg if run.mass_read_kg is not None else run.mass_kg
@@ -63,24 +63,24 @@ def build(ctx: Any) -> tuple[str, Any]:
     img_src = ColumnDataSource({"image": [], "x": [], "y": [], "dw": [], "dh": []},
                                name="lab_image")
     cmap = LinearColorMapper(palette="Viridis256", low=0, high=1)
-    fimg = figure(width=520, height=320, title="h(x, t) [mm]", x_axis_label="x along the plane "
-                  "[m]", y_axis_label="t [s]", tools="pan,wheel_zoom,box_zoom,reset,save",
+    fimg = figure(width=520, height=320, title="h(x, t) (mm)", x_axis_label="x along the plane "
+                  "(m)", y_axis_label="t (s)", tools="pan,wheel_zoom,box_zoom,reset,save",
                   name="lab_hxt")
     fimg.image("image", x="x", y="y", dw="dw", dh="dh", source=img_src, color_mapper=cmap)
-    fimg.add_layout(ColorBar(color_mapper=cmap, width=10, title="h [mm]"), "right")
+    fimg.add_layout(ColorBar(color_mapper=cmap, width=10, title="h (mm)"), "right")
     t_line = Span(location=0, dimension="width", line_color="white", line_dash="dashed")
     fimg.add_layout(t_line)
     prof_src = ColumnDataSource({"x_m": [], "h_mm": []})
-    fprof = figure(width=520, height=240, title="h(x) at the snapshot", x_axis_label="x [m]",
-                   y_axis_label="h [mm]", tools="pan,wheel_zoom,reset,save,hover")
+    fprof = figure(width=520, height=240, title="h(x) at the snapshot", x_axis_label="x (m)",
+                   y_axis_label="h (mm)", tools="pan,wheel_zoom,reset,save,hover")
     fprof.line("x_m", "h_mm", source=prof_src, line_width=2)
     q_src = ColumnDataSource({"time_s": [], "q_kg_s": []})
     m_src = ColumnDataSource({"time_s": [], "mass_kg": []})
-    fq = figure(width=520, height=240, title="foot flux Q(t) = dM/dt", x_axis_label="t [s]",
-                y_axis_label="Q [kg/s]", tools="pan,wheel_zoom,box_zoom,reset,save,hover")
+    fq = figure(width=520, height=240, title="foot flux Q(t) = dM/dt", x_axis_label="t (s)",
+                y_axis_label="Q (kg/s)", tools="pan,wheel_zoom,box_zoom,reset,save,hover")
     fq.line("time_s", "q_kg_s", source=q_src, line_width=2, color="#ff7f0e")
-    fm = figure(width=520, height=240, title="scale record M(t)", x_axis_label="t [s]",
-                y_axis_label="M [kg]", x_range=fq.x_range,
+    fm = figure(width=520, height=240, title="scale record M(t)", x_axis_label="t (s)",
+                y_axis_label="M (kg)", x_range=fq.x_range,
                 tools="pan,wheel_zoom,box_zoom,reset,save,hover")
     fm.line("time_s", "mass_kg", source=m_src, line_width=1.5)
     boxes = [BoxAnnotation(left=0, right=0, fill_color="#2ca02c", fill_alpha=0.15)
@@ -131,7 +131,7 @@ def build(ctx: Any) -> tuple[str, Any]:
             bits.append(f"plateau window {t0:.4g}–{t1:.4g} s (green)")
         bits.append("<b>verdict: steady</b>" if steady else
                     f"<b>verdict: not steady</b> ({sm.get('not_steady_reason', '')})")
-        for k, lab in (("Q_plateau_kg_s", "Q_plateau [kg/s]"), ("Q_tilde", "Q̃"),
+        for k, lab in (("Q_plateau_kg_s", "Q_plateau (kg/s)"), ("Q_tilde", "Q̃"),
                        ("h_center_over_d", "h/d"), ("Fr", "Fr")):
             v = sm.get(k)
             if isinstance(v, (int, float)) and math.isfinite(v):
@@ -172,9 +172,9 @@ def build(ctx: Any) -> tuple[str, Any]:
             a1, a2 = fig.subplots(1, 2)
             a1.imshow(np.asarray(r.snap_h_m) * 1e3, aspect="auto", origin="lower",
                       extent=(r.x_m[0], r.x_m[-1], r.snap_time_s[0], r.snap_time_s[-1]))
-            a1.set(xlabel="x [m]", ylabel="t [s]", title="h(x, t) [mm]")
+            a1.set(xlabel="x (m)", ylabel="t (s)", title="h(x, t) (mm)")
             a2.plot(state.get("t", []), state.get("q", []))
-            a2.set(xlabel="t [s]", ylabel="Q [kg/s]", title="foot flux")
+            a2.set(xlabel="t (s)", ylabel="Q (kg/s)", title="foot flux")
             fig.tight_layout()
 
         return cols, draw

@@ -34,19 +34,19 @@ H_MAX = 30.0
 
 #: slider name -> (title, start, end, step, default (the paper's value), override key, scale)
 SLIDERS: dict[str, tuple[str, float, float, float, float, str | None, float]] = {
-    "theta_deg": ("θ [deg]", 20.0, 40.0, 0.1, 29.5, None, 1.0),
+    "theta_deg": ("θ (°)", 20.0, 40.0, 0.1, 29.5, None, 1.0),
     "h_over_d": ("h/d (readout point)", 0.5, H_MAX, 0.1, 10.0, None, 1.0),
-    "chi_per_cm2": ("χ [cm⁻²]", 0.0, 2.0, 0.01, 0.51, None, 1.0),
-    "pillar_diameter_mm": ("D [mm]", 0.5, 10.0, 0.1, PAPER.drag.pillar_diameter_m * 1e3,
+    "chi_per_cm2": ("χ (cm⁻²)", 0.0, 2.0, 0.01, 0.51, None, 1.0),
+    "pillar_diameter_mm": ("D (mm)", 0.5, 10.0, 0.1, PAPER.drag.pillar_diameter_m * 1e3,
                            "pillar_diameter_m", 1e-3),
-    "grain_diameter_um": ("d [µm]", 100.0, 2000.0, 10.0, PAPER.grains.diameter_m * 1e6,
+    "grain_diameter_um": ("d (µm)", 100.0, 2000.0, 10.0, PAPER.grains.diameter_m * 1e6,
                           "grain_diameter_m", 1e-6),
     "beta": ("β", 0.0, 5.0, 0.05, PAPER.drag.beta, "beta", 1.0),
     "cd": ("C_d", 0.0, 10.0, 0.1, PAPER.drag.cd, "cd", 1.0),
     "i0": ("I0", 0.05, 1.5, 0.01, PAPER.friction.i0, "i0", 1.0),
-    "theta1_deg": ("θ1 [deg]", 15.0, 30.0, 0.1, round(PAPER.friction.theta1_deg, 6),
+    "theta1_deg": ("θ1 (°)", 15.0, 30.0, 0.1, round(PAPER.friction.theta1_deg, 6),
                    "theta1_deg", 1.0),
-    "theta2_deg": ("θ2 [deg]", 25.0, 50.0, 0.1, round(PAPER.friction.theta2_deg, 6),
+    "theta2_deg": ("θ2 (°)", 25.0, 50.0, 0.1, round(PAPER.friction.theta2_deg, 6),
                    "theta2_deg", 1.0),
 }
 
@@ -173,11 +173,11 @@ def build(ctx: Any) -> tuple[str, Any]:
     fq = figure(width=WIDTH_PX, height=300, title="Q̃ against h/d", x_axis_label="h/d",
                 y_axis_label="Q̃", tools=tools, name="fig_q")
     fu = figure(width=WIDTH_PX, height=300, title="U against h/d", x_axis_label="h/d",
-                y_axis_label="U [m/s]", tools=tools, x_range=fq.x_range)
+                y_axis_label="U (m/s)", tools=tools, x_range=fq.x_range)
     ff = figure(width=WIDTH_PX, height=300, title="Fr against h/d", x_axis_label="h/d",
                 y_axis_label="Fr", tools=tools, x_range=fq.x_range)
     ft = figure(width=WIDTH_PX, height=300, title="Q̃ against θ (at the readout h/d)",
-                x_axis_label="θ [deg]", y_axis_label="Q̃", tools=tools)
+                x_axis_label="θ (°)", y_axis_label="Q̃", tools=tools)
     fq.varea("h_over_d", "lo", "hi", source=band_src, fill_alpha=0.25, color="#1f77b4",
              legend_label="95 % band (posterior)" if posterior is not None else "no posterior")
     if flow is not None:
@@ -302,7 +302,7 @@ def build(ctx: Any) -> tuple[str, Any]:
                 axs[0].plot(data_near.data["h_over_d"], data_near.data["Q_tilde"], "o", ms=4)
             axs[0].set(xlabel="h/d", ylabel="Q̃")
             axs[1].plot(cur["h_over_d"], cur["U_m_s"])
-            axs[1].set(xlabel="h/d", ylabel="U [m/s]")
+            axs[1].set(xlabel="h/d", ylabel="U (m/s)")
             axs[2].plot(cur["h_over_d"], cur["Fr"])
             axs[2].set(xlabel="h/d", ylabel="Fr")
             fig.suptitle(f"θ = {v['theta_deg']:.4g}°, χ = {v['chi_per_cm2']:.4g} cm⁻²")

@@ -20,11 +20,11 @@ from ..loaders import TerrainRun
 from ._common import batched, export_button, for_image, hillshade, image_frame
 
 FIELDS = {
-    "peak_thickness_m": ("peak thickness [m]", "Viridis256"),
-    "peak_speed_m_s": ("peak speed [m/s]", "Plasma256"),
-    "peak_pressure_kPa": ("peak pressure ρ|u|² [kPa]", "Inferno256"),
-    "travel_time_s": ("travel time (first arrival) [s]", "Turbo256"),
-    "final_thickness_m": ("final thickness (deposit) [m]", "Viridis256"),
+    "peak_thickness_m": ("peak thickness (m)", "Viridis256"),
+    "peak_speed_m_s": ("peak speed (m/s)", "Plasma256"),
+    "peak_pressure_kPa": ("peak pressure ρ|u|² (kPa)", "Inferno256"),
+    "travel_time_s": ("travel time to first arrival (s)", "Turbo256"),
+    "final_thickness_m": ("final thickness, the deposit (m)", "Viridis256"),
 }
 EMPTY_IS_ZERO = {"peak_thickness_m", "peak_speed_m_s", "peak_pressure_kPa",
                  "final_thickness_m"}
@@ -42,7 +42,7 @@ def outlines(run: TerrainRun, mask: np.ndarray | None) -> dict[str, list]:
 
 
 def path_profile(run: TerrainRun, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``values`` sampled at the path's vertices (nearest cell) against distance s [m]."""
+    """``values`` sampled at the path's vertices (nearest cell) against distance s (m)."""
     if run.path_xy_m is None or len(run.path_xy_m) < 2:
         return np.zeros(0), np.zeros(0)
     xy = run.path_xy_m
@@ -56,7 +56,7 @@ def path_profile(run: TerrainRun, values: np.ndarray) -> tuple[np.ndarray, np.nd
 
 
 def cell_series(run: TerrainRun, row: int, col: int) -> dict[str, np.ndarray]:
-    """h, |u| and ρ|u|² [kPa] of one cell at every snapshot."""
+    """h, |u| and ρ|u|² (kPa) of one cell at every snapshot."""
     h = np.asarray(run.snap_h_m[:, row, col], float)
     u = np.asarray(run.snap_speed_m_s[:, row, col], float)
     return {"time_s": run.snap_time_s, "h_m": h, "speed_m_s": u,
@@ -102,7 +102,7 @@ def build(ctx: Any) -> tuple[str, Any]:
 
     def new_map(title: str, fig_name: str) -> Any:
         f = figure(width=w_px, height=h_px, title=title, match_aspect=True,
-                   x_axis_label="x [m]", y_axis_label="y [m]", name=fig_name,
+                   x_axis_label="x (m)", y_axis_label="y (m)", name=fig_name,
                    tools="pan,wheel_zoom,box_zoom,reset,save,tap")
         f.x_range.range_padding = f.y_range.range_padding = 0
         return f
@@ -147,16 +147,16 @@ def build(ctx: Any) -> tuple[str, Any]:
     ts_src = ColumnDataSource({"time_s": [], "h_m": [], "speed_m_s": [], "pressure_kPa": []},
                               name="cell_series")
     ts_figs = []
-    for col, label, color in (("h_m", "h [m]", "#1f77b4"), ("speed_m_s", "|u| [m/s]", "#ff7f0e"),
-                              ("pressure_kPa", "ρ|u|² [kPa]", "#d62728")):
-        f = figure(width=300, height=200, title=f"tapped cell: {label}", x_axis_label="t [s]",
+    for col, label, color in (("h_m", "h (m)", "#1f77b4"), ("speed_m_s", "|u| (m/s)", "#ff7f0e"),
+                              ("pressure_kPa", "ρ|u|² (kPa)", "#d62728")):
+        f = figure(width=300, height=200, title=f"tapped cell: {label}", x_axis_label="t (s)",
                    y_axis_label=label, tools="pan,wheel_zoom,reset,save,hover")
         f.line("time_s", col, source=ts_src, color=color, line_width=2)
         f.scatter("time_s", col, source=ts_src, color=color, size=4)
         ts_figs.append(f)
     prof_src = ColumnDataSource({"s_m": [], "a": [], "b": []})
-    prof = figure(width=560, height=240, title="along the path: peak pressure [kPa]",
-                  x_axis_label="s along the path [m]", y_axis_label="peak pressure [kPa]",
+    prof = figure(width=560, height=240, title="along the path: peak pressure (kPa)",
+                  x_axis_label="s along the path (m)", y_axis_label="peak pressure (kPa)",
                   tools="pan,wheel_zoom,reset,save,hover")
     prof.line("s_m", "a", source=prof_src, line_width=2, legend_label="run A")
     prof.line("s_m", "b", source=prof_src, line_width=2, color="#ff7f0e", line_dash="dashed",
@@ -331,7 +331,7 @@ def build(ctx: Any) -> tuple[str, Any]:
             fig.colorbar(im, ax=ax, label=FIELDS[field_sel.value][0])
             if a.path_xy_m is not None:
                 ax.plot(a.path_xy_m[:, 0], a.path_xy_m[:, 1], "w--")
-            ax.set(xlabel="x [m]", ylabel="y [m]", title=fmap.title.text)
+            ax.set(xlabel="x (m)", ylabel="y (m)", title=fmap.title.text)
 
         return cols, draw
 
