@@ -250,3 +250,35 @@ def test_tapping_the_map_shows_that_cells_history(driver, served, terrain_runs):
         "return Array.from(Bokeh.documents[0].get_model_by_name('cell_series').data.h_m);"),
         dtype=float)
     np.testing.assert_allclose(series, snap_h[:, row, col], rtol=1e-6)
+
+
+def test_terrain_design_layer_is_the_design_map(driver, served, terrain_runs):
+    """The design-map layer drawn in the page is design_map on the run's DEM and forest."""
+    from pillarflow.explore.loaders import load_terrain
+    from pillarflow.explore.views.terrain import run_grid
+    from pillarflow.terrain.design_map import STEADY, design_map
+
+    run = load_terrain(terrain_runs[0])
+    assert run.forest_stems_per_m2 is not None and run.forest_stems_per_m2.max() > 0
+    want = design_map(run.elevation_m, run_grid(run), run.forest_stems_per_m2,
+                      run.tree_diameter_m, h_m=1.0, target_ratio=0.67)
+    _open(driver, served, "terrain")
+    set_model(driver, "terrain_design_layer", "required_stems_per_ha")
+    wait_for(lambda: "design map" in driver.execute_script(
+        "return Bokeh.documents[0].get_model_by_name('terrain_map').title.text;"),
+        what="the design map layer")
+
+    def image(name: str) -> np.ndarray:
+        flat = driver.execute_script(
+            f"const d = Bokeh.documents[0].get_model_by_name('{name}').data.image[0];"
+            "return Array.from(d.flat ? d.flat() : d);")
+        return np.asarray([np.nan if v is None else v for v in flat], dtype=float)
+
+    steady = (want.regime == STEADY)[::-1].ravel()
+    shown = image("field_source")
+    np.testing.assert_allclose(shown[steady],
+                               want.required_stems_per_ha[::-1].ravel()[steady], rtol=1e-6)
+    assert np.all(np.isnan(shown[~steady]))
+    regime = image("design_regime_source")
+    np.testing.assert_array_equal(np.nan_to_num(regime), want.regime[::-1].ravel())
+    assert steady.any()

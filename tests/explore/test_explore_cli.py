@@ -123,3 +123,61 @@ def test_explore_labels_put_units_in_parentheses():
     hits = [f"{p.name}: {m.group(0)}" for p in pathlib.Path(ex.__file__).parent.rglob("*.py")
             for m in bad.finditer(p.read_text(encoding="utf-8"))]
     assert hits == []
+
+
+def _cone_run(with_trees: bool):
+    """A cone of slopes 15° to 45° (below θ1, steady, above θ2), 30 x 30 cells of 10 m."""
+    from pillarflow.explore.loaders import TerrainRun
+
+    n, dx = 30, 10.0
+    x = (np.arange(n) + 0.5) * dx
+    y = x[::-1].copy()
+    xx, yy = np.meshgrid(x, y)
+    r = np.hypot(xx - 150.0, yy - 150.0)
+    slope = np.radians(15.0 + 30.0 * r / r.max())
+    z = 2000.0 - np.tan(slope) * r  # steeper outwards (the test checks all three regimes)
+    stems = np.where(xx < 150.0, 0.08, 0.0) if with_trees else None
+    diam = np.where(xx < 150.0, 0.3, 0.0) if with_trees else None
+    empty = np.zeros((0, n, n), np.float32)
+    return TerrainRun(name="cone", x_m=x, y_m=y, cell_size_m=dx, elevation_m=z, fields={},
+                      snap_time_s=np.zeros(0), snap_h_m=empty, snap_speed_m_s=empty,
+                      summary={}, flow_density_kg_m3=200.0, forest_stems_per_m2=stems,
+                      tree_diameter_m=diam)
+
+
+@pytest.mark.parametrize("with_trees", [True, False])
+def test_terrain_design_layer_is_the_design_map(with_trees):
+    """The terrain view's design layer equals design_map's output on the run's DEM/forest,
+    and one steady cell's need matches the closed form of the module docstring."""
+    from pillarflow.explore.views.terrain import design_layer, run_grid
+    from pillarflow.terrain.design_map import (
+        ABOVE_THETA2,
+        BELOW_THETA1,
+        STEADY,
+        design_map,
+        slope_rad,
+    )
+
+    run = _cone_run(with_trees)
+    kw = dict(h_m=2.0, target_ratio=0.5, design_diameter_m=None if with_trees else 0.25)
+    vals, dm = design_layer(run, "required_stems_per_ha", **kw)
+    n = run.forest_stems_per_m2 if with_trees else np.zeros(run.shape)
+    d = run.tree_diameter_m if with_trees else np.zeros(run.shape)
+    want = design_map(run.elevation_m, run_grid(run), n, d, **kw)
+    steady = want.regime == STEADY
+    assert {BELOW_THETA1, STEADY, ABOVE_THETA2} <= set(np.unique(want.regime))
+    np.testing.assert_array_equal(dm.regime, want.regime)
+    np.testing.assert_array_equal(vals[steady], want.required_stems_per_ha[steady])
+    assert np.all(np.isnan(vals[~steady]))
+    chi, _ = design_layer(run, "chi_c_per_cm2", **kw)
+    np.testing.assert_allclose(chi[steady], want.required_stems_per_ha[steady] / 1e8)
+    # closed form n_c = s_c / (β h D cos θ), s_c = A0 B0 (1 - r)/(B0 + r A0)
+    th = slope_rad(run.elevation_m, run.cell_size_m)
+    i = tuple(np.argwhere(steady)[0])
+    big_d = 0.3 if with_trees else 0.25  # with trees: the forest's (median) trunk everywhere
+    a0 = np.tan(th[i]) - np.tan(np.radians(22.2))
+    b0 = np.tan(np.radians(36.6)) - np.tan(th[i])
+    s_c = a0 * b0 * 0.5 / (b0 + 0.5 * a0)
+    assert vals[i] == pytest.approx(s_c / (1.5 * 2.0 * big_d * np.cos(th[i])) * 1e4,
+                                    rel=1e-9)
+    assert run_grid(run).cell_size_m == 10.0 and run_grid(run).x_west_m == 0.0

@@ -60,6 +60,8 @@ class TerrainRun:
     flow_density_kg_m3: float
     release_m: np.ndarray | None = None
     forest_nd_per_m: np.ndarray | None = None
+    forest_stems_per_m2: np.ndarray | None = None
+    tree_diameter_m: np.ndarray | None = None
     path_xy_m: np.ndarray | None = None
     notes: list[str] = field(default_factory=list)
 
@@ -276,6 +278,13 @@ def _terrain_case(run: TerrainRun, folder: Path) -> None:
             run.release_m = np.asarray(inputs.release_thickness_m, float)
             nd = inputs.forest_nd_per_m
             run.forest_nd_per_m = None if nd is None else np.asarray(nd, float)
+            forest = inputs.forest
+            if forest is not None and forest.stems_per_m2 is not None \
+                    and forest.diameter_m is not None:
+                run.forest_stems_per_m2 = np.broadcast_to(np.asarray(
+                    forest.stems_per_m2, float), run.shape).copy()
+                run.tree_diameter_m = np.broadcast_to(np.asarray(
+                    forest.diameter_m, float), run.shape).copy()
     except (PillarflowError, OSError, ValueError, TypeError) as exc:
         run.notes.append(f"case.toml not re-read ({exc}); forest not shown")
 

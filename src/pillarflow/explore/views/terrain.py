@@ -7,6 +7,12 @@ path; the snapshots of h and |u| on a time slider. Tapping a cell shows its seri
 h(t), |u|(t) and ρ|u|²(t) from the snapshots (ρ the run's flow density). With two runs
 loaded, a second run can be chosen: the map then shows the difference A − B of the field
 and the profile plot the two runs along A's path.
+
+The ``design map`` layer is :func:`pillarflow.terrain.design_map.design_map` computed on
+demand on the run's DEM and forest (from its ``case.toml``) for a chosen flow depth h,
+target ratio and design trunk diameter: the required stems per hectare of map, or the same
+as χ_c in cm⁻²; the cells outside θ1 < θ < θ2 are drawn in the classes and colours of the
+static ``design_map.png`` (:data:`pillarflow.terrain.design_map.REGIME_STYLE`).
 """
 
 from __future__ import annotations
@@ -26,6 +32,12 @@ FIELDS = {
     "travel_time_s": ("travel time to first arrival (s)", "Turbo256"),
     "final_thickness_m": ("final thickness, the deposit (m)", "Viridis256"),
 }
+DESIGN_LAYERS = {
+    "none": "no design layer",
+    "required_stems_per_ha": "design map: required stems per ha of map",
+    "chi_c_per_cm2": "design map: required density χ_c (cm⁻², per map area)",
+}
+"""The design-map layers (``required_stems_per_ha`` / 10⁸ is χ_c in cm⁻²)."""
 EMPTY_IS_ZERO = {"peak_thickness_m", "peak_speed_m_s", "peak_pressure_kPa",
                  "final_thickness_m"}
 
@@ -63,6 +75,43 @@ def cell_series(run: TerrainRun, row: int, col: int) -> dict[str, np.ndarray]:
             "pressure_kPa": run.flow_density_kg_m3 * u**2 / 1e3}
 
 
+def run_grid(run: TerrainRun) -> Any:
+    """The :class:`~pillarflow.terrain.rasters.Grid` of a run (from its cell centres)."""
+    from ...terrain.rasters import Grid
+
+    dx = run.cell_size_m
+    ny, nx = run.shape
+    return Grid(nrows=ny, ncols=nx, cell_size_m=dx, x_west_m=float(run.x_m[0]) - dx / 2,
+                y_north_m=float(run.y_m[0]) + dx / 2)
+
+
+def design_layer(run: TerrainRun, layer: str, *, h_m: float, target_ratio: float,
+                 design_diameter_m: float | None = None, theta1_deg: float = 22.2,
+                 theta2_deg: float = 36.6, beta: float = 1.5) -> tuple[np.ndarray, Any]:
+    """``(values, design_map)`` of a design layer on the run's DEM and forest.
+
+    ``values`` is the :class:`~pillarflow.terrain.design_map.DesignMap`'s
+    ``required_stems_per_ha`` (``layer = "required_stems_per_ha"``) or that divided by
+    10⁸ (stems per cm² of map, ``"chi_c_per_cm2"``), NaN outside θ1 < θ < θ2 (those cells
+    are in ``design_map.regime``). Without the run's stems and diameters (a case given as
+    n·D only, or no case) the map is bare and ``design_diameter_m`` is needed.
+    """
+    from ...errors import ParameterError
+    from ...terrain.design_map import STEADY, design_map
+
+    if layer not in DESIGN_LAYERS or layer == "none":
+        raise ParameterError(f"layer = {layer!r}; valid: "
+                             + ", ".join(k for k in DESIGN_LAYERS if k != "none"))
+    n, d = run.forest_stems_per_m2, run.tree_diameter_m
+    if n is None or d is None:
+        n = d = np.zeros(run.shape)
+    dm = design_map(run.elevation_m, run_grid(run), n, d, h_m=h_m, target_ratio=target_ratio,
+                    design_diameter_m=design_diameter_m, theta1_deg=theta1_deg,
+                    theta2_deg=theta2_deg, beta=beta)
+    need = np.where(dm.regime == STEADY, dm.required_stems_per_ha, np.nan)
+    return (need if layer == "required_stems_per_ha" else need / 1e8), dm
+
+
 def _shade(run: TerrainRun) -> np.ndarray:
     cached = getattr(run, "_hillshade", None)
     if cached is None:
@@ -74,7 +123,15 @@ def _shade(run: TerrainRun) -> np.ndarray:
 def build(ctx: Any) -> tuple[str, Any]:
     from bokeh.events import Tap
     from bokeh.layouts import column, row
-    from bokeh.models import ColorBar, ColumnDataSource, Div, LinearColorMapper, Select, Slider
+    from bokeh.models import (
+        ColorBar,
+        ColumnDataSource,
+        Div,
+        LinearColorMapper,
+        NumericInput,
+        Select,
+        Slider,
+    )
     from bokeh.palettes import Greys256, RdBu11
     from bokeh.plotting import figure
 
@@ -91,6 +148,16 @@ def build(ctx: Any) -> tuple[str, Any]:
     field_sel = Select(title="field", value="peak_pressure_kPa", name="terrain_field",
                        options=[(k, v[0]) for k, v in FIELDS.items()], width=240)
     run0 = runs[names[0]]
+    design_sel = Select(title="design map layer (pillarflow design map, on demand)",
+                        value="none", options=list(DESIGN_LAYERS.items()),
+                        name="terrain_design_layer", width=300)
+    design_h = NumericInput(title="design: flow depth h (m)", value=1.0, mode="float",
+                            low=1e-3, high=1e4, name="terrain_design_h_m", width=160)
+    design_r = NumericInput(title="design: target Q/Q0", value=0.67, mode="float", low=0.01,
+                            high=0.99, name="terrain_design_target", width=160)
+    design_d = NumericInput(title="design: trunk D where no trees (m)", value=0.2,
+                            mode="float", low=0.01, high=3.0, name="terrain_design_D_m",
+                            width=200)
     n_snap = max(len(run0.snap_time_s), 1)
     tslider = Slider(title="snapshot (the time is shown below)", start=0,
                      end=max(n_snap - 1, 1), step=1, value=min(n_snap - 1, n_snap // 2),
@@ -121,6 +188,14 @@ def build(ctx: Any) -> tuple[str, Any]:
     field_map = LinearColorMapper(palette="Inferno256", low=0, high=1, nan_color=(0, 0, 0, 0))
     snap_map = LinearColorMapper(palette="Viridis256", low=0, high=1, nan_color=(0, 0, 0, 0))
 
+    from ...terrain.design_map import ABOVE_THETA2, BELOW_THETA1, REGIME_STYLE, STEADY
+
+    regime_src = ColumnDataSource({"image": [np.full((ny, nx), np.nan, np.float32)],
+                                   **{k: [v] for k, v in frame.items()}},
+                                  name="design_regime_source")
+    regime_map = LinearColorMapper(palette=[REGIME_STYLE[BELOW_THETA1][0],
+                                            REGIME_STYLE[ABOVE_THETA2][0]],
+                                   low=0.5, high=2.5, nan_color=(0, 0, 0, 0))
     fmap = new_map("peak pressure", "terrain_map")
     smap = new_map("thickness at t", "terrain_snapshot")
     for f, src, cmap in ((fmap, field_src, field_map), (smap, snap_src, snap_map)):
@@ -144,6 +219,14 @@ def build(ctx: Any) -> tuple[str, Any]:
         f.legend.orientation = "horizontal"
         f.add_layout(ColorBar(color_mapper=cmap, width=10), "right")
 
+    regime_img = fmap.image("image", x="x", y="y", dw="dw", dh="dh", source=regime_src,
+                            color_mapper=regime_map, global_alpha=0.85, visible=False)
+    regime_keys = []
+    for code in (BELOW_THETA1, ABOVE_THETA2):
+        colour, _hatch, _text = REGIME_STYLE[code]
+        regime_keys.append(fmap.scatter([], [], marker="square", size=12, fill_color=colour,
+                                        line_color="#333333", legend_label=f"regime {code}",
+                                        visible=False))
     ts_src = ColumnDataSource({"time_s": [], "h_m": [], "speed_m_s": [], "pressure_kPa": []},
                               name="cell_series")
     ts_figs = []
@@ -181,7 +264,16 @@ def build(ctx: Any) -> tuple[str, Any]:
         key = field_sel.value
         label, palette = FIELDS[key]
         va = a.fields.get(key, np.full(a.shape, np.nan))
-        if b is not None:
+        on = design_sel.value != "none"
+        regime_img.visible = on
+        for k in regime_keys:
+            k.visible = on
+        for item in fmap.legend[0].items:
+            if any(k in item.renderers for k in regime_keys):
+                item.visible = on
+        if on:
+            show_design(a)
+        elif b is not None:
             vb = b.fields.get(key, np.full(b.shape, np.nan))
             diff = np.where(np.isnan(va) & np.isnan(vb), np.nan,
                             np.nan_to_num(va) - np.nan_to_num(vb))
@@ -200,7 +292,9 @@ def build(ctx: Any) -> tuple[str, Any]:
             field_map.high = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
             fmap.title.text = f"{label}: {run_sel.value}"
             state["shown"] = va
-        field_src.data = {"image": [img], **{k: [v] for k, v in image_frame(a.x_m, a.y_m).items()}}
+        if not on:
+            field_src.data = {"image": [img],
+                              **{k: [v] for k, v in image_frame(a.x_m, a.y_m).items()}}
         s, pa = path_profile(a, a.fields.get(key, np.full(a.shape, np.nan)))
         # run B on the same grid, sampled along run A's path (the two runout profiles)
         pb = (path_profile(a, b.fields.get(key, np.full(b.shape, np.nan)))[1]
@@ -208,6 +302,41 @@ def build(ctx: Any) -> tuple[str, Any]:
         prof_src.data = {"s_m": s, "a": pa, "b": pb}
         prof.title.text = f"along run A's path: {label}"
         prof.yaxis.axis_label = label
+
+    def show_design(a: TerrainRun) -> None:
+        """The design layer on the left map, the regime classes over it."""
+        from ...errors import PillarflowError
+
+        frame_a = {k: [v] for k, v in image_frame(a.x_m, a.y_m).items()}
+        has_trees = a.forest_stems_per_m2 is not None and np.any(a.forest_stems_per_m2 > 0)
+        try:
+            vals, dm = design_layer(a, design_sel.value, h_m=float(design_h.value or 0),
+                                    target_ratio=float(design_r.value or 0),
+                                    design_diameter_m=None if has_trees
+                                    else float(design_d.value or 0))
+        except PillarflowError as exc:
+            fmap.title.text = f"design map: {exc}"
+            field_src.data = {"image": [np.full(a.shape, np.nan, np.float32)], **frame_a}
+            regime_src.data = {"image": [np.full(a.shape, np.nan, np.float32)], **frame_a}
+            state["shown"] = np.full(a.shape, np.nan)
+            return
+        img = for_image(vals)
+        finite = img[np.isfinite(img)]
+        field_map.palette = "Viridis256"
+        field_map.low = float(finite.min()) if finite.size else 0.0
+        field_map.high = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
+        reg = for_image(np.where(dm.regime == STEADY, np.nan, dm.regime))
+        field_src.data = {"image": [img], **frame_a}
+        regime_src.data = {"image": [reg], **frame_a}
+        for k, code in zip(regime_keys, (BELOW_THETA1, ABOVE_THETA2), strict=True):
+            text = REGIME_STYLE[code][2].format(t1=dm.theta1_deg, t2=dm.theta2_deg)
+            for item in fmap.legend[0].items:
+                if k in item.renderers:
+                    item.label = {"value": text}
+        fmap.title.text = (f"{DESIGN_LAYERS[design_sel.value]}: h = {dm.h_m:g} m, "
+                           f"Q/Q0 = {dm.target_ratio:g} ({run_sel.value})")
+        state["shown"] = vals
+        state["design"] = dm
 
     def show_run() -> None:
         a, _ = current()
@@ -303,6 +432,8 @@ def build(ctx: Any) -> tuple[str, Any]:
     run_sel.on_change("value", lambda at, o, n: show_run())
     cmp_sel.on_change("value", lambda at, o, n: show_field())
     field_sel.on_change("value", lambda at, o, n: show_field())
+    for w in (design_sel, design_h, design_r, design_d):
+        w.on_change("value", lambda at, o, n: show_field())
     def on_time(attr: str, old: Any, new: Any) -> None:
         with batched():
             show_snapshot()
@@ -315,8 +446,11 @@ def build(ctx: Any) -> tuple[str, Any]:
         xx, yy = np.meshgrid(a.x_m, a.y_m)
         k = int(min(max(tslider.value, 0), max(len(a.snap_time_s) - 1, 0)))
         shown = state["shown"]
-        cols = {"x_m": xx.ravel(), "y_m": yy.ravel(),
-                (field_sel.value + ("_A_minus_B" if b is not None else "")): shown.ravel()}
+        if design_sel.value != "none":
+            shown_name = design_sel.value
+        else:
+            shown_name = field_sel.value + ("_A_minus_B" if b is not None else "")
+        cols = {"x_m": xx.ravel(), "y_m": yy.ravel(), shown_name: shown.ravel()}
         if len(a.snap_time_s):
             cols[f"thickness_m_at_t_{a.snap_time_s[k]:.4g}_s"] = a.snap_h_m[k].ravel()
 
@@ -328,14 +462,16 @@ def build(ctx: Any) -> tuple[str, Any]:
             data = np.where(shown == 0, np.nan, shown)
             im = ax.imshow(data, extent=ext, alpha=0.8,
                            cmap="RdBu_r" if b is not None else "inferno")
-            fig.colorbar(im, ax=ax, label=FIELDS[field_sel.value][0])
+            fig.colorbar(im, ax=ax, label=DESIGN_LAYERS[design_sel.value]
+                         if design_sel.value != "none" else FIELDS[field_sel.value][0])
             if a.path_xy_m is not None:
                 ax.plot(a.path_xy_m[:, 0], a.path_xy_m[:, 1], "w--")
             ax.set(xlabel="x (m)", ylabel="y (m)", title=fmap.title.text)
 
         return cols, draw
 
-    layout = column(row(run_sel, cmp_sel, field_sel), info,
+    layout = column(row(run_sel, cmp_sel, field_sel), row(design_sel, design_h, design_r,
+                                                          design_d), info,
                     row(fmap, column(smap, tslider, snap_info)),
                     cell_info, row(*ts_figs), prof,
                     export_button(ctx, "terrain", collect))
