@@ -78,7 +78,7 @@ without (``curvature = "none"``)."""
 
 N_FLUX = 5
 """Components of the face arrays FX, FY: mass, x- and y-momentum (normal and tangential in
-:func:`_hll`), and the two slope-transport terms G_L, G_R of :func:`_face_row` from which
+:func:`_hll_g`), and the two slope-transport terms G_L, G_R of :func:`_face_row` from which
 the cell update builds the centripetal impulse."""
 
 G_FLOOR = 1e-9
@@ -98,27 +98,6 @@ as a guard."""
 # rows of the per-row reduction array
 R_RATE, R_KE, R_EBED, R_EFOR, R_OUT, R_WLO, R_WHI, R_DET, R_SB, R_SF, R_SD = range(11)
 N_ROWRED = 11
-
-
-@njit(inline="always", **_JIT)
-def _hll(hl, ul, vl, pl, cl, hr, ur, vr, pr, cr, tnn, ttn):
-    """HLL flux (mass, normal, tangential momentum) across a face with normal velocities u,
-    tangential v, pressures P = ½ g c³ H², celerities c and the face tensor components
-    T_nn, T_tn."""
-    sl = min(min(ul - cl, ur - cr), 0.0)
-    sr = max(max(ul + cl, ur + cr), 0.0)
-    f0l = hl * ul
-    f0r = hr * ur
-    f1l = f0l * ul + tnn * pl
-    f1r = f0r * ur + tnn * pr
-    f2l = f0l * vl + ttn * pl
-    f2r = f0r * vr + ttn * pr
-    den = sr - sl
-    inv = 1.0 / den if den > 0.0 else 0.0
-    ss = sl * sr
-    return ((sr * f0l - sl * f0r + ss * (hr - hl)) * inv,
-            (sr * f1l - sl * f1r + ss * (f0r - f0l)) * inv,
-            (sr * f2l - sl * f2r + ss * (hr * vr - hl * vl)) * inv)
 
 
 @njit(inline="always", **_JIT)
@@ -204,9 +183,11 @@ def _prims(H, MX, MY, U, V, P, CX, CY, INERT, geo_c, px, py, gc3, sgx, sgy, fx_t
 
 @njit(inline="always", **_JIT)
 def _hll_g(hl, ul, vl, pl, cl, hr, ur, vr, pr, cr, tnn, ttn, dpn, dpt):
-    """:func:`_hll` and the slope-transport terms of the face (``docs/terrain.md``,
-    curvature), sharing the speeds s_L, s_R: with Δp = p_R − p_L (``dpn``, ``dpt``: its
-    normal and tangential components),
+    """HLL flux (mass, normal, tangential momentum) across a face with normal velocities u,
+    tangential v, pressures P = ½ g c³ H², celerities c and the face tensor components
+    T_nn, T_tn, and the slope-transport terms of the face (``docs/terrain.md``, curvature),
+    sharing the speeds s_L, s_R: with Δp = p_R − p_L (``dpn``, ``dpt``: its normal and
+    tangential components),
 
     G_L = h_R (Δp·u_R) s_L (s_R − u_R)/(s_R − s_L),
     G_R = −h_L (Δp·u_L) s_R (u_L − s_L)/(s_R − s_L),
