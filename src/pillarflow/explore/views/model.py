@@ -25,7 +25,7 @@ from ...physics.rheology import hstop
 from ...steady import arrest_thickness
 from ._common import WIDTH_PX, batched, export_button
 
-N_CURVE = 240
+N_CURVE = 160
 """Points on each curve."""
 N_BAND_DRAWS = 80
 """Posterior draws of the 95 % band (seed 0)."""
@@ -237,8 +237,13 @@ def build(ctx: Any) -> tuple[str, Any]:
         law = law_select.value
         cur = curves(v, law)
         state["curves"] = cur
-        src.data = {k: cur[k] for k in ("h_over_d", "Q_tilde", "U_m_s", "Fr")}
-        src_t.data = {"theta_deg": cur["theta_deg"], "Q_tilde": cur["Q_tilde_theta"]}
+        # only the columns that change go to the browser (the h/d grid is fixed; the θ grid
+        # moves with θ1, θ2 only): smaller patches, the same redraws
+        src.data.update({k: cur[k] for k in ("Q_tilde", "U_m_s", "Fr")})
+        if np.array_equal(src_t.data["theta_deg"], cur["theta_deg"]):
+            src_t.data.update({"Q_tilde": cur["Q_tilde_theta"]})
+        else:
+            src_t.data = {"theta_deg": cur["theta_deg"], "Q_tilde": cur["Q_tilde_theta"]}
         pred = point_prediction(v, law)
         pt_src.data = {"h_over_d": [float(pred.h_over_d)], "theta_deg": [float(pred.theta_deg)],
                        **{k: [float(getattr(pred, k)) if math.isfinite(float(getattr(pred, k)))
@@ -269,12 +274,19 @@ def build(ctx: Any) -> tuple[str, Any]:
             near = (np.abs(th - v["theta_deg"]) <= 0.25) & (np.abs(ch - v["chi_per_cm2"]) <= 0.02)
             hd = np.asarray(flow.h_over_d)
             qt = np.asarray(flow.Q_tilde)
-            data_near.data = {"h_over_d": hd[near], "Q_tilde": qt[near], "theta_deg": th[near]}
             at_h = (np.abs(ch - v["chi_per_cm2"]) <= 0.02) & (np.abs(hd - v["h_over_d"]) <= 1.0)
-            data_theta.data = {"h_over_d": hd[at_h], "Q_tilde": qt[at_h], "theta_deg": th[at_h]}
+            # the table points change only when the selection does: no redraw otherwise
+            if not np.array_equal(state.get("near", ()), near):
+                data_near.data = {"h_over_d": hd[near], "Q_tilde": qt[near],
+                                  "theta_deg": th[near]}
+                state["near"] = near
+            if not np.array_equal(state.get("at_h", ()), at_h):
+                data_theta.data = {"h_over_d": hd[at_h], "Q_tilde": qt[at_h],
+                                   "theta_deg": th[at_h]}
+                state["at_h"] = at_h
         if band_too and posterior is not None:
             lo, hi = band(v, posterior, law=law)
-            band_src.data = {"h_over_d": cur["h_over_d"], "lo": lo, "hi": hi}
+            band_src.data.update({"lo": lo, "hi": hi})
             state["band"] = (lo, hi)
 
     def on_change(attr: str, old: Any, new: Any) -> None:
