@@ -282,3 +282,5 @@ def test_terrain_design_layer_is_the_design_map(driver, served, terrain_runs):
     regime = image("design_regime_source")
     np.testing.assert_array_equal(np.nan_to_num(regime), want.regime[::-1].ravel())
     assert steady.any()
+    assert console_errors(driver) == []
+    driver.save_screenshot(str(IMG_DIR / "explore_terrain_design.png"))

@@ -224,9 +224,11 @@ def build(ctx: Any) -> tuple[str, Any]:
     regime_keys = []
     for code in (BELOW_THETA1, ABOVE_THETA2):
         colour, _hatch, _text = REGIME_STYLE[code]
-        regime_keys.append(fmap.scatter([], [], marker="square", size=12, fill_color=colour,
-                                        line_color="#333333", legend_label=f"regime {code}",
-                                        visible=False))
+        # one NaN point: drawn nowhere, but the legend gets its swatch
+        regime_keys.append(fmap.scatter([math.nan], [math.nan], marker="square", size=12,
+                                        fill_color=colour, line_color="#333333",
+                                        legend_label=f"regime {code}", visible=False))
+    fmap.legend.ncols = 2  # three rows: the regime texts are long
     ts_src = ColumnDataSource({"time_s": [], "h_m": [], "speed_m_s": [], "pressure_kPa": []},
                               name="cell_series")
     ts_figs = []
