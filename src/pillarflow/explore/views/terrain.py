@@ -86,8 +86,9 @@ def run_grid(run: TerrainRun) -> Any:
 
 
 def design_layer(run: TerrainRun, layer: str, *, h_m: float, target_ratio: float,
-                 design_diameter_m: float | None = None, theta1_deg: float = 22.2,
-                 theta2_deg: float = 36.6, beta: float = 1.5) -> tuple[np.ndarray, Any]:
+                 design_diameter_m: float | None = None, theta1_deg: float | None = None,
+                 theta2_deg: float | None = None, beta: float | None = None
+                 ) -> tuple[np.ndarray, Any]:
     """``(values, design_map)`` of a design layer on the run's DEM and forest.
 
     ``values`` is the :class:`~pillarflow.terrain.design_map.DesignMap`'s
@@ -105,9 +106,11 @@ def design_layer(run: TerrainRun, layer: str, *, h_m: float, target_ratio: float
     n, d = run.forest_stems_per_m2, run.tree_diameter_m
     if n is None or d is None:
         n = d = np.zeros(run.shape)
+    # θ1, θ2, β left out take design_map's own defaults (the paper's, one source)
+    law = {k: v for k, v in (("theta1_deg", theta1_deg), ("theta2_deg", theta2_deg),
+                             ("beta", beta)) if v is not None}
     dm = design_map(run.elevation_m, run_grid(run), n, d, h_m=h_m, target_ratio=target_ratio,
-                    design_diameter_m=design_diameter_m, theta1_deg=theta1_deg,
-                    theta2_deg=theta2_deg, beta=beta)
+                    design_diameter_m=design_diameter_m, **law)
     need = np.where(dm.regime == STEADY, dm.required_stems_per_ha, np.nan)
     return (need if layer == "required_stems_per_ha" else need / 1e8), dm
 
