@@ -35,6 +35,23 @@ from pillarflow.terrain import run_terrain
 G = 9.81
 
 
+KNOWN_ORDER1_SOURCE = pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "known defect (issue #19, open): at order 1 the potential energy moves with the upwind "
+    "mass flux while gravity works with the centred slope, an O(dx) energy source "
+    "g dt sum H|u| z'' dx/2 on concave beds; an energy-consistent gravity source is not "
+    "built yet (docs/terrain.md, 'What remains'). strict: the test reports when it is "
+    "fixed"))
+
+
+def _energy_rise(hs, ss, c, z):
+    """Largest rise of the total energy (kinetic + potential of the column + ½ g h² per
+    map area, H = h/c) over the run, as a fraction of the peak kinetic energy."""
+    e = np.array([np.sum(h / c * (0.5 * s * s + G * z) + 0.5 * G * h * h)
+                  for h, s in zip(hs, ss, strict=True)])
+    ke = np.array([np.sum(h / c * 0.5 * s * s) for h, s in zip(hs, ss, strict=True)])
+    return (e.max() - e[0]) / ke.max()
+
+
 def bowl_energy_rise(dx, cfl, order=1, t_end=8.0):
     r_bowl = 100.0
     n = int(round(360.0 / dx))
@@ -48,19 +65,11 @@ def bowl_energy_rise(dx, cfl, order=1, t_end=8.0):
                       ke_stop_fraction=0.0, snapshot_every_s=0.1, order=order, cfl=cfl)
     hs = res.snapshot_thickness_m.astype(float)
     ss = res.snapshot_speed_m_s.astype(float)
-    e = np.array([np.sum(h / c * (0.5 * s * s + G * z) + 0.5 * G * h * h)
-                  for h, s in zip(hs, ss, strict=True)])
-    ke = np.array([np.sum(h / c * 0.5 * s * s) for h, s in zip(hs, ss, strict=True)])
     assert res.volume_out_m3[-1] == 0.0
-    return (e.max() - e[0]) / ke.max()
+    return _energy_rise(hs, ss, c, z)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known defect (issue #19, open): at order 1 the potential energy moves with the upwind "
-    "mass flux while gravity works with the centred slope, an O(dx) energy source "
-    "g dt sum H|u| z'' dx/2 on concave beds; an energy-consistent gravity source is not "
-    "built yet (docs/terrain.md, 'What remains'). strict: the test reports when it is "
-    "fixed"))
+@KNOWN_ORDER1_SOURCE
 def test_frictionless_bowl_energy_rise_falls_with_dt_at_first_order():
     # order 1: the rise over 8 s must shrink at least like dt (x 1/8 for CFL 0.4 -> 0.05;
     # allow x 1/4); a spatial energy source leaves a floor that does not shrink
@@ -84,18 +93,10 @@ def halfpipe_energy_rise(dx, cfl, order=1, t_end=8.0):
                       ke_stop_fraction=0.0, snapshot_every_s=0.1, order=order, cfl=cfl)
     hs = res.snapshot_thickness_m[:, 1].astype(float)
     ss = res.snapshot_speed_m_s[:, 1].astype(float)
-    e = np.array([np.sum(h / c1 * (0.5 * s * s + G * z1) + 0.5 * G * h * h)
-                  for h, s in zip(hs, ss, strict=True)])
-    ke = np.array([np.sum(h / c1 * 0.5 * s * s) for h, s in zip(hs, ss, strict=True)])
-    return (e.max() - e[0]) / ke.max()
+    return _energy_rise(hs, ss, c1, z1)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known defect (issue #19, open): at order 1 the potential energy moves with the upwind "
-    "mass flux while gravity works with the centred slope, an O(dx) energy source "
-    "g dt sum H|u| z'' dx/2 on concave beds; an energy-consistent gravity source is not "
-    "built yet (docs/terrain.md, 'What remains'). strict: the test reports when it is "
-    "fixed"))
+@KNOWN_ORDER1_SOURCE
 def test_frictionless_halfpipe_energy_rise_is_not_only_time_error():
     # measured on 3f07e1e (order 1, rise over 8 s / peak KE): CFL 0.4 / 0.1 / 0.025 ->
     # 3.52 / 1.87 / 1.53 % at dx = 5 m, 1.65 / 0.88 / 0.70 % at 2.5 m, 0.79 / 0.41 / 0.32 %
